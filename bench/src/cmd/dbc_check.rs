@@ -1,0 +1,74 @@
+//! `hilbench dbc check`: the checks the codec generator applies, on any DBC, and the bus-load
+//! table of its cyclic schedule at worst-case bit stuffing.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Bus load above this share fails the check (engineering practice; see can-and-rt.md).
+const MAX_BUS_LOAD: f64 = 0.5;
+
+/// Arguments.
+#[derive(clap::Args)]
+pub struct Args {
+    /// DBC file (default: the project's dbc/regen.dbc, embedded in the binary).
+    #[arg(long)]
+    dbc: Option<PathBuf>,
+    /// Bitrate for the bus-load table, bit/s.
+    #[arg(long, default_value_t = 1_000_000)]
+    bitrate: u32,
+}
+
+/// Runs the check: exit 0 valid, 1 problems found, 2 unreadable input.
+pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+    if args.bitrate == 0 {
+        anyhow::bail!("--bitrate: expected a positive number of bit/s");
+    }
+    let decoder = match super::load_dbc(args.dbc.as_deref()) {
+        Ok(d) => d,
+        Err(e) => {
+            eprintln!("hilbench: {e}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    let db = decoder.database();
+    let problems = db.problems();
+    let load = db.bus_load(args.bitrate);
+    println!("{}: {} messages, VERSION \"{}\", nodes {}", db.file, db.messages.len(), db.version, db.nodes.join(" "));
+    println!();
+    println!("bus load at {} bit/s, worst-case bit stuffing:", args.bitrate);
+    println!("{:<14} {:>6} {:>4} {:>9} {:>10} {:>8}", "message", "id", "dlc", "cycle ms", "bits/frame", "load %");
+    for m in &load.messages {
+        let dlc = db.message_by_name(&m.name).map_or(0, |x| x.size);
+        println!(
+            "{:<14} {:>#6x} {:>4} {:>9} {:>10} {:>8.3}",
+            m.name,
+            m.id,
+            dlc,
+            m.cycle_time_ms,
+            m.frame_bits,
+            m.load * 100.0
+        );
+    }
+    println!("{:<14} {:>6} {:>4} {:>9} {:>10} {:>8.3}", "total", "", "", "", "", load.total * 100.0);
+    let mut failed = !problems.is_empty();
+    println!();
+    for p in &problems {
+        println!("problem: {}:{p}", db.file);
+    }
+    if load.total > MAX_BUS_LOAD {
+        failed = true;
+        println!(
+            "problem: bus load {:.1} % exceeds {:.0} % at {} bit/s",
+            load.total * 100.0,
+            MAX_BUS_LOAD * 100.0,
+            args.bitrate
+        );
+    }
+    if failed {
+        println!("{} problem(s)", problems.len() + usize::from(load.total > MAX_BUS_LOAD));
+        Ok(ExitCode::from(1))
+    } else {
+        println!("ok: no problems, bus load {:.1} % (limit {:.0} %)", load.total * 100.0, MAX_BUS_LOAD * 100.0);
+        Ok(ExitCode::SUCCESS)
+    }
+}

@@ -1,0 +1,16 @@
+//! One module per subcommand.
+
+pub mod dbc_check;
+pub mod decode;
+
+use std::path::Path;
+
+use regen_dbc::runtime::Decoder;
+
+/// The DBC named on the command line, or the embedded `regen.dbc`.
+pub fn load_dbc(path: Option<&Path>) -> Result<Decoder, regen_dbc::model::LoadError> {
+    match path {
+        Some(p) => Decoder::from_file(p),
+        None => Ok(Decoder::regen()),
+    }
+}

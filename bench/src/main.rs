@@ -1,0 +1,50 @@
+//! `hilbench`: the bench's command line.
+//!
+//! A thin `main` → `run() -> Result<ExitCode>`: each subcommand lives in its own file under
+//! `cmd/`, parses its arguments into a plan, and returns the exit code it means (0 success,
+//! 1 problems found or expectations failed, 2 unreadable input or a run that could not complete).
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cmd;
+
+#[derive(Parser)]
+#[command(name = "hilbench", version, about = "Hardware-in-the-loop bench for regenerative-braking controllers")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// DBC tools.
+    Dbc {
+        #[command(subcommand)]
+        command: DbcCommand,
+    },
+    /// Decode a candump -L log into one JSON object per frame.
+    Decode(cmd::decode::Args),
+}
+
+#[derive(Subcommand)]
+enum DbcCommand {
+    /// Validate a DBC and print its bus load.
+    Check(cmd::dbc_check::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Dbc { command: DbcCommand::Check(args) } => cmd::dbc_check::run(&args),
+        Command::Decode(args) => cmd::decode::run(&args),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("hilbench: error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -1,0 +1,77 @@
+//! `hilbench dbc check` and `hilbench decode` as a user runs them: the real binary, its exit codes
+//! and its output.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn hilbench(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hilbench")).args(args).output().expect("hilbench runs")
+}
+
+fn fixture(name: &str) -> String {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../tests/fixtures").join(name).display().to_string()
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+#[test]
+fn dbc_check_passes_the_project_dbc_and_prints_its_bus_load() {
+    let o = hilbench(&["dbc", "check"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    let out = stdout(&o);
+    assert!(out.contains("PlantFast        0x80    8         1        135   13.500"), "{out}");
+    assert!(out.contains("ok: no problems, bus load 45.5 % (limit 50 %)"), "{out}");
+}
+
+#[test]
+fn dbc_check_exits_1_on_problems_with_file_and_line() {
+    let o = hilbench(&["dbc", "check", "--dbc", &fixture("broken.dbc")]);
+    assert_eq!(o.status.code(), Some(1));
+    let out = stdout(&o);
+    assert!(out.contains("broken.dbc:11: First.Overlap: overlaps Speed"), "{out}");
+    assert!(out.contains("6 problem(s)"), "{out}");
+}
+
+#[test]
+fn dbc_check_exits_1_when_the_schedule_overloads_a_slower_bus() {
+    let o = hilbench(&["dbc", "check", "--bitrate", "500000"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stdout(&o).contains("bus load 90.9 % exceeds 50 % at 500000 bit/s"), "{}", stdout(&o));
+}
+
+#[test]
+fn dbc_check_exits_2_on_unreadable_input() {
+    let o = hilbench(&["dbc", "check", "--dbc", &fixture("syntax.dbc")]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("syntax.dbc:5: not valid DBC syntax"));
+    let o = hilbench(&["dbc", "check", "--dbc", "/nonexistent.dbc"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("/nonexistent.dbc: cannot read"));
+}
+
+#[test]
+fn decode_prints_one_json_object_per_frame_and_skips_malformed_lines() {
+    let dir = std::env::temp_dir().join(format!("hilbench-decode-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let log = dir.join("t.log");
+    // EcuFast with Mode = Regen (raw 2 at bits 12..13), an unknown id, a malformed line.
+    std::fs::write(&log, "(1.500000) vcan0 100#0020000000000000\n(1.6) vcan0 7AB#0102\nnot a frame\n")
+        .expect("write log");
+    let o = hilbench(&["decode", &log.display().to_string()]);
+    assert_eq!(o.status.code(), Some(0));
+    let lines: Vec<serde_json::Value> = stdout(&o).lines().map(|l| serde_json::from_str(l).expect("json")).collect();
+    assert_eq!(lines.len(), 2);
+    assert_eq!(lines[0]["t"], 1.5);
+    assert_eq!(lines[0]["iface"], "vcan0");
+    assert_eq!(lines[0]["id"], 256);
+    assert_eq!(lines[0]["message"], "EcuFast");
+    assert_eq!(lines[0]["signals"]["Mode"], 2.0);
+    assert_eq!(lines[0]["labels"]["Mode"], "Regen");
+    assert_eq!(lines[1]["message"], serde_json::Value::Null);
+    assert_eq!(lines[1]["data"], "0102");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("t.log:3: skipped: timestamp \"not\": expected (seconds.micros)"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -1,0 +1,141 @@
+//! candump `-L` log lines: `(1699999999.123456) vcan0 123#DEADBEEF`.
+//!
+//! The exchange format of can-utils (candump, canplayer), python-can, cantools and SavvyCAN; the
+//! bench records `frames.log` in it. Timestamps are written from integer microseconds so that
+//! two lockstep runs write byte-identical logs.
+
+use std::fmt::Write as _;
+
+/// One frame from a log.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LogFrame {
+    /// Timestamp, seconds.
+    pub time_s: f64,
+    /// Interface name.
+    pub iface: String,
+    /// Identifier without flags.
+    pub id: u32,
+    /// Written with 8 hex digits (29-bit id).
+    pub extended: bool,
+    /// Remote-transmission request.
+    pub remote: bool,
+    /// Payload (empty for a remote frame).
+    pub data: Vec<u8>,
+}
+
+/// A line that is not a classical CAN frame in candump `-L` form.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct ParseError(pub String);
+
+fn err<T>(what: impl Into<String>) -> Result<T, ParseError> {
+    Err(ParseError(what.into()))
+}
+
+/// Parses one log line.
+pub fn parse_line(line: &str) -> Result<LogFrame, ParseError> {
+    let mut parts = line.split_whitespace();
+    let (Some(ts), Some(iface), Some(frame), None) = (parts.next(), parts.next(), parts.next(), parts.next()) else {
+        return err("expected three fields: (timestamp) interface id#data");
+    };
+    let Some(ts) = ts.strip_prefix('(').and_then(|t| t.strip_suffix(')')) else {
+        return err(format!("timestamp {ts:?}: expected (seconds.micros)"));
+    };
+    let time_s: f64 = match ts.parse() {
+        Ok(t) if f64::is_finite(t) && t >= 0.0 => t,
+        _ => return err(format!("timestamp {ts:?}: expected a non-negative number of seconds")),
+    };
+    let Some((id_text, rest)) = frame.split_once('#') else {
+        return err(format!("frame {frame:?}: expected id#data"));
+    };
+    if rest.starts_with('#') {
+        return err("CAN FD frames (id##flags data) are not classical CAN");
+    }
+    let extended = match id_text.len() {
+        3 => false,
+        8 => true,
+        _ => return err(format!("id {id_text:?}: expected 3 hex digits (11-bit) or 8 (29-bit)")),
+    };
+    let Ok(id) = u32::from_str_radix(id_text, 16) else {
+        return err(format!("id {id_text:?}: not hexadecimal"));
+    };
+    if (!extended && id > 0x7FF) || id > 0x1FFF_FFFF {
+        return err(format!("id {id_text:?}: out of range"));
+    }
+    if let Some(dlc) = rest.strip_prefix('R') {
+        if !dlc.is_empty() && !matches!(dlc, "0" | "1" | "2" | "3" | "4" | "5" | "6" | "7" | "8") {
+            return err(format!("remote frame length {dlc:?}: expected 0..8"));
+        }
+        return Ok(LogFrame { time_s, iface: iface.to_string(), id, extended, remote: true, data: Vec::new() });
+    }
+    let hex = rest.replace('.', "");
+    if hex.len() % 2 != 0 || hex.len() > 16 {
+        return err(format!("data {rest:?}: expected 0..8 bytes as pairs of hex digits"));
+    }
+    let mut data = Vec::with_capacity(hex.len() / 2);
+    for i in (0..hex.len()).step_by(2) {
+        match u8::from_str_radix(&hex[i..i + 2], 16) {
+            Ok(b) => data.push(b),
+            Err(_) => return err(format!("data {rest:?}: not hexadecimal")),
+        }
+    }
+    Ok(LogFrame { time_s, iface: iface.to_string(), id, extended, remote: false, data })
+}
+
+/// Appends one log line (with a trailing newline) for a frame at `time_us` microseconds.
+pub fn write_line(out: &mut String, time_us: u64, iface: &str, id: u32, extended: bool, data: &[u8]) {
+    let _ = write!(out, "({}.{:06}) {iface} ", time_us / 1_000_000, time_us % 1_000_000);
+    if extended {
+        let _ = write!(out, "{id:08X}#");
+    } else {
+        let _ = write!(out, "{id:03X}#");
+    }
+    for b in data {
+        let _ = write!(out, "{b:02X}");
+    }
+    out.push('\n');
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_standard_extended_and_remote_frames() {
+        let f = parse_line("(1699999999.123456) vcan0 123#DEADBEEF").unwrap();
+        assert_eq!(
+            (f.id, f.extended, f.iface.as_str(), f.data.as_slice()),
+            (0x123, false, "vcan0", &[0xDE, 0xAD, 0xBE, 0xEF][..])
+        );
+        assert!((f.time_s - 1_699_999_999.123_456).abs() < 1e-6);
+        let f = parse_line("(0.5) can0 1ABCDEF0#").unwrap();
+        assert!(f.extended && f.data.is_empty());
+        assert!(parse_line("(0.5) can0 080#R").unwrap().remote);
+    }
+
+    #[test]
+    fn malformed_lines_say_what_was_expected() {
+        for (line, needle) in [
+            ("garbage", "three fields"),
+            ("1.0 vcan0 123#00", "timestamp"),
+            ("(1.0) vcan0 12#00", "3 hex digits"),
+            ("(1.0) vcan0 800#00", "out of range"),
+            ("(1.0) vcan0 123#0", "pairs of hex"),
+            ("(1.0) vcan0 123#zz", "not hexadecimal"),
+            ("(1.0) vcan0 123##1AA", "CAN FD"),
+            ("(1.0) vcan0 123#001122334455667788", "0..8 bytes"),
+        ] {
+            let e = parse_line(line).unwrap_err();
+            assert!(e.0.contains(needle), "{line:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn written_lines_parse_back() {
+        let mut s = String::new();
+        write_line(&mut s, 12_000_345, "vcan0", 0x80, false, &[1, 2, 0xAB]);
+        assert_eq!(s, "(12.000345) vcan0 080#0102AB\n");
+        let f = parse_line(s.trim_end()).unwrap();
+        assert_eq!((f.id, f.data), (0x80, vec![1, 2, 0xAB]));
+    }
+}

@@ -1,0 +1,488 @@
+//! A DBC file as this project uses it: parsed with `can-dbc`, flattened into owned types, checked
+//! for the problems that break a codec (overlaps, bits outside the frame, ranges the bits cannot
+//! hold, missing cycle times), and costed in bus load.
+//!
+//! The build script includes this file to generate the typed codec, and `hilbench dbc check` and
+//! the run-time decoder use it through [`crate::runtime`], so a DBC the generator accepts is
+//! exactly a DBC the checker passes.
+
+use std::collections::BTreeMap;
+use std::fmt;
+
+use crate::spec::{ByteOrder, Layout, worst_case_frame_bits};
+
+/// A DBC that could not be read at all.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadError {
+    /// File name as given by the caller.
+    pub file: String,
+    /// 1-based line, when known.
+    pub line: Option<usize>,
+    /// What went wrong and what was expected.
+    pub detail: String,
+}
+
+impl fmt::Display for LoadError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.line {
+            Some(line) => write!(f, "{}:{}: {}", self.file, line, self.detail),
+            None => write!(f, "{}: {}", self.file, self.detail),
+        }
+    }
+}
+
+impl std::error::Error for LoadError {}
+
+/// One signal of a message.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Signal {
+    /// Name in the DBC.
+    pub name: String,
+    /// Position and scaling.
+    pub layout: Layout,
+    /// DBC minimum (physical).
+    pub min: f64,
+    /// DBC maximum (physical).
+    pub max: f64,
+    /// Unit string.
+    pub unit: String,
+    /// Receiving nodes.
+    pub receivers: Vec<String>,
+    /// Value table (`VAL_`), raw value → label, sorted by raw value.
+    pub values: Vec<(i64, String)>,
+    /// `CM_ SG_` comment.
+    pub comment: Option<String>,
+    /// Part of a multiplexed group (not supported by the generated codec).
+    pub multiplexed: bool,
+    /// 1-based line of its `SG_` in the file.
+    pub line: usize,
+}
+
+/// One message.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Message {
+    /// CAN id without flags.
+    pub id: u32,
+    /// 29-bit id.
+    pub extended: bool,
+    /// Name in the DBC.
+    pub name: String,
+    /// DLC in bytes.
+    pub size: usize,
+    /// Transmitting node.
+    pub sender: String,
+    /// `GenMsgCycleTime` in ms, if set and non-zero.
+    pub cycle_time_ms: Option<u32>,
+    /// `E2EProtected` is "Yes".
+    pub e2e: bool,
+    /// `CM_ BO_` comment.
+    pub comment: Option<String>,
+    /// Signals in file order.
+    pub signals: Vec<Signal>,
+    /// 1-based line of its `BO_` in the file.
+    pub line: usize,
+}
+
+impl Message {
+    /// A signal by name.
+    pub fn signal(&self, name: &str) -> Option<&Signal> {
+        self.signals.iter().find(|s| s.name == name)
+    }
+}
+
+/// A parsed DBC.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Database {
+    /// File name as given.
+    pub file: String,
+    /// `VERSION` string.
+    pub version: String,
+    /// `BU_` nodes.
+    pub nodes: Vec<String>,
+    /// Messages in file order.
+    pub messages: Vec<Message>,
+    /// Database comment.
+    pub comment: Option<String>,
+}
+
+/// Something wrong with a DBC that still parsed.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Problem {
+    /// 1-based line.
+    pub line: usize,
+    /// Message, and signal where it applies.
+    pub place: String,
+    /// What is wrong and what was expected.
+    pub text: String,
+}
+
+impl fmt::Display for Problem {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}: {}", self.line, self.place, self.text)
+    }
+}
+
+/// Bus load of one message.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MessageLoad {
+    /// Message name.
+    pub name: String,
+    /// CAN id.
+    pub id: u32,
+    /// Worst-case stuffed frame length in bits.
+    pub frame_bits: u32,
+    /// Cycle time, ms.
+    pub cycle_time_ms: u32,
+    /// Share of the bus, 0..1.
+    pub load: f64,
+}
+
+/// Bus load of a schedule.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BusLoad {
+    /// Bitrate it was computed for.
+    pub bitrate_bps: u32,
+    /// Per cyclic message.
+    pub messages: Vec<MessageLoad>,
+    /// Sum over messages, 0..1.
+    pub total: f64,
+}
+
+fn numeric(v: &can_dbc::NumericValue) -> f64 {
+    match *v {
+        can_dbc::NumericValue::Uint(u) => u as f64,
+        can_dbc::NumericValue::Int(i) => i as f64,
+        can_dbc::NumericValue::Double(d) => d,
+    }
+}
+
+fn attribute_number(v: &can_dbc::AttributeValue) -> Option<f64> {
+    match v {
+        can_dbc::AttributeValue::Uint(u) => Some(*u as f64),
+        can_dbc::AttributeValue::Int(i) => Some(*i as f64),
+        can_dbc::AttributeValue::Double(d) => Some(*d),
+        can_dbc::AttributeValue::String(_) => None,
+    }
+}
+
+/// 1-based line of the first line that starts (after blanks) with `prefix`, searching from line
+/// `from` (1-based); `from` itself when nothing matches.
+fn find_line(lines: &[&str], from: usize, prefix: &str) -> usize {
+    lines
+        .iter()
+        .enumerate()
+        .skip(from.saturating_sub(1))
+        .find(|(_, l)| l.trim_start().starts_with(prefix))
+        .map_or(from, |(i, _)| i + 1)
+}
+
+/// Line and message from a can-dbc error; pest errors render as ` --> line:col` plus context.
+fn describe_parse_error(err: &can_dbc::DbcError) -> (Option<usize>, String) {
+    let text = err.to_string();
+    let line = text.lines().find_map(|l| {
+        let rest = l.trim_start().strip_prefix("-->")?;
+        rest.trim().split(':').next()?.parse::<usize>().ok()
+    });
+    let summary = text
+        .lines()
+        .rev()
+        .find(|l| l.contains('=') && l.contains("expected"))
+        .map(|l| l.trim().trim_start_matches('=').trim().to_string())
+        .unwrap_or_else(|| text.lines().last().unwrap_or("").trim().to_string());
+    (line, format!("not valid DBC syntax: {summary}"))
+}
+
+impl Database {
+    /// Parses DBC text. `file` names it in errors.
+    pub fn parse(text: &str, file: &str) -> Result<Database, LoadError> {
+        let dbc = can_dbc::Dbc::try_from(text).map_err(|e| {
+            let (line, detail) = describe_parse_error(&e);
+            LoadError { file: file.to_string(), line, detail }
+        })?;
+        let lines: Vec<&str> = text.lines().collect();
+        let cycle_default = dbc.attribute_default("GenMsgCycleTime").and_then(attribute_number);
+        let mut messages = Vec::with_capacity(dbc.messages.len());
+        for m in &dbc.messages {
+            let (id, extended) = match m.id {
+                can_dbc::MessageId::Standard(id) => (u32::from(id), false),
+                can_dbc::MessageId::Extended(id) => (id, true),
+            };
+            let msg_line = find_line(&lines, 1, &format!("BO_ {} {}", m.id.raw(), m.name));
+            let cycle = dbc
+                .message_attribute(m.id, "GenMsgCycleTime")
+                .and_then(attribute_number)
+                .or(cycle_default)
+                .filter(|c| *c > 0.0 && *c <= f64::from(u32::MAX))
+                .map(|c| c as u32);
+            let e2e = match dbc.message_attribute(m.id, "E2EProtected") {
+                // ENUM attributes are stored by index ("No","Yes") or by label.
+                Some(can_dbc::AttributeValue::String(s)) => s == "Yes",
+                Some(v) => attribute_number(v) == Some(1.0),
+                None => false,
+            };
+            let mut signals = Vec::with_capacity(m.signals.len());
+            for s in &m.signals {
+                let line = find_line(&lines, msg_line, &format!("SG_ {} ", s.name));
+                let start_bit = u16::try_from(s.start_bit).map_err(|_| LoadError {
+                    file: file.to_string(),
+                    line: Some(line),
+                    detail: format!("{}.{}: start bit {} is not below 65536", m.name, s.name, s.start_bit),
+                })?;
+                let len = u8::try_from(s.size).ok().filter(|l| (1..=64).contains(l)).ok_or_else(|| LoadError {
+                    file: file.to_string(),
+                    line: Some(line),
+                    detail: format!("{}.{}: length {} is not 1..=64 bits", m.name, s.name, s.size),
+                })?;
+                let mut values: Vec<(i64, String)> = dbc
+                    .value_descriptions_for_signal(m.id, &s.name)
+                    .map(|v| v.iter().map(|d| (d.id, d.description.clone())).collect())
+                    .unwrap_or_default();
+                values.sort_by_key(|(raw, _)| *raw);
+                signals.push(Signal {
+                    name: s.name.clone(),
+                    layout: Layout {
+                        start_bit,
+                        len,
+                        byte_order: match s.byte_order {
+                            can_dbc::ByteOrder::LittleEndian => ByteOrder::LittleEndian,
+                            can_dbc::ByteOrder::BigEndian => ByteOrder::BigEndian,
+                        },
+                        signed: matches!(s.value_type, can_dbc::ValueType::Signed),
+                        factor: s.factor,
+                        offset: s.offset,
+                    },
+                    min: numeric(&s.min),
+                    max: numeric(&s.max),
+                    unit: s.unit.clone(),
+                    receivers: s.receivers.clone(),
+                    values,
+                    comment: dbc.signal_comment(m.id, &s.name).map(str::to_string),
+                    multiplexed: !matches!(s.multiplexer_indicator, can_dbc::MultiplexIndicator::Plain),
+                    line,
+                });
+            }
+            messages.push(Message {
+                id,
+                extended,
+                name: m.name.clone(),
+                size: usize::try_from(m.size).unwrap_or(usize::MAX),
+                sender: m.transmitter.clone().unwrap_or_default(),
+                cycle_time_ms: cycle,
+                e2e,
+                comment: dbc.message_comment(m.id).map(str::to_string),
+                signals,
+                line: msg_line,
+            });
+        }
+        let comment = dbc.comments.iter().find_map(|c| match c {
+            can_dbc::Comment::Plain { comment } => Some(comment.clone()),
+            _ => None,
+        });
+        Ok(Database {
+            file: file.to_string(),
+            version: dbc.version.0.clone(),
+            nodes: dbc.nodes.iter().map(|n| n.0.clone()).collect(),
+            messages,
+            comment,
+        })
+    }
+
+    /// A message by id.
+    pub fn message(&self, id: u32, extended: bool) -> Option<&Message> {
+        self.messages.iter().find(|m| m.id == id && m.extended == extended)
+    }
+
+    /// A message by name.
+    pub fn message_by_name(&self, name: &str) -> Option<&Message> {
+        self.messages.iter().find(|m| m.name == name)
+    }
+
+    /// Everything that would make the codec wrong or the schedule unknowable.
+    pub fn problems(&self) -> Vec<Problem> {
+        let mut out = Vec::new();
+        let mut by_id: BTreeMap<(u32, bool), &Message> = BTreeMap::new();
+        let mut by_name: BTreeMap<&str, &Message> = BTreeMap::new();
+        for m in &self.messages {
+            let place = m.name.clone();
+            let mut problem = |line: usize, place: String, text: String| out.push(Problem { line, place, text });
+            if let Some(first) = by_id.insert((m.id, m.extended), m) {
+                problem(
+                    m.line,
+                    place.clone(),
+                    format!("id {:#x} is also used by {} (line {})", m.id, first.name, first.line),
+                );
+            }
+            if let Some(first) = by_name.insert(&m.name, m) {
+                problem(m.line, place.clone(), format!("name is also used by the message on line {}", first.line));
+            }
+            let id_limit = if m.extended { 0x1FFF_FFFF } else { 0x7FF };
+            if m.id > id_limit {
+                problem(
+                    m.line,
+                    place.clone(),
+                    format!("id {:#x} does not fit an {} id", m.id, if m.extended { "29-bit" } else { "11-bit" }),
+                );
+            }
+            if m.size > 8 {
+                problem(m.line, place.clone(), format!("DLC {} exceeds classical CAN's 8 bytes", m.size));
+            }
+            if m.cycle_time_ms.is_none() {
+                problem(m.line, place.clone(), "no GenMsgCycleTime: expected a cycle time in ms".into());
+            }
+            let mut used = 0u64;
+            let mut owner: Vec<(u64, &str)> = Vec::new();
+            let mut names: BTreeMap<&str, usize> = BTreeMap::new();
+            for s in &m.signals {
+                let place = format!("{}.{}", m.name, s.name);
+                if let Some(first) = names.insert(&s.name, s.line) {
+                    problem(s.line, place.clone(), format!("signal name repeats the one on line {first}"));
+                }
+                if s.multiplexed {
+                    problem(s.line, place.clone(), "multiplexed signals are not supported by this codec".into());
+                }
+                match s.layout.occupied_bits() {
+                    Some(mask) if s.layout.fits_in(m.size) => {
+                        if used & mask != 0 && !s.multiplexed {
+                            let other =
+                                owner.iter().find(|(om, _)| om & mask != 0).map_or("another signal", |(_, n)| n);
+                            problem(s.line, place.clone(), format!("overlaps {other}"));
+                        }
+                        used |= mask;
+                        owner.push((mask, &s.name));
+                    }
+                    _ => problem(
+                        s.line,
+                        place.clone(),
+                        format!("bits {}|{} lie outside the {}-byte frame", s.layout.start_bit, s.layout.len, m.size),
+                    ),
+                }
+                if s.layout.factor == 0.0 || !s.layout.factor.is_finite() || !s.layout.offset.is_finite() {
+                    problem(s.line, place.clone(), "factor must be finite and non-zero, offset finite".into());
+                    continue;
+                }
+                if s.min > s.max {
+                    problem(s.line, place.clone(), format!("min {} is above max {}", s.min, s.max));
+                }
+                let (lo, hi) = (s.layout.raw_of(s.min), s.layout.raw_of(s.max));
+                let (lo, hi) = if lo <= hi { (lo, hi) } else { (hi, lo) };
+                let (rmin, rmax) = (s.layout.raw_min() as f64, s.layout.raw_max() as f64);
+                if lo < rmin - 0.5 || hi > rmax + 0.5 {
+                    problem(
+                        s.line,
+                        place.clone(),
+                        format!(
+                            "range [{}, {}] needs raw {}..{} but {} {}-bit raw values hold {}..{}",
+                            s.min,
+                            s.max,
+                            lo.round(),
+                            hi.round(),
+                            if s.layout.signed { "signed" } else { "unsigned" },
+                            s.layout.len,
+                            rmin,
+                            rmax
+                        ),
+                    );
+                }
+                if s.unit.trim().is_empty() {
+                    problem(s.line, place.clone(), "no unit: expected a unit (\"-\" for dimensionless)".into());
+                }
+            }
+            if m.e2e {
+                let ok_crc = m.signal("Crc").is_some_and(|s| {
+                    s.layout.start_bit == 0
+                        && s.layout.len == 8
+                        && s.layout.byte_order == ByteOrder::LittleEndian
+                        && !s.layout.signed
+                });
+                let ok_ctr = m.signal("AliveCounter").is_some_and(|s| {
+                    s.layout.start_bit == 8
+                        && s.layout.len == 4
+                        && s.layout.byte_order == ByteOrder::LittleEndian
+                        && !s.layout.signed
+                });
+                if !ok_crc || !ok_ctr {
+                    problem(
+                        m.line,
+                        place.clone(),
+                        "E2EProtected needs an unsigned Intel signal Crc at 0|8 and AliveCounter at 8|4".into(),
+                    );
+                }
+            }
+        }
+        out.sort_by_key(|p| p.line);
+        out
+    }
+
+    /// Bus load of the cyclic schedule at `bitrate_bps`, worst-case bit stuffing.
+    pub fn bus_load(&self, bitrate_bps: u32) -> BusLoad {
+        let messages: Vec<MessageLoad> = self
+            .messages
+            .iter()
+            .filter_map(|m| {
+                let cycle = m.cycle_time_ms?;
+                let bits = worst_case_frame_bits(m.size, m.extended);
+                let load = f64::from(bits) * (1000.0 / f64::from(cycle)) / f64::from(bitrate_bps.max(1));
+                Some(MessageLoad { name: m.name.clone(), id: m.id, frame_bits: bits, cycle_time_ms: cycle, load })
+            })
+            .collect();
+        let total = messages.iter().map(|m| m.load).sum();
+        BusLoad { bitrate_bps, messages, total }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn broken() -> Database {
+        let text = include_str!("../../tests/fixtures/broken.dbc");
+        Database::parse(text, "broken.dbc").expect("parses")
+    }
+
+    fn find<'a>(problems: &'a [Problem], place: &str, needle: &str) -> &'a Problem {
+        problems
+            .iter()
+            .find(|p| p.place == place && p.text.contains(needle))
+            .unwrap_or_else(|| panic!("no problem at {place} containing {needle:?} in {problems:#?}"))
+    }
+
+    #[test]
+    fn each_kind_of_problem_is_found_with_its_line() {
+        let problems = broken().problems();
+        assert_eq!(find(&problems, "First.Speed", "range [0, 10000] needs raw 0..100000").line, 10);
+        assert_eq!(find(&problems, "First.Overlap", "overlaps Speed").line, 11);
+        assert_eq!(find(&problems, "First.Outside", "outside the 4-byte frame").line, 12);
+        assert_eq!(find(&problems, "First.NoUnit", "no unit").line, 13);
+        assert_eq!(find(&problems, "Second", "id 0x100 is also used by First (line 9)").line, 15);
+        assert_eq!(find(&problems, "Third", "no GenMsgCycleTime").line, 18);
+        assert_eq!(problems.len(), 6, "{problems:#?}");
+    }
+
+    #[test]
+    fn the_regen_message_set_has_no_problems() {
+        let db = Database::parse(include_str!("../regen.dbc"), "regen.dbc").expect("parses");
+        assert_eq!(db.problems(), vec![]);
+        assert_eq!(db.version, "1.0");
+        assert!(db.messages.iter().all(|m| m.e2e && m.cycle_time_ms.is_some()));
+    }
+
+    #[test]
+    fn designed_schedule_stays_within_half_the_bus_at_one_megabit() {
+        let db = Database::parse(include_str!("../regen.dbc"), "regen.dbc").expect("parses");
+        let load = db.bus_load(1_000_000);
+        // Hand count: 1 ms frames 135 + 115 + 135 bits, 10 ms frames 135+105+135+125+115,
+        // 20 ms 135, 100 ms 135 → 0.45460 of 1 Mbit/s.
+        assert!((load.total - 0.4546).abs() < 1e-9, "{}", load.total);
+        assert!(load.total <= 0.5);
+        // At 500 kbit/s the same schedule would not fit: the check must be able to fail.
+        assert!(db.bus_load(500_000).total > 0.5);
+    }
+
+    #[test]
+    fn syntax_errors_name_file_and_line() {
+        let e = Database::parse(include_str!("../../tests/fixtures/syntax.dbc"), "syntax.dbc").unwrap_err();
+        assert_eq!(e.file, "syntax.dbc");
+        assert_eq!(e.line, Some(5), "{e}");
+        assert!(e.to_string().starts_with("syntax.dbc:5: not valid DBC syntax"), "{e}");
+    }
+}

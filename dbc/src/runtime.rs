@@ -1,0 +1,172 @@
+//! Decoding any frame of any DBC at run time, for logs and monitoring.
+//!
+//! The generated codec knows only `regen.dbc`; this decoder reads a DBC given at run time (a
+//! user's own, or `regen.dbc` embedded in the binary) and decodes frames by id with the same
+//! [`crate::bits`] and [`crate::spec::Layout`] code the generated codec uses.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use crate::bits;
+use crate::model::{Database, LoadError, Message};
+
+/// The text of `regen.dbc` this crate was built from.
+pub const REGEN_DBC: &str = include_str!("../regen.dbc");
+
+/// Why a frame could not be decoded.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum DecodeError {
+    /// No message has this id.
+    #[error("unknown id {id:#x}")]
+    UnknownId {
+        /// Frame id.
+        id: u32,
+    },
+    /// Payload length differs from the DLC in the DBC.
+    #[error("{message}: expected {expected} data bytes, got {actual}")]
+    WrongLength {
+        /// Message name.
+        message: String,
+        /// DLC from the DBC.
+        expected: usize,
+        /// Bytes in the frame.
+        actual: usize,
+    },
+}
+
+/// One decoded signal.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DecodedSignal<'a> {
+    /// Signal name.
+    pub name: &'a str,
+    /// Raw integer.
+    pub raw: i64,
+    /// Physical value.
+    pub value: f64,
+    /// Value-table label for the raw value, if any.
+    pub label: Option<&'a str>,
+}
+
+/// One decoded frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Decoded<'a> {
+    /// The message definition.
+    pub message: &'a Message,
+    /// Signals in DBC order.
+    pub signals: Vec<DecodedSignal<'a>>,
+}
+
+/// A DBC indexed by id.
+#[derive(Debug, Clone)]
+pub struct Decoder {
+    db: Database,
+    index: HashMap<(u32, bool), usize>,
+}
+
+impl Decoder {
+    /// Indexes a parsed database (the first message wins where ids repeat; `problems` reports it).
+    pub fn new(db: Database) -> Self {
+        let mut index = HashMap::new();
+        for (i, m) in db.messages.iter().enumerate() {
+            index.entry((m.id, m.extended)).or_insert(i);
+        }
+        Self { db, index }
+    }
+
+    /// The embedded `regen.dbc`.
+    pub fn regen() -> Self {
+        // The build script has already parsed and validated this exact text.
+        match Database::parse(REGEN_DBC, "dbc/regen.dbc") {
+            Ok(db) => Self::new(db),
+            Err(e) => unreachable!("regen.dbc was validated at build time: {e}"),
+        }
+    }
+
+    /// Reads and parses a DBC file.
+    pub fn from_file(path: &Path) -> Result<Self, LoadError> {
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|e| LoadError {
+            file: name.clone(),
+            line: None,
+            detail: format!("cannot read: {e}"),
+        })?;
+        Database::parse(&text, &name).map(Self::new)
+    }
+
+    /// The database.
+    pub fn database(&self) -> &Database {
+        &self.db
+    }
+
+    /// The message for an id.
+    pub fn message(&self, id: u32, extended: bool) -> Option<&Message> {
+        self.index.get(&(id, extended)).map(|&i| &self.db.messages[i])
+    }
+
+    /// Decodes a frame. Payload length must equal the DLC.
+    pub fn decode(&self, id: u32, extended: bool, data: &[u8]) -> Result<Decoded<'_>, DecodeError> {
+        let message = self.message(id, extended).ok_or(DecodeError::UnknownId { id })?;
+        if data.len() != message.size {
+            return Err(DecodeError::WrongLength {
+                message: message.name.clone(),
+                expected: message.size,
+                actual: data.len(),
+            });
+        }
+        let signals = message
+            .signals
+            .iter()
+            .map(|s| {
+                let raw = bits::extract(data, &s.layout);
+                DecodedSignal {
+                    name: &s.name,
+                    raw,
+                    value: s.layout.to_physical(raw),
+                    label: s.values.iter().find(|(r, _)| *r == raw).map(|(_, l)| l.as_str()),
+                }
+            })
+            .collect();
+        Ok(Decoded { message, signals })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::messages::{EcuFast, EcuFastMode, PlantFast};
+
+    #[test]
+    fn runtime_decoder_reads_what_the_generated_codec_wrote() {
+        let mut f = PlantFast::new();
+        f.set_motor_speed_rpm(-1234.0).unwrap().set_armature_current_a(-250.5).unwrap().set_hall_sector_raw(5).unwrap();
+        f.protect(9);
+        let d = Decoder::regen();
+        let decoded = d.decode(PlantFast::ID, false, f.bytes()).unwrap();
+        let get = |n: &str| decoded.signals.iter().find(|s| s.name == n).unwrap().value;
+        assert_eq!(get("MotorSpeed"), -1234.0);
+        assert_eq!(get("ArmatureCurrent"), -250.5);
+        assert_eq!(get("HallSector"), 5.0);
+        assert_eq!(get("AliveCounter"), 9.0);
+    }
+
+    #[test]
+    fn labels_come_from_the_value_table() {
+        let mut f = EcuFast::new();
+        f.set_mode(EcuFastMode::Regen);
+        let d = Decoder::regen();
+        let decoded = d.decode(EcuFast::ID, false, f.bytes()).unwrap();
+        assert_eq!(decoded.signals.iter().find(|s| s.name == "Mode").unwrap().label, Some("Regen"));
+    }
+
+    #[test]
+    fn unknown_ids_and_wrong_lengths_are_errors() {
+        let d = Decoder::regen();
+        assert_eq!(d.decode(0x7FF, false, &[0; 8]).unwrap_err(), DecodeError::UnknownId { id: 0x7FF });
+        assert!(matches!(
+            d.decode(PlantFast::ID, false, &[0; 7]),
+            Err(DecodeError::WrongLength { expected: 8, actual: 7, .. })
+        ));
+        assert!(d.decode(PlantFast::ID, true, &[0; 8]).is_err(), "an extended id is another frame");
+    }
+}
