@@ -43,11 +43,11 @@ fn fuzz_one(decoder: &regen_dbc::runtime::Decoder, input: &[u8]) -> bool {
             false
         }
     };
-    if let Ok(text) = core::str::from_utf8(input) {
-        if let Ok(frame) = regen_dbc::candump::parse_line(text) {
-            assert!(frame.data.len() <= 8);
-            assert!(frame.id <= if frame.extended { 0x1FFF_FFFF } else { 0x7FF });
-        }
+    if let Ok(text) = core::str::from_utf8(input)
+        && let Ok(frame) = regen_dbc::candump::parse_line(text)
+    {
+        assert!(frame.data.len() <= 8);
+        assert!(frame.id <= if frame.extended { 0x1FFF_FFFF } else { 0x7FF });
     }
     ok
 }

@@ -1,0 +1,469 @@
+//! Plant parameters: serde structs loadable from TOML, with defaults and validation.
+//!
+//! Every struct is `#[serde(default)]`, so a scenario overrides only what it names
+//! (`[vehicle] mass_kg = 1500`) and inherits the paper's vehicle for the rest. Unknown fields are
+//! errors: a misspelt parameter must not silently fall back to its default.
+//!
+//! Values marked "estimate" are not given by the paper or its sources; each says why it was
+//! chosen, and none was tuned to reproduce a figure.
+
+use serde::{Deserialize, Serialize};
+
+use crate::battery::CellTable;
+use crate::tyre::Surface;
+
+/// A parameter that is not physically meaningful, or a file that is not valid TOML.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ParamError {
+    /// A field with an invalid value.
+    #[error("{field}: {problem}")]
+    Invalid {
+        /// Dotted path, e.g. `vehicle.mass_kg`.
+        field: String,
+        /// What is wrong and what was expected.
+        problem: String,
+    },
+    /// TOML syntax, a wrong type or an unknown field.
+    #[error("{file}: {message}")]
+    Toml {
+        /// File name.
+        file: String,
+        /// Message from the TOML parser, with line and column.
+        message: String,
+    },
+}
+
+fn invalid(field: &str, problem: impl Into<String>) -> ParamError {
+    ParamError::Invalid { field: field.to_string(), problem: problem.into() }
+}
+
+fn positive(field: &str, v: f64) -> Result<(), ParamError> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(field, format!("must be positive and finite (got {v})")))
+    }
+}
+
+fn non_negative(field: &str, v: f64) -> Result<(), ParamError> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(invalid(field, format!("must be zero or positive and finite (got {v})")))
+    }
+}
+
+/// Body and wheels. Defaults: the paper's vehicle (Sec. V-A) and the report's I-curve geometry.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct VehicleParams {
+    /// Vehicle mass including battery (paper: 1325 kg).
+    pub mass_kg: f64,
+    /// Frontal area (paper: 2.57 m²).
+    pub frontal_area_m2: f64,
+    /// Aerodynamic drag coefficient (paper: 0.30).
+    pub drag_coefficient: f64,
+    /// Air density (paper: 1.2 kg/m³).
+    pub air_density_kgpm3: f64,
+    /// Rolling resistance coefficient (paper: 0.008).
+    pub rolling_coefficient: f64,
+    /// Wheel rolling radius (paper: 0.3 m).
+    pub wheel_radius_m: f64,
+    /// Height of the centre of gravity (report appendix: 0.5 m).
+    pub cg_height_m: f64,
+    /// Wheelbase (report appendix: 2.6 m).
+    pub wheelbase_m: f64,
+    /// Distance from the centre of gravity to the rear axle, `b` (report appendix: 1.3 m).
+    pub cg_to_rear_axle_m: f64,
+    /// Both front wheels with tyres and brake discs. Estimate: 0.9 kg·m² per 205/60 R15 wheel.
+    pub wheel_inertia_front_kgm2: f64,
+    /// Both rear wheels. Estimate as for the front.
+    pub wheel_inertia_rear_kgm2: f64,
+    /// Gravitational acceleration.
+    pub gravity_mps2: f64,
+}
+
+impl Default for VehicleParams {
+    fn default() -> Self {
+        Self {
+            mass_kg: 1325.0,
+            frontal_area_m2: 2.57,
+            drag_coefficient: 0.30,
+            air_density_kgpm3: 1.2,
+            rolling_coefficient: 0.008,
+            wheel_radius_m: 0.3,
+            cg_height_m: 0.5,
+            wheelbase_m: 2.6,
+            cg_to_rear_axle_m: 1.3,
+            wheel_inertia_front_kgm2: 1.8,
+            wheel_inertia_rear_kgm2: 1.8,
+            gravity_mps2: 9.81,
+        }
+    }
+}
+
+/// Tyre–road contact.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TyreParams {
+    /// Surface at the start (the paper's simulation: dry asphalt, μ = 1).
+    pub surface: Surface,
+    /// Below this speed the slip denominator is held here, so slip stays finite at standstill.
+    /// Estimate: 0.5 m/s, the usual order of a slip-model low-speed threshold.
+    pub low_speed_mps: f64,
+}
+
+impl Default for TyreParams {
+    fn default() -> Self {
+        Self { surface: Surface::Dry, low_speed_mps: 0.5 }
+    }
+}
+
+/// Friction brakes, one hydraulic circuit per axle.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BrakeParams {
+    /// First-order lag of the hydraulic pressure. Estimate: 40 ms.
+    pub time_constant_s: f64,
+    /// Largest torque the front circuit can apply (both wheels). Estimate: locks the front axle
+    /// at μ = 1 with margin (needs about 2.7 kN·m).
+    pub max_torque_front_nm: f64,
+    /// Largest torque of the rear circuit (both wheels). Estimate as for the front.
+    pub max_torque_rear_nm: f64,
+}
+
+impl Default for BrakeParams {
+    fn default() -> Self {
+        Self { time_constant_s: 0.04, max_torque_front_nm: 4000.0, max_torque_rear_nm: 2500.0 }
+    }
+}
+
+/// BLDC machine on the front axle and its inverter.
+///
+/// Losses are resistive (copper, 2·R·i² for the two conducting phases, and a lumped converter
+/// resistance) plus an iron-loss term c·ω²; we use these rather than the MC_PM8 efficiency map so
+/// that motoring and the boost-mode regen circuit share one set of electrical parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MotorParams {
+    /// Motor speed / wheel speed. The paper gives none; 1.0 puts the motor limits at the wheel
+    /// (plant-data.md §7).
+    pub gear_ratio: f64,
+    /// Line-to-line back-EMF constant = torque constant, V·s/rad. Paper motor: 520.88 N·m at
+    /// 600 A gives 0.868; its base speed (EMF = 72 V) is then 83 rad/s and 520.88 N·m × 83 rad/s
+    /// ≈ 43 kW, consistent with the paper's 40 kW.
+    pub ke_vs_per_rad: f64,
+    /// Phase resistance R. Estimate: 8 mΩ (no datasheet; 2R·i² is 4.6 kW at 600 A).
+    pub phase_resistance_ohm: f64,
+    /// Phase inductance L. Estimate: 100 µH (plant-data.md bench motor range 60–120 µH).
+    pub phase_inductance_h: f64,
+    /// Switch and diode conduction, lumped as a series resistance. Estimate: 4 mΩ.
+    pub converter_resistance_ohm: f64,
+    /// Rotor inertia (MC_PM8: 0.014 kg·m²).
+    pub rotor_inertia_kgm2: f64,
+    /// Pole pairs (paper Table II: 8 poles).
+    pub pole_pairs: u32,
+    /// Peak motoring torque (paper: 520.88 N·m).
+    pub max_torque_nm: f64,
+    /// Largest regenerative torque the controller may ask for (paper: 322.7 N·m). The plant does
+    /// not impose it: in regen the torque follows from duty, speed and pack.
+    pub max_regen_torque_nm: f64,
+    /// Peak power (paper: 40 kW).
+    pub max_power_w: f64,
+    /// Inverter current limit (paper: 600 A); above it in regen an overcurrent is counted.
+    pub max_current_a: f64,
+    /// Undervoltage lockout of the inverter in drive mode (paper: 60 V).
+    pub min_voltage_v: f64,
+    /// Iron loss P = c·ω². Estimate: 0.05 W·s² (about 1 % of peak power at base speed).
+    pub iron_loss_w_s2: f64,
+    /// Lag of the inverter's current loop in drive mode. Estimate: 1 ms.
+    pub drive_current_time_constant_s: f64,
+}
+
+impl Default for MotorParams {
+    fn default() -> Self {
+        Self {
+            gear_ratio: 1.0,
+            ke_vs_per_rad: 520.88 / 600.0,
+            phase_resistance_ohm: 0.008,
+            phase_inductance_h: 100e-6,
+            converter_resistance_ohm: 0.004,
+            rotor_inertia_kgm2: 0.014,
+            pole_pairs: 4,
+            max_torque_nm: 520.88,
+            max_regen_torque_nm: 322.7,
+            max_power_w: 40_000.0,
+            max_current_a: 600.0,
+            min_voltage_v: 60.0,
+            iron_loss_w_s2: 0.05,
+            drive_current_time_constant_s: 0.001,
+        }
+    }
+}
+
+impl MotorParams {
+    /// The paper's test-bench motor (Table II: 72 V, 200 A, 2800 rpm, 7 kW, 8 poles), with the
+    /// estimates of plant-data.md §5 (K_e 0.22 V·s/rad line-line, R 12 mΩ, L 90 µH, J 0.015).
+    /// Gear ratio 5.28 puts the rated 2800 rpm at 60 km/h, the bench's top test speed.
+    pub fn bench_motor() -> Self {
+        Self {
+            gear_ratio: 5.28,
+            ke_vs_per_rad: 0.22,
+            phase_resistance_ohm: 0.012,
+            phase_inductance_h: 90e-6,
+            converter_resistance_ohm: 0.004,
+            rotor_inertia_kgm2: 0.015,
+            pole_pairs: 4,
+            max_torque_nm: 44.0,
+            max_regen_torque_nm: 44.0,
+            max_power_w: 7_000.0,
+            max_current_a: 200.0,
+            min_voltage_v: 50.0,
+            iron_loss_w_s2: 0.002,
+            drive_current_time_constant_s: 0.001,
+        }
+    }
+}
+
+/// Li-ion pack from ADVISOR ESS_LI7 cells.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct BatteryParams {
+    /// Cells in series (paper: 72 V nominal → 20 ESS_LI7 cells).
+    pub cells_series: u32,
+    /// Capacity and parallel scale on the cell (1.2 kWh / 72 V = 16.67 Ah = 7.035 Ah × 2.369).
+    pub capacity_scale: f64,
+    /// Cell tables (default: `data/ess_li7.toml`).
+    pub cell: CellTable,
+    /// Initial state of charge 0..1 (paper: 0.9).
+    pub initial_soc: f64,
+    /// Initial pack temperature.
+    pub initial_temperature_degc: f64,
+    /// Ambient temperature for the thermal model.
+    pub ambient_temperature_degc: f64,
+    /// Heat capacity of the pack. Estimate: 20 kg × 1 kJ/(kg·K).
+    pub heat_capacity_j_per_k: f64,
+    /// Heat transfer to ambient. Estimate: 5 W/K (natural convection).
+    pub heat_transfer_w_per_k: f64,
+    /// Cell voltage limits (ESS_LI7: 2.0–3.9 V).
+    pub cell_voltage_min_v: f64,
+    /// Upper cell voltage limit.
+    pub cell_voltage_max_v: f64,
+    /// BMS charge current limit in C at full temperature rating. Estimate: 10 C (HEV power cells).
+    pub max_charge_c_rate: f64,
+    /// BMS discharge current limit in C. Estimate: 20 C.
+    pub max_discharge_c_rate: f64,
+    /// Charging is derated linearly from 0 at this temperature … Estimate: −10 °C.
+    pub charge_derate_zero_degc: f64,
+    /// … to full at this one. Estimate: 15 °C.
+    pub charge_derate_full_degc: f64,
+    /// Discharge derating floor (fraction of the limit) at and below `discharge_derate_cold_degc`.
+    pub discharge_derate_floor: f64,
+    /// Estimate: −20 °C.
+    pub discharge_derate_cold_degc: f64,
+    /// Full discharge rating from here. Estimate: 10 °C.
+    pub discharge_derate_full_degc: f64,
+}
+
+impl Default for BatteryParams {
+    fn default() -> Self {
+        Self {
+            cells_series: 20,
+            capacity_scale: 2.369,
+            cell: CellTable::ess_li7(),
+            initial_soc: 0.9,
+            initial_temperature_degc: 25.0,
+            ambient_temperature_degc: 25.0,
+            heat_capacity_j_per_k: 20_000.0,
+            heat_transfer_w_per_k: 5.0,
+            cell_voltage_min_v: 2.0,
+            cell_voltage_max_v: 3.9,
+            max_charge_c_rate: 10.0,
+            max_discharge_c_rate: 20.0,
+            charge_derate_zero_degc: -10.0,
+            charge_derate_full_degc: 15.0,
+            discharge_derate_floor: 0.3,
+            discharge_derate_cold_degc: -20.0,
+            discharge_derate_full_degc: 10.0,
+        }
+    }
+}
+
+/// Numerical integration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct IntegrationParams {
+    /// Longest internal sub-step; a step of `dt` runs ⌈dt / max_substep_s⌉ sub-steps.
+    pub max_substep_s: f64,
+}
+
+impl Default for IntegrationParams {
+    fn default() -> Self {
+        Self { max_substep_s: 250e-6 }
+    }
+}
+
+/// Everything the plant needs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(default, deny_unknown_fields)]
+pub struct PlantParams {
+    /// Body and wheels.
+    pub vehicle: VehicleParams,
+    /// Tyre–road contact.
+    pub tyre: TyreParams,
+    /// Friction brakes.
+    pub brakes: BrakeParams,
+    /// BLDC machine and inverter.
+    pub motor: MotorParams,
+    /// Battery pack.
+    pub battery: BatteryParams,
+    /// Integration.
+    pub integration: IntegrationParams,
+}
+
+impl PlantParams {
+    /// The paper's vehicle (the default).
+    pub fn paper_vehicle() -> Self {
+        Self::default()
+    }
+
+    /// The paper's vehicle with the Table II test-bench motor.
+    pub fn bench_motor() -> Self {
+        Self { motor: MotorParams::bench_motor(), ..Self::default() }
+    }
+
+    /// Parses TOML (fields not named keep their defaults) and validates.
+    pub fn from_toml_str(text: &str, file: &str) -> Result<Self, ParamError> {
+        let params: Self =
+            toml::from_str(text).map_err(|e| ParamError::Toml { file: file.to_string(), message: e.to_string() })?;
+        params.validate()?;
+        Ok(params)
+    }
+
+    /// Checks every parameter; the first problem found is returned with its field path.
+    pub fn validate(&self) -> Result<(), ParamError> {
+        let v = &self.vehicle;
+        positive("vehicle.mass_kg", v.mass_kg)?;
+        non_negative("vehicle.frontal_area_m2", v.frontal_area_m2)?;
+        non_negative("vehicle.drag_coefficient", v.drag_coefficient)?;
+        non_negative("vehicle.air_density_kgpm3", v.air_density_kgpm3)?;
+        non_negative("vehicle.rolling_coefficient", v.rolling_coefficient)?;
+        positive("vehicle.wheel_radius_m", v.wheel_radius_m)?;
+        positive("vehicle.cg_height_m", v.cg_height_m)?;
+        positive("vehicle.wheelbase_m", v.wheelbase_m)?;
+        positive("vehicle.cg_to_rear_axle_m", v.cg_to_rear_axle_m)?;
+        if v.cg_to_rear_axle_m >= v.wheelbase_m {
+            return Err(invalid("vehicle.cg_to_rear_axle_m", "must be less than vehicle.wheelbase_m"));
+        }
+        positive("vehicle.wheel_inertia_front_kgm2", v.wheel_inertia_front_kgm2)?;
+        positive("vehicle.wheel_inertia_rear_kgm2", v.wheel_inertia_rear_kgm2)?;
+        positive("vehicle.gravity_mps2", v.gravity_mps2)?;
+        self.tyre.surface.validate("tyre.surface")?;
+        positive("tyre.low_speed_mps", self.tyre.low_speed_mps)?;
+        positive("brakes.time_constant_s", self.brakes.time_constant_s)?;
+        non_negative("brakes.max_torque_front_nm", self.brakes.max_torque_front_nm)?;
+        non_negative("brakes.max_torque_rear_nm", self.brakes.max_torque_rear_nm)?;
+        let m = &self.motor;
+        positive("motor.gear_ratio", m.gear_ratio)?;
+        positive("motor.ke_vs_per_rad", m.ke_vs_per_rad)?;
+        positive("motor.phase_resistance_ohm", m.phase_resistance_ohm)?;
+        positive("motor.phase_inductance_h", m.phase_inductance_h)?;
+        non_negative("motor.converter_resistance_ohm", m.converter_resistance_ohm)?;
+        non_negative("motor.rotor_inertia_kgm2", m.rotor_inertia_kgm2)?;
+        if m.pole_pairs == 0 {
+            return Err(invalid("motor.pole_pairs", "must be at least 1"));
+        }
+        positive("motor.max_torque_nm", m.max_torque_nm)?;
+        non_negative("motor.max_regen_torque_nm", m.max_regen_torque_nm)?;
+        positive("motor.max_power_w", m.max_power_w)?;
+        positive("motor.max_current_a", m.max_current_a)?;
+        non_negative("motor.min_voltage_v", m.min_voltage_v)?;
+        non_negative("motor.iron_loss_w_s2", m.iron_loss_w_s2)?;
+        positive("motor.drive_current_time_constant_s", m.drive_current_time_constant_s)?;
+        let b = &self.battery;
+        if b.cells_series == 0 {
+            return Err(invalid("battery.cells_series", "must be at least 1"));
+        }
+        positive("battery.capacity_scale", b.capacity_scale)?;
+        b.cell.validate("battery.cell")?;
+        if !(0.0..=1.0).contains(&b.initial_soc) {
+            return Err(invalid("battery.initial_soc", format!("must be within 0..1 (got {})", b.initial_soc)));
+        }
+        for (f, t) in [
+            ("battery.initial_temperature_degc", b.initial_temperature_degc),
+            ("battery.ambient_temperature_degc", b.ambient_temperature_degc),
+        ] {
+            if !(-60.0..=100.0).contains(&t) {
+                return Err(invalid(f, format!("must be within -60..100 °C (got {t})")));
+            }
+        }
+        positive("battery.heat_capacity_j_per_k", b.heat_capacity_j_per_k)?;
+        non_negative("battery.heat_transfer_w_per_k", b.heat_transfer_w_per_k)?;
+        positive("battery.cell_voltage_min_v", b.cell_voltage_min_v)?;
+        if b.cell_voltage_max_v <= b.cell_voltage_min_v {
+            return Err(invalid("battery.cell_voltage_max_v", "must be above battery.cell_voltage_min_v"));
+        }
+        non_negative("battery.max_charge_c_rate", b.max_charge_c_rate)?;
+        non_negative("battery.max_discharge_c_rate", b.max_discharge_c_rate)?;
+        if b.charge_derate_full_degc <= b.charge_derate_zero_degc {
+            return Err(invalid("battery.charge_derate_full_degc", "must be above battery.charge_derate_zero_degc"));
+        }
+        if b.discharge_derate_full_degc <= b.discharge_derate_cold_degc {
+            return Err(invalid(
+                "battery.discharge_derate_full_degc",
+                "must be above battery.discharge_derate_cold_degc",
+            ));
+        }
+        if !(0.0..=1.0).contains(&b.discharge_derate_floor) {
+            return Err(invalid("battery.discharge_derate_floor", "must be within 0..1"));
+        }
+        let h = self.integration.max_substep_s;
+        if !(h.is_finite() && h > 0.0 && h <= 0.01) {
+            return Err(invalid("integration.max_substep_s", format!("must be within (0, 0.01] s (got {h})")));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_and_presets_are_valid() {
+        PlantParams::paper_vehicle().validate().unwrap();
+        PlantParams::bench_motor().validate().unwrap();
+    }
+
+    #[test]
+    fn toml_overrides_only_what_it_names() {
+        let p =
+            PlantParams::from_toml_str("[vehicle]\nmass_kg = 1500.0\n[tyre]\nsurface = \"ice\"\n", "t.toml").unwrap();
+        assert_eq!(p.vehicle.mass_kg, 1500.0);
+        assert_eq!(p.vehicle.wheel_radius_m, 0.3);
+        assert_eq!(p.tyre.surface, Surface::Ice);
+        let p = PlantParams::from_toml_str("[tyre]\nsurface = { mu = 0.45 }\n", "t.toml").unwrap();
+        assert_eq!(p.tyre.surface, Surface::Custom { mu: 0.45 });
+    }
+
+    #[test]
+    fn bad_values_name_their_field() {
+        let e = PlantParams::from_toml_str("[vehicle]\nmass_kg = -3.0\n", "t.toml").unwrap_err();
+        assert_eq!(e.to_string(), "vehicle.mass_kg: must be positive and finite (got -3)");
+        let e = PlantParams::from_toml_str("[vehicle]\nwheel_radius_m = 0.0\n", "t.toml").unwrap_err();
+        assert!(e.to_string().starts_with("vehicle.wheel_radius_m"), "{e}");
+        let mut p = PlantParams::default();
+        p.battery.cell.soc[3] = 0.1;
+        assert!(p.validate().unwrap_err().to_string().contains("battery.cell.soc: must increase strictly"));
+    }
+
+    #[test]
+    fn unknown_fields_and_syntax_errors_give_file_and_line() {
+        let e = PlantParams::from_toml_str("[vehicle]\nmass = 3.0\n", "car.toml").unwrap_err();
+        let s = e.to_string();
+        assert!(s.starts_with("car.toml:") && s.contains("line 2") && s.contains("unknown field `mass`"), "{s}");
+        let e = PlantParams::from_toml_str("[vehicle\n", "car.toml").unwrap_err();
+        assert!(e.to_string().contains("line 1"), "{e}");
+    }
+}

@@ -1,0 +1,145 @@
+//! Longitudinal tyre force: the simplified Pacejka magic formula.
+//!
+//! μ(κ) = D·sin(C·atan(Bκ − E(Bκ − atan Bκ))), F_x = μ·F_z, with the coefficients of the MathWorks
+//! "Tire-Road Interaction (Magic Formula)" block per surface (plant-data.md §6). A scenario can set
+//! any peak μ: the dry curve's shape (B, C, E) with D = μ, because adhesion is what fault scripts
+//! vary and the shape is what the controller's slip detector must not be tuned to.
+
+use serde::{Deserialize, Serialize};
+
+use crate::params::ParamError;
+
+/// Magic-formula coefficients.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MagicFormula {
+    /// Stiffness factor.
+    pub b: f64,
+    /// Shape factor.
+    pub c: f64,
+    /// Peak factor (peak μ).
+    pub d: f64,
+    /// Curvature factor.
+    pub e: f64,
+}
+
+impl MagicFormula {
+    /// Adhesion coefficient at slip `kappa` (negative when braking).
+    pub fn mu(&self, kappa: f64) -> f64 {
+        let bk = self.b * kappa;
+        self.d * (self.c * (bk - self.e * (bk - bk.atan())).atan()).sin()
+    }
+
+    /// μ and dμ/dκ at `kappa`.
+    pub fn mu_and_slope(&self, kappa: f64) -> (f64, f64) {
+        let bk = self.b * kappa;
+        let inner = bk - self.e * (bk - bk.atan());
+        let phi = self.c * inner.atan();
+        let dinner = self.b * (1.0 - self.e + self.e / (1.0 + bk * bk));
+        let dphi = self.c / (1.0 + inner * inner) * dinner;
+        let (s, c) = phi.sin_cos();
+        (self.d * s, self.d * c * dphi)
+    }
+
+    /// Slip and μ at the peak of the curve for κ in [0, 1] (golden-section search).
+    pub fn peak(&self) -> (f64, f64) {
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        let g = (5f64.sqrt() - 1.0) / 2.0;
+        for _ in 0..200 {
+            let a = hi - g * (hi - lo);
+            let b = lo + g * (hi - lo);
+            if self.mu(a) < self.mu(b) {
+                lo = a;
+            } else {
+                hi = b;
+            }
+        }
+        let k = (lo + hi) / 2.0;
+        (k, self.mu(k))
+    }
+}
+
+/// A road surface.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Surface {
+    /// Dry asphalt: B 10, C 1.9, D 1.0, E 0.97.
+    Dry,
+    /// Wet asphalt: B 12, C 2.3, D 0.82, E 1.0.
+    Wet,
+    /// Snow: B 5, C 2.0, D 0.3, E 1.0.
+    Snow,
+    /// Ice: B 4, C 2.0, D 0.1, E 1.0.
+    Ice,
+    /// Any peak adhesion, on the dry curve's shape: `{ mu = 0.45 }`.
+    #[serde(untagged)]
+    Custom {
+        /// Peak adhesion coefficient.
+        mu: f64,
+    },
+}
+
+impl Surface {
+    /// The magic-formula coefficients.
+    pub fn coefficients(self) -> MagicFormula {
+        match self {
+            Surface::Dry => MagicFormula { b: 10.0, c: 1.9, d: 1.0, e: 0.97 },
+            Surface::Wet => MagicFormula { b: 12.0, c: 2.3, d: 0.82, e: 1.0 },
+            Surface::Snow => MagicFormula { b: 5.0, c: 2.0, d: 0.3, e: 1.0 },
+            Surface::Ice => MagicFormula { b: 4.0, c: 2.0, d: 0.1, e: 1.0 },
+            Surface::Custom { mu } => MagicFormula { b: 10.0, c: 1.9, d: mu, e: 0.97 },
+        }
+    }
+
+    /// Checks a custom μ.
+    pub fn validate(self, field: &str) -> Result<(), ParamError> {
+        match self {
+            Surface::Custom { mu } if !(mu.is_finite() && mu > 0.0 && mu <= 2.0) => Err(ParamError::Invalid {
+                field: field.to_string(),
+                problem: format!("mu must be within (0, 2] (got {mu})"),
+            }),
+            _ => Ok(()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn peak_mu_and_slip_per_surface_match_the_reference_table() {
+        // plant-data.md §6: peak μ and slip at peak, printed to three decimals. For C = 2, E = 1
+        // the peak is at κ = tan(1)/B exactly: 0.3115 for snow, which the table rounds to 0.312.
+        assert!((Surface::Snow.coefficients().peak().0 - 1f64.tan() / 5.0).abs() < 1e-6);
+        for (surface, mu, slip) in [
+            (Surface::Dry, 1.000, 0.180),
+            (Surface::Wet, 0.820, 0.088),
+            (Surface::Snow, 0.300, 0.312),
+            (Surface::Ice, 0.100, 0.389),
+        ] {
+            let (k, m) = surface.coefficients().peak();
+            assert!((m - mu).abs() < 5e-4, "{surface:?}: peak μ {m}");
+            assert!((k - slip).abs() < 1e-3, "{surface:?}: slip at peak {k}");
+        }
+    }
+
+    #[test]
+    fn curve_is_odd_and_its_slope_matches_a_finite_difference() {
+        let mf = Surface::Wet.coefficients();
+        for k in [-0.9, -0.3, -0.05, 0.0, 0.02, 0.2, 0.7] {
+            assert!((mf.mu(k) + mf.mu(-k)).abs() < 1e-12);
+            let (m, s) = mf.mu_and_slope(k);
+            assert_eq!(m, mf.mu(k));
+            let fd = (mf.mu(k + 1e-6) - mf.mu(k - 1e-6)) / 2e-6;
+            assert!((s - fd).abs() < 1e-4 * fd.abs().max(1.0), "k {k}: {s} vs {fd}");
+        }
+    }
+
+    #[test]
+    fn custom_mu_scales_the_dry_curve() {
+        let (_, m) = Surface::Custom { mu: 0.45 }.coefficients().peak();
+        assert!((m - 0.45).abs() < 1e-3);
+        assert!(Surface::Custom { mu: -1.0 }.validate("s").is_err());
+        assert!(Surface::Custom { mu: f64::NAN }.validate("s").is_err());
+    }
+}

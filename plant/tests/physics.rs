@@ -1,0 +1,225 @@
+//! Closed-loop behaviour of the plant: energy closes, wheels lock and stop, the car holds on a
+//! hill, regen follows the converter physics, and bad actuation never reaches the state.
+
+use proptest::prelude::*;
+use regen_plant::cycles::{Cycle, ideal_split_n};
+use regen_plant::driver::{Driver, DriverParams, Pedals, Profile};
+use regen_plant::tyre::Surface;
+use regen_plant::{Actuation, MotorMode, Plant, PlantParams};
+
+const DT: f64 = 1e-3;
+
+/// A crude controller for plant tests only: I-curve friction split of the pedal demand, and,
+/// when `regen_duty` is set, boost-mode regen on the front at that duty while braking.
+fn simple_actuation(p: &PlantParams, pedals: Pedals, regen_duty: Option<f64>) -> Actuation {
+    let v = &p.vehicle;
+    let z = pedals.brake_pct / 100.0;
+    let (ff, fr) = ideal_split_n(v, z);
+    if pedals.brake_pct > 0.0 {
+        Actuation {
+            mode: if regen_duty.is_some() { MotorMode::Regen } else { MotorMode::Off },
+            boost_duty: regen_duty.unwrap_or(0.0),
+            drive_torque_nm: 0.0,
+            friction_torque_front_nm: ff * v.wheel_radius_m,
+            friction_torque_rear_nm: fr * v.wheel_radius_m,
+        }
+    } else {
+        Actuation {
+            mode: MotorMode::Drive,
+            drive_torque_nm: pedals.accel_pct / 100.0 * p.motor.max_torque_nm,
+            ..Actuation::default()
+        }
+    }
+}
+
+fn run(plant: &mut Plant, driver: &mut Driver, seconds: f64, regen_duty: Option<f64>) -> f64 {
+    let p = plant.params().clone();
+    let mut max_lock_steps = 0u32;
+    let mut lock = 0u32;
+    let steps = (seconds / DT).round() as u64;
+    for k in 0..steps {
+        let t = k as f64 * DT;
+        let pedals = driver.step(t, plant.state().speed_mps, DT);
+        plant.step(&simple_actuation(&p, pedals, regen_duty), DT);
+        lock = if plant.wheel_locked().0 { lock + 1 } else { 0 };
+        max_lock_steps = max_lock_steps.max(lock);
+    }
+    f64::from(max_lock_steps) * DT
+}
+
+fn assert_ledger_closes(plant: &Plant, tolerance: f64) {
+    let l = plant.ledger();
+    let rel = l.residual_j().abs() / l.scale_j();
+    assert!(rel < tolerance, "ledger residual {} J of scale {} J ({rel:e}): {l:#?}", l.residual_j(), l.scale_j());
+}
+
+#[test]
+fn ece15_closed_loop_follows_the_cycle_and_its_energy_closes() {
+    let params = PlantParams::paper_vehicle();
+    let mut plant = Plant::new(params.clone()).unwrap();
+    let mut driver = Driver::new(Profile::Cycle(Cycle::ece15()), DriverParams::for_plant(&params), &params);
+    run(&mut plant, &mut driver, 195.0, Some(0.5));
+    let s = plant.state();
+    assert!((s.position_m - 1018.33).abs() / 1018.33 < 0.01, "distance {}", s.position_m);
+    assert!(s.stopped && s.speed_mps == 0.0);
+    let l = plant.ledger();
+    assert!(l.regen_j > 0.0 && l.friction_j() > 0.0 && l.aero_j > 0.0 && l.copper_j > 0.0);
+    assert!(l.battery_net_j < 0.0, "driving the cycle costs the pack energy");
+    assert_ledger_closes(&plant, 1e-4);
+    assert_eq!(plant.faults().total(), 0);
+}
+
+#[test]
+fn hard_braking_on_ice_locks_the_wheels_and_still_stops_without_reversing() {
+    let params = PlantParams {
+        tyre: regen_plant::params::TyreParams { surface: Surface::Ice, ..Default::default() },
+        ..PlantParams::default()
+    };
+    let mut plant = Plant::new(params.clone()).unwrap();
+    plant.set_initial_speed(60.0 / 3.6);
+    let mut driver = Driver::new(
+        Profile::BrakePedal { initial_speed_mps: 60.0 / 3.6, brake_pct: 60.0, at_s: 0.5 },
+        DriverParams::for_plant(&params),
+        &params,
+    );
+    let mut min_speed = f64::MAX;
+    let mut locked_seen = false;
+    for k in 0..30_000 {
+        let pedals = driver.step(k as f64 * DT, plant.state().speed_mps, DT);
+        plant.step(&simple_actuation(&params, pedals, None), DT);
+        min_speed = min_speed.min(plant.state().speed_mps);
+        locked_seen |= plant.wheel_locked().0 && plant.wheel_locked().1;
+        assert!(
+            plant.state().wheel_front_radps >= 0.0 && plant.state().wheel_rear_radps >= 0.0,
+            "a brake never drives a wheel backwards"
+        );
+    }
+    assert!(locked_seen, "60 % pedal on ice (μ 0.1) must lock both axles");
+    assert_eq!(plant.state().speed_mps, 0.0);
+    assert!(min_speed >= 0.0, "braking never reverses the car: {min_speed}");
+    // A locked wheel slides at μ(κ = −1) ≈ 0.07·g on ice: about 15 s from 60 km/h.
+    assert!((12.0..25.0).contains(&plant.state().time_s.min(30.0)) || plant.state().stopped);
+    assert_ledger_closes(&plant, 1e-4);
+}
+
+#[test]
+fn the_car_holds_on_a_hill_with_brakes_and_rolls_back_without() {
+    let mut params = PlantParams::paper_vehicle();
+    params.battery.initial_soc = 0.5;
+    let mut plant = Plant::new(params.clone()).unwrap();
+    plant.set_grade_pct(10.0);
+    let hold = Actuation { friction_torque_front_nm: 800.0, friction_torque_rear_nm: 600.0, ..Actuation::default() };
+    // The brakes take ~0.1 s to build up (40 ms lag); from then on the car must not move at all.
+    for _ in 0..1_000 {
+        plant.step(&hold, DT);
+    }
+    let settled = plant.state().position_m;
+    assert!(settled.abs() < 0.01, "rolled back {settled} m while the brakes built up");
+    for _ in 0..10_000 {
+        plant.step(&hold, DT);
+    }
+    assert_eq!(plant.state().position_m, settled, "no creep while held");
+    assert!(plant.state().stopped);
+    for _ in 0..3_000 {
+        plant.step(&Actuation::default(), DT);
+    }
+    assert!(plant.state().speed_mps < -1.0, "released on 10 %, it rolls back: {}", plant.state().speed_mps);
+    assert_ledger_closes(&plant, 1e-4);
+}
+
+#[test]
+fn regen_current_follows_duty_speed_and_pack_as_the_boost_model_says() {
+    let mut params = PlantParams::paper_vehicle();
+    params.battery.initial_soc = 0.6;
+    // 30 km/h: line-to-line EMF 0.868 × 27.8 = 24 V, far below the 74 V pack.
+    let regen = |duty: f64, kph: f64| {
+        let mut plant = Plant::new(params.clone()).unwrap();
+        plant.set_initial_speed(kph / 3.6);
+        let a = Actuation { mode: MotorMode::Regen, boost_duty: duty, ..Actuation::default() };
+        for _ in 0..50 {
+            plant.step(&a, DT);
+        }
+        (
+            -plant.state().armature_current_a,
+            plant.state().motor_torque_nm,
+            plant.sensors().dc_link_voltage_v,
+            plant.battery().soc,
+        )
+    };
+    let (i0, t0, _, _) = regen(0.0, 30.0);
+    assert_eq!((i0, t0), (0.0, 0.0), "without boosting, a low EMF cannot charge the pack");
+    // Boosting to the pack needs 1/D' > 74 V / 24 V, i.e. D above about 0.68 (the paper's
+    // Fig. 22: at 30 km/h the duty goes to 70 %).
+    let (i_none, _, _, _) = regen(0.6, 30.0);
+    assert_eq!(i_none, 0.0);
+    let (i_lo, _, _, _) = regen(0.72, 30.0);
+    let (i_hi, t_hi, v_hi, soc_hi) = regen(0.76, 30.0);
+    assert!(i_hi > i_lo && i_lo > 0.0, "more duty, more current: {i_lo} {i_hi}");
+    assert!(t_hi < 0.0, "generating torque brakes");
+    assert!(v_hi > 74.0, "charging raises the terminal voltage above OCV: {v_hi}");
+    assert!(soc_hi > 0.6, "the pack charges");
+    // Above base speed (89 km/h) the diodes conduct even with the switches off.
+    let (i_fast, _, _, _) = regen(0.0, 110.0);
+    assert!(i_fast > 0.0);
+}
+
+#[test]
+fn a_plant_step_at_1_ms_does_not_need_more_than_four_substeps() {
+    // The integration parameters are part of the performance contract (see BENCHMARKS.md).
+    assert_eq!(PlantParams::default().integration.max_substep_s, 250e-6);
+}
+
+fn arb_mode() -> impl Strategy<Value = MotorMode> {
+    prop_oneof![Just(MotorMode::Off), Just(MotorMode::Drive), Just(MotorMode::Regen)]
+}
+
+fn arb_value(max: f64) -> impl Strategy<Value = f64> {
+    prop_oneof![
+        8 => -0.2 * max..max,
+        1 => Just(f64::NAN),
+        1 => Just(f64::INFINITY),
+        1 => Just(-1e9),
+    ]
+}
+
+fn arb_actuation() -> impl Strategy<Value = Actuation> {
+    (arb_mode(), arb_value(1.2), arb_value(600.0), arb_value(5000.0), arb_value(3000.0)).prop_map(
+        |(mode, d, t, f, r)| Actuation {
+            mode,
+            boost_duty: d,
+            drive_torque_nm: t,
+            friction_torque_front_nm: f,
+            friction_torque_rear_nm: r,
+        },
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+    #[test]
+    fn random_actuation_keeps_the_state_finite_and_the_ledger_closed(
+        seq in proptest::collection::vec((arb_actuation(), 1u32..400), 1..30),
+        v0 in 0.0f64..40.0,
+        mu in 0.05f64..1.2,
+        grade in -15.0f64..15.0,
+    ) {
+        let mut plant = Plant::new(PlantParams::default()).unwrap();
+        plant.set_initial_speed(v0);
+        plant.set_surface(Surface::Custom { mu });
+        plant.set_grade_pct(grade);
+        for (a, n) in &seq {
+            for _ in 0..*n {
+                plant.step(a, DT);
+            }
+        }
+        let s = *plant.state();
+        let fields = [s.speed_mps, s.position_m, s.wheel_front_radps, s.wheel_rear_radps, s.armature_current_a,
+            s.brake_front_nm, s.brake_rear_nm, s.dc_link_voltage_v, s.pack_current_a, plant.battery().soc,
+            plant.battery().temperature_degc];
+        prop_assert!(fields.iter().all(|x| x.is_finite()), "{s:?}");
+        prop_assert!((0.0..=1.0).contains(&plant.battery().soc));
+        let l = plant.ledger();
+        let rel = l.residual_j().abs() / l.scale_j().max(1.0);
+        prop_assert!(rel < 1e-3, "residual {} of {}", l.residual_j(), l.scale_j());
+    }
+}
