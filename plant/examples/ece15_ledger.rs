@@ -16,14 +16,29 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let a = if p.brake_pct > 0.0 {
             let (f, r) = ideal_split_n(&params.vehicle, p.brake_pct / 100.0);
             let radius = params.vehicle.wheel_radius_m;
-            Actuation { mode: MotorMode::Regen, boost_duty: 0.5, friction_torque_front_nm: f * radius, friction_torque_rear_nm: r * radius, ..Actuation::default() }
+            Actuation {
+                mode: MotorMode::Regen,
+                boost_duty: 0.5,
+                friction_torque_front_nm: f * radius,
+                friction_torque_rear_nm: r * radius,
+                ..Actuation::default()
+            }
         } else {
-            Actuation { mode: MotorMode::Drive, drive_torque_nm: p.accel_pct / 100.0 * params.motor.max_torque_nm, ..Actuation::default() }
+            Actuation {
+                mode: MotorMode::Drive,
+                drive_torque_nm: p.accel_pct / 100.0 * params.motor.max_torque_nm,
+                ..Actuation::default()
+            }
         };
         plant.step(&a, 1e-3);
     }
     let l = plant.ledger();
-    println!("distance {:.2} m, SOC {:.4} → {:.4}", plant.state().position_m, params.battery.initial_soc, plant.battery().soc);
+    println!(
+        "distance {:.2} m, SOC {:.4} → {:.4}",
+        plant.state().position_m,
+        params.battery.initial_soc,
+        plant.battery().soc
+    );
     for (name, v) in [
         ("aerodynamic drag", l.aero_j),
         ("rolling resistance", l.rolling_j),
@@ -43,6 +58,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("{:<24} {:>12.1} J", "regenerated", l.regen_j);
     println!("{:<24} {:>12.1} J", "wheel braking", l.braking_j());
     println!("{:<24} {:>12.4}", "recovery ratio", l.recovery_ratio());
-    println!("{:<24} {:>12.3e} J ({:.2e} of {:.0} J moved)", "residual", l.residual_j(), l.residual_j() / l.scale_j(), l.scale_j());
+    println!(
+        "{:<24} {:>12.3e} J ({:.2e} of {:.0} J moved)",
+        "residual",
+        l.residual_j(),
+        l.residual_j() / l.scale_j(),
+        l.scale_j()
+    );
     Ok(())
 }

@@ -223,3 +223,32 @@ proptest! {
         prop_assert!(rel < 1e-3, "residual {} of {}", l.residual_j(), l.scale_j());
     }
 }
+
+#[test]
+fn bad_actuation_is_clamped_or_zeroed_by_rule_and_counted() {
+    let mut plant = Plant::new(PlantParams::default()).unwrap();
+    plant.set_initial_speed(10.0);
+    let bad = Actuation {
+        mode: MotorMode::Regen,
+        boost_duty: f64::NAN,
+        drive_torque_nm: 0.0,
+        friction_torque_front_nm: -50.0,
+        friction_torque_rear_nm: 1e9,
+    };
+    plant.step(&bad, DT);
+    let a = *plant.last_actuation();
+    assert_eq!((a.boost_duty, a.friction_torque_front_nm, a.friction_torque_rear_nm), (0.0, 0.0, 2500.0));
+    let f = *plant.faults();
+    assert_eq!((f.non_finite, f.negative_brake, f.brake_above_max), (1, 1, 1));
+    plant.step(&Actuation { boost_duty: 1.5, ..bad }, DT);
+    assert_eq!(plant.last_actuation().boost_duty, 1.0);
+    assert_eq!(plant.faults().duty_out_of_range, 1);
+    plant.step(&Actuation { mode: MotorMode::Drive, drive_torque_nm: -100.0, ..Actuation::default() }, DT);
+    assert_eq!(plant.faults().negative_drive_torque, 1);
+    let before = *plant.state();
+    plant.step(&Actuation::default(), f64::NAN);
+    plant.step(&Actuation::default(), -1.0);
+    assert_eq!(plant.faults().bad_dt, 2);
+    assert_eq!(*plant.state(), before, "a refused step leaves the state alone");
+    assert!(plant.state().speed_mps.is_finite());
+}

@@ -1,4 +1,4 @@
-//! Links the codec into a `no_std`, no-alloc artefact, as STM32 firmware would.
+//! Links the codec and the controller into a `no_std`, no-alloc artefact, as STM32 firmware would.
 #![no_std]
 
 use regen_dbc::messages::{EcuFast, EcuFastMode, Message};
@@ -16,6 +16,14 @@ pub extern "C" fn nostd_check_encode(duty: f64) -> u8 {
         Ok(msg) => msg.bytes()[0],
         Err(_) => 0,
     }
+}
+
+/// Runs one controller step the way firmware does; returns the duty (keeps the code alive).
+#[unsafe(no_mangle)]
+pub extern "C" fn nostd_check_control(brake_pct: f32) -> f32 {
+    let mut c = regen_controller::Controller::new(regen_controller::Params::default(), regen_controller::Strategy::Paper);
+    let inputs = regen_controller::Inputs { brake_pedal_pct: brake_pct, soc: 0.5, ..Default::default() };
+    c.step(&inputs, 1e-3).boost_duty
 }
 
 #[panic_handler]

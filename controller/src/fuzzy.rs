@@ -1,0 +1,231 @@
+//! The paper's Mamdani fuzzy inference for the regen ratio (Sec. III-C, Table I).
+//!
+//! Inputs: front braking force (N, universe 0..2000), SOC (0..1) and speed (universe 0..500).
+//! Memberships are generalised bells gbell(x; a, b, c) = 1 / (1 + |(x − c)/a|^(2b)) with the
+//! report appendix's parameters. Output: eleven sets MF0…MF10 centred at 0, 0.1, …, 1.0; their
+//! shape is not printed (the paper's Fig. 10(d) is a picture), so we use triangles of half-width
+//! 0.1. AND is min, implication min, aggregation max, defuzzification the centroid.
+//!
+//! Choices the sources leave open, made here:
+//! - Speed is in km/h. The L and H sets cross at 32; in m/s that is 115 km/h and the whole urban
+//!   cycle (≤ 50 km/h) would sit in "Low", so the high-speed half of Table I could never fire on the
+//!   cycle the paper evaluates, while its Fig. 16 says higher speed gives more regen.
+//! - The outer sets have open shoulders: L is 1 below its centre, H is 1 above. The bells leave
+//!   gaps (SOC above 0.9 barely belongs to any set); with shoulders every input fires some rule.
+//! - If the aggregate has (numerically) no area, the ratio is 0: no regen, friction takes all.
+//! - The rules' right half (high speed) is printed with repeated antecedents; we read its MF
+//!   column in the left half's antecedent order (plant-data.md §8): our reconstruction.
+//!
+//! What the report's sets do to the centroid: the SOC bells overlap heavily (at the L centre, 0.1,
+//! the M bell is still 0.16; at the H centre, 0.85, it is 0.25), so at a rule's own centres its
+//! neighbours in SOC still fire and pull the centroid. With every antecedent at its centre the
+//! ratio is 0.26 for MF2 (L,L,L), 0.18 for MF0 (L,L,H), 0.32 for MF1 (H,H,H) and 0.96 for MF10
+//! (H,M,L): the centroid compresses the paper's 0..1 output towards the middle. A rule's own output
+//! is what the aggregate peaks at (its mean of maxima), which the tests pin.
+
+/// Generalised bell membership function.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Bell {
+    /// Half-width.
+    pub a: f32,
+    /// Slope.
+    pub b: f32,
+    /// Centre.
+    pub c: f32,
+}
+
+/// Which side of the universe a set opens towards.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Shoulder {
+    Low,
+    None,
+    High,
+}
+
+impl Bell {
+    /// gbell(x).
+    pub fn eval(&self, x: f32) -> f32 {
+        1.0 / (1.0 + libm::powf(libm::fabsf((x - self.c) / self.a), 2.0 * self.b))
+    }
+
+    fn eval_shouldered(&self, x: f32, s: Shoulder) -> f32 {
+        match s {
+            Shoulder::Low if x <= self.c => 1.0,
+            Shoulder::High if x >= self.c => 1.0,
+            _ => self.eval(x),
+        }
+    }
+}
+
+/// Linguistic levels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Level {
+    /// Low.
+    L,
+    /// Medium.
+    M,
+    /// High.
+    H,
+}
+
+/// Front braking force sets (report appendix): L (250, 3, 400), M (200, 2, 850), H (150, 2, 1500).
+pub const FORCE: [Bell; 3] =
+    [Bell { a: 250.0, b: 3.0, c: 400.0 }, Bell { a: 200.0, b: 2.0, c: 850.0 }, Bell { a: 150.0, b: 2.0, c: 1500.0 }];
+/// SOC sets: L (0.02, 2, 0.1), M (0.35, 10, 0.48), H (0.02, 2, 0.85).
+pub const SOC: [Bell; 3] =
+    [Bell { a: 0.02, b: 2.0, c: 0.1 }, Bell { a: 0.35, b: 10.0, c: 0.48 }, Bell { a: 0.02, b: 2.0, c: 0.85 }];
+/// Speed sets (km/h): L (20, 1.5, 12), H (300, 30, 332).
+pub const SPEED: [Bell; 2] = [Bell { a: 20.0, b: 1.5, c: 12.0 }, Bell { a: 300.0, b: 30.0, c: 332.0 }];
+
+/// One rule: (speed, SOC, front force) → output set index.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Rule {
+    /// Speed level (L or H).
+    pub speed: Level,
+    /// SOC level.
+    pub soc: Level,
+    /// Front braking force level.
+    pub force: Level,
+    /// Output set MF0..MF10.
+    pub output: u8,
+}
+
+const fn r(speed: Level, soc: Level, force: Level, output: u8) -> Rule {
+    Rule { speed, soc, force, output }
+}
+
+use Level::{H, L, M};
+
+/// Table I: the printed low-speed half, and the high-speed half as reconstructed.
+pub const RULES: [Rule; 18] = [
+    r(L, L, L, 2),
+    r(L, L, M, 1),
+    r(L, L, H, 0),
+    r(L, M, L, 4),
+    r(L, M, M, 2),
+    r(L, M, H, 3),
+    r(L, H, L, 3),
+    r(L, H, M, 1),
+    r(L, H, H, 2),
+    r(H, L, L, 5),
+    r(H, L, M, 5),
+    r(H, L, H, 4),
+    r(H, M, L, 10),
+    r(H, M, M, 9),
+    r(H, M, H, 8),
+    r(H, H, L, 5),
+    r(H, H, M, 3),
+    r(H, H, H, 1),
+];
+
+/// Samples of the output universe for the centroid.
+const SAMPLES: usize = 201;
+
+fn idx(level: Level) -> usize {
+    match level {
+        Level::L => 0,
+        Level::M => 1,
+        Level::H => 2,
+    }
+}
+
+/// Triangular output set k (centre k/10, half-width 0.1).
+fn output_membership(k: u8, y: f32) -> f32 {
+    (1.0 - libm::fabsf(y - f32::from(k) * 0.1) / 0.1).max(0.0)
+}
+
+/// The aggregated (max of min-clipped) output membership at `y` for given rule strengths.
+pub fn aggregate(strengths: &[f32; 18], y: f32) -> f32 {
+    let mut agg = 0.0f32;
+    for (w, rule) in strengths.iter().zip(RULES.iter()) {
+        agg = agg.max(w.min(output_membership(rule.output, y)));
+    }
+    agg
+}
+
+/// Result of one inference, with the firing strength of every rule (for tests and observability).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Inference {
+    /// Regen ratio 0..1.
+    pub ratio: f32,
+    /// Firing strength of each rule of [`RULES`].
+    pub strengths: [f32; 18],
+}
+
+/// Runs the inference. Non-finite inputs are treated as the universe's lower bound (no regen
+/// unless SOC and force say otherwise), so the ratio is always finite and in [0, 1].
+pub fn infer(front_force_n: f32, soc: f32, speed_kph: f32) -> Inference {
+    let clean = |x: f32, lo: f32, hi: f32| if x.is_finite() { x.clamp(lo, hi) } else { lo };
+    let f = clean(front_force_n, 0.0, 2000.0);
+    let s = clean(soc, 0.0, 1.0);
+    let v = clean(speed_kph, 0.0, 500.0);
+    let mu_f = [
+        FORCE[0].eval_shouldered(f, Shoulder::Low),
+        FORCE[1].eval_shouldered(f, Shoulder::None),
+        FORCE[2].eval_shouldered(f, Shoulder::High),
+    ];
+    let mu_s = [
+        SOC[0].eval_shouldered(s, Shoulder::Low),
+        SOC[1].eval_shouldered(s, Shoulder::None),
+        SOC[2].eval_shouldered(s, Shoulder::High),
+    ];
+    let mu_v = [SPEED[0].eval_shouldered(v, Shoulder::Low), SPEED[1].eval_shouldered(v, Shoulder::High)];
+    let mut strengths = [0.0f32; 18];
+    for (w, rule) in strengths.iter_mut().zip(RULES.iter()) {
+        let sp = if rule.speed == Level::L { mu_v[0] } else { mu_v[1] };
+        *w = sp.min(mu_s[idx(rule.soc)]).min(mu_f[idx(rule.force)]);
+    }
+    let (mut num, mut den) = (0.0f32, 0.0f32);
+    for i in 0..SAMPLES {
+        let y = i as f32 / (SAMPLES - 1) as f32;
+        let agg = aggregate(&strengths, y);
+        num += agg * y;
+        den += agg;
+    }
+    let ratio = if den > 1e-9 { (num / den).clamp(0.0, 1.0) } else { 0.0 };
+    Inference { ratio, strengths }
+}
+
+#[cfg(test)]
+mod tests {
+    extern crate std;
+    use super::*;
+
+    fn centre(set: &[Bell], level: Level) -> f32 {
+        set[idx(level).min(set.len() - 1)].c
+    }
+
+    #[test]
+    fn bells_have_their_crossovers() {
+        // Speed L and H cross near 32 (plant-data.md §8).
+        assert!((SPEED[0].eval(32.0) - 0.5).abs() < 1e-6 && (SPEED[1].eval(32.0) - 0.5).abs() < 1e-6);
+        assert_eq!(FORCE[1].eval(850.0), 1.0);
+    }
+
+    #[test]
+    fn every_rule_fires_fully_at_its_centres_and_dominates_there() {
+        for (i, rule) in RULES.iter().enumerate() {
+            let f = centre(&FORCE, rule.force);
+            let s = centre(&SOC, rule.soc);
+            let v = if rule.speed == Level::L { SPEED[0].c } else { SPEED[1].c };
+            let inf = infer(f, s, v);
+            assert_eq!(inf.strengths[i], 1.0, "rule {i} {rule:?}");
+            for (j, w) in inf.strengths.iter().enumerate() {
+                if j != i {
+                    assert!(*w < 1.0, "rule {j} also fires fully at rule {i}'s centres");
+                }
+            }
+            // The rule gives its output: the aggregate's maxima are exactly at its set's centre
+            // (mean of maxima = the rule's output). The centroid is pulled by partially firing
+            // neighbours; see the module docs for how far.
+            let y = f32::from(rule.output) * 0.1;
+            assert_eq!(aggregate(&inf.strengths, y), 1.0, "rule {i}");
+            let grid = (0..SAMPLES).map(|k| k as f32 / (SAMPLES - 1) as f32);
+            let peak = grid.clone().map(|x| aggregate(&inf.strengths, x)).fold(0.0f32, f32::max);
+            let maxima: std::vec::Vec<f32> = grid.filter(|&x| aggregate(&inf.strengths, x) >= peak - 1e-5).collect();
+            let mom = maxima.iter().sum::<f32>() / maxima.len() as f32;
+            let half_sample = 0.5 / (SAMPLES - 1) as f32;
+            assert!((mom - y).abs() <= half_sample, "rule {i} {rule:?}: mean of maxima {mom} vs {y}");
+        }
+    }
+}

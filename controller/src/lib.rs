@@ -1,0 +1,585 @@
+//! The reference regenerative-braking controller: the paper's fuzzy + PID strategy and three
+//! baselines, as firmware would run it.
+//!
+//! `#![no_std]`, no alloc, no clock: [`Controller::step`] takes what the DBC's PLANT → ECU messages
+//! carry ([`Inputs`], with the link's per-message health) and a time step, and returns what the
+//! ECU → PLANT messages carry ([`Outputs`]). An STM32 build links it unchanged (`f32`, `libm`);
+//! the bench runs it as a host build, and `regen-ecu` wraps it for a CAN bus.
+//!
+//! One step:
+//! 1. supervision: with any input message stale or invalid, the safe state — regen off, friction
+//!    from the pedal (the last valid pedal if the driver message itself is lost);
+//! 2. speed estimate from the wheels (the non-driven rear first; the faster wheel while braking,
+//!    falling no faster than the accelerometer allows);
+//! 3. driver demand: brake pedal → braking strength z → force; accelerator → drive torque within
+//!    the motor's and the BMS's limits;
+//! 4. every `slow_period_s` (10 ms, as the paper runs fuzzy reasoning slower than the PID):
+//!    front/rear split (z < 0.1 all front; the I-curve above, which also satisfies ECE R13) and the
+//!    strategy's regen force, capped by the motor, the BMS's charge current, what the converter
+//!    can deliver at this speed, and faded out at low speed;
+//! 5. every step: slip protection (cut regen, modulate friction, ABS-like), the current PID on
+//!    the boost duty, and blending: front friction = front demand − the regen force actually
+//!    achieved (from the measured current).
+//!
+//! Modules: [`fuzzy`] (the Mamdani inference), [`pid`] (the current loop), [`params`].
+#![no_std]
+#![deny(missing_docs)]
+
+pub mod fuzzy;
+pub mod params;
+pub mod pid;
+
+pub use params::Params;
+
+use pid::Pid;
+
+/// Which strategy decides the regen force. All share pedal maps, distribution, caps, PID,
+/// blending, slip protection and supervision.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Strategy {
+    /// The paper: fuzzy ratio × front force (the default).
+    #[default]
+    Paper,
+    /// No regen at all.
+    FrictionOnly,
+    /// A fixed regen current whenever the brake is pressed (the report's "basic regenerative
+    /// scheme"), limited only by the front demand and the inverter, not by the BMS.
+    ConstantCurrent,
+    /// As much regen on the front as motor, battery and converter allow, with a FASTSim-style
+    /// low-speed fade; friction for the rest.
+    LimitsOnly,
+}
+
+impl Strategy {
+    /// Every strategy.
+    pub const ALL: [Strategy; 4] =
+        [Strategy::Paper, Strategy::FrictionOnly, Strategy::ConstantCurrent, Strategy::LimitsOnly];
+
+    /// The command-line name.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Strategy::Paper => "paper",
+            Strategy::FrictionOnly => "friction-only",
+            Strategy::ConstantCurrent => "constant-current",
+            Strategy::LimitsOnly => "limits-only",
+        }
+    }
+
+    /// By command-line name.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|s| s.name() == name)
+    }
+}
+
+/// Health of one input message, as the link's supervisor judges it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Health {
+    /// Fresh and intact.
+    #[default]
+    Ok,
+    /// Not received within its timeout.
+    Stale,
+    /// Received but failing CRC, counter or range checks.
+    Invalid,
+}
+
+/// Health per PLANT → ECU message group.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub struct InputHealth {
+    /// PlantFast: motor speed, current, voltages.
+    pub motor: Health,
+    /// PlantChassis: wheel speeds, acceleration.
+    pub chassis: Health,
+    /// PlantDriver: pedals.
+    pub driver: Health,
+    /// PlantBattery: SOC, pack voltage and current.
+    pub battery: Health,
+    /// PlantBms: limits, temperature.
+    pub bms: Health,
+}
+
+impl InputHealth {
+    fn worst(&self) -> Health {
+        let all = [self.motor, self.chassis, self.driver, self.battery, self.bms];
+        if all.contains(&Health::Invalid) {
+            Health::Invalid
+        } else if all.contains(&Health::Stale) {
+            Health::Stale
+        } else {
+            Health::Ok
+        }
+    }
+}
+
+/// What the PLANT → ECU messages carry.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Inputs {
+    /// Motor speed, rpm.
+    pub motor_speed_rpm: f32,
+    /// Armature current, A, positive motoring, negative generating.
+    pub armature_current_a: f32,
+    /// DC-link voltage, V.
+    pub dc_link_voltage_v: f32,
+    /// Back-EMF (line to line), V.
+    pub back_emf_v: f32,
+    /// Front wheel speed, rad/s.
+    pub wheel_speed_front_radps: f32,
+    /// Rear wheel speed, rad/s.
+    pub wheel_speed_rear_radps: f32,
+    /// Longitudinal acceleration, m/s².
+    pub long_accel_mps2: f32,
+    /// Brake pedal, percent.
+    pub brake_pedal_pct: f32,
+    /// Accelerator pedal, percent.
+    pub accel_pedal_pct: f32,
+    /// State of charge 0..1.
+    pub soc: f32,
+    /// Pack voltage, V.
+    pub pack_voltage_v: f32,
+    /// Pack current, A, positive discharging.
+    pub pack_current_a: f32,
+    /// BMS largest charge current, A.
+    pub max_charge_current_a: f32,
+    /// BMS largest discharge current, A.
+    pub max_discharge_current_a: f32,
+    /// Pack temperature, °C.
+    pub pack_temperature_degc: f32,
+    /// Link health per message.
+    pub health: InputHealth,
+}
+
+/// Inverter mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Mode {
+    /// Switches off.
+    #[default]
+    Off,
+    /// Motoring.
+    Drive,
+    /// Boost-mode regen.
+    Regen,
+}
+
+/// Controller state for the status message.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum State {
+    /// Before the first step.
+    #[default]
+    Init,
+    /// Neither braking nor driving.
+    Standby,
+    /// Motoring.
+    Drive,
+    /// Braking on regen alone (front friction zero).
+    Regen,
+    /// Braking on regen and friction.
+    Blended,
+    /// Inputs stale or invalid: regen off, friction from the pedal.
+    SafeState,
+    /// Reserved for faults that stop the controller.
+    Fault,
+}
+
+/// Bits of [`Outputs::fault_bits`] (the DBC's EcuStatus.FaultBits).
+pub mod fault {
+    /// An input message is stale.
+    pub const INPUTS_STALE: u8 = 1 << 0;
+    /// An input message is invalid.
+    pub const INPUTS_INVALID: u8 = 1 << 1;
+    /// Front slip control active.
+    pub const SLIP_FRONT: u8 = 1 << 2;
+    /// Rear slip control active.
+    pub const SLIP_REAR: u8 = 1 << 3;
+    /// The BMS's charge limit is what caps regen.
+    pub const BMS_LIMIT: u8 = 1 << 4;
+    /// The measured current does not follow the command with the duty at its limit.
+    pub const CURRENT_TRACKING: u8 = 1 << 5;
+    /// The plant's message-set version differs from ours (set by the link, not here).
+    pub const VERSION_MISMATCH: u8 = 1 << 6;
+}
+
+/// What the ECU → PLANT messages carry.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct Outputs {
+    /// Inverter mode.
+    pub mode: Mode,
+    /// Boost duty D, 0..max_duty.
+    pub boost_duty: f32,
+    /// Regen current the PID regulates to, A.
+    pub regen_current_cmd_a: f32,
+    /// Motor torque request in drive mode, N·m.
+    pub drive_torque_nm: f32,
+    /// Front friction torque, N·m (both wheels).
+    pub friction_torque_front_nm: f32,
+    /// Rear friction torque, N·m.
+    pub friction_torque_rear_nm: f32,
+    /// Front slip control active.
+    pub slip_control_front: bool,
+    /// Rear slip control active.
+    pub slip_control_rear: bool,
+    /// State.
+    pub state: State,
+    /// [`fault`] bits.
+    pub fault_bits: u8,
+    /// Regen ratio the strategy chose (the fuzzy output for `paper`).
+    pub fuzzy_ratio: f32,
+    /// Regen force asked for, N.
+    pub regen_force_n: f32,
+    /// Strategy running.
+    pub strategy: Strategy,
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+struct Axle {
+    scale: f32,
+    active: bool,
+    /// Wheel speed at the start of the deceleration window and the time since.
+    window_start_mps: Option<f32>,
+    window_s: f32,
+    decel_mps2: f32,
+}
+
+/// Wheel deceleration is judged over this window: the chassis message's period, and long enough
+/// that the transient of a regen torque step (before tyre slip builds up) does not read as low
+/// adhesion.
+const DECEL_WINDOW_S: f32 = 0.01;
+
+impl Axle {
+    fn new() -> Self {
+        Self { scale: 1.0, active: false, window_start_mps: None, window_s: 0.0, decel_mps2: 0.0 }
+    }
+}
+
+fn finite_or(x: f32, fallback: f32) -> f32 {
+    if x.is_finite() { x } else { fallback }
+}
+
+fn ramp(x: f32, x0: f32, x1: f32) -> f32 {
+    ((x - x0) / (x1 - x0)).clamp(0.0, 1.0)
+}
+
+/// The controller.
+#[derive(Clone, Debug)]
+pub struct Controller {
+    p: Params,
+    strategy: Strategy,
+    pid: Pid,
+    started: bool,
+    slow_timer_s: f32,
+    front_n: f32,
+    rear_n: f32,
+    regen_target_n: f32,
+    ratio: f32,
+    bms_binding: bool,
+    speed_mps: f32,
+    front: Axle,
+    rear: Axle,
+    holdoff_s: f32,
+    pedal_brake: f32,
+    pedal_accel: f32,
+    tracking_s: f32,
+    i_cmd_a: f32,
+}
+
+impl Controller {
+    /// A controller with a calibration and a strategy.
+    pub fn new(params: Params, strategy: Strategy) -> Self {
+        Self {
+            p: params,
+            strategy,
+            pid: Pid::default(),
+            started: false,
+            slow_timer_s: 0.0,
+            front_n: 0.0,
+            rear_n: 0.0,
+            regen_target_n: 0.0,
+            ratio: 0.0,
+            bms_binding: false,
+            speed_mps: 0.0,
+            front: Axle::new(),
+            rear: Axle::new(),
+            holdoff_s: 0.0,
+            pedal_brake: 0.0,
+            pedal_accel: 0.0,
+            tracking_s: 0.0,
+            i_cmd_a: 0.0,
+        }
+    }
+
+    /// The calibration.
+    pub fn params(&self) -> &Params {
+        &self.p
+    }
+
+    /// The strategy.
+    pub fn strategy(&self) -> Strategy {
+        self.strategy
+    }
+
+    /// Estimated vehicle speed, m/s.
+    pub fn speed_estimate_mps(&self) -> f32 {
+        self.speed_mps
+    }
+
+    /// Front/rear split of a braking strength z, N.
+    pub fn distribution_n(&self, z: f32) -> (f32, f32) {
+        let v = &self.p.vehicle;
+        let weight = v.mass_kg * v.gravity_mps2;
+        let total = z * weight;
+        let b = v.cg_to_rear_axle_m;
+        let a = v.wheelbase_m - b;
+        if z < 0.1 && self.strategy != Strategy::FrictionOnly {
+            // Light braking all on the driven axle, where regen is.
+            return (total, 0.0);
+        }
+        let front = z * weight * (b + z * v.cg_height_m) / v.wheelbase_m;
+        let rear = (z * weight * (a - z * v.cg_height_m) / v.wheelbase_m).max(0.0);
+        (front.min(total), rear)
+    }
+
+    /// Regen force caps at the present operating point, N: (cap, BMS is the binding one).
+    fn regen_cap_n(&self, i: &Inputs) -> (f32, bool) {
+        let m = &self.p.motor;
+        let k1 = self.p.k1_a_per_n();
+        let r = self.p.vehicle.wheel_radius_m;
+        let motor = m.max_regen_torque_nm * m.gear_ratio / r;
+        let inverter = m.max_current_a / k1;
+        let omega_m = finite_or(i.motor_speed_rpm, 0.0).abs() * core::f32::consts::PI / 30.0;
+        let emf = m.ke_vs_per_rad * omega_m;
+        let v_dc = finite_or(i.dc_link_voltage_v, 0.0).max(1.0);
+        let r_loop = m.loop_resistance_ohm;
+        // Converter: at the largest duty D'·V_dc is smallest; what is left of the EMF drives i.
+        // And past i = E / (2R) the pack receives less power the more current flows (E·i − R·i²
+        // peaks there: the current-side view of the paper's eq. 6); more current would brake with
+        // copper heat, which friction does without heating the motor.
+        let dp_min = 1.0 - m.max_duty;
+        let converter = ((emf - dp_min * v_dc) / r_loop).max(0.0).min(emf / (2.0 * r_loop)) / k1;
+        // BMS: battery current D'·i = (E·i − R·i²) / V_dc must stay below the limit.
+        let i_chg = finite_or(i.max_charge_current_a, 0.0).max(0.0);
+        let disc = emf * emf - 4.0 * r_loop * v_dc * i_chg;
+        let bms = if disc > 0.0 { (emf - libm::sqrtf(disc)) / (2.0 * r_loop) / k1 } else { f32::INFINITY };
+        let cap = motor.min(inverter).min(converter);
+        if bms < cap { (bms, true) } else { (cap, false) }
+    }
+
+    fn slow_layer(&mut self, i: &Inputs, z: f32, braking: bool) {
+        let (front, rear) = self.distribution_n(z);
+        self.front_n = front;
+        self.rear_n = rear;
+        let kph = self.speed_mps * 3.6;
+        let (cap, bms_binding) = self.regen_cap_n(i);
+        let fade = ramp(kph, self.p.regen.fade_zero_kph, self.p.regen.fade_full_kph);
+        let (request, ratio, capped) = if !braking {
+            (0.0, 0.0, false)
+        } else {
+            match self.strategy {
+                Strategy::FrictionOnly => (0.0, 0.0, false),
+                Strategy::Paper => {
+                    let ratio = fuzzy::infer(front, finite_or(i.soc, 0.0), kph).ratio;
+                    (ratio * front * fade, ratio, true)
+                }
+                Strategy::ConstantCurrent => {
+                    let f = self.p.regen.constant_current_a / self.p.k1_a_per_n();
+                    (f.min(front).min(self.p.motor.max_current_a / self.p.k1_a_per_n()), 0.0, false)
+                }
+                Strategy::LimitsOnly => {
+                    let mph = kph / 1.609_344;
+                    let fastsim = self.p.regen.fastsim_max_regen / (1.0 + 500.0 * libm::expf(-0.99 * (mph + 1.0)));
+                    (front * fastsim, fastsim, true)
+                }
+            }
+        };
+        let target = if capped { request.min(cap) } else { request };
+        self.bms_binding = capped && bms_binding && request > cap;
+        self.regen_target_n = target.max(0.0);
+        self.ratio = if self.strategy == Strategy::Paper {
+            ratio
+        } else if front > 0.0 {
+            self.regen_target_n / front
+        } else {
+            0.0
+        };
+    }
+
+    /// Slip judgement and ABS-like modulation for one axle; returns the friction scale.
+    fn slip(
+        p: &params::SlipCal,
+        axle: &mut Axle,
+        wheel_mps: f32,
+        speed_mps: f32,
+        body_decel: f32,
+        braking: bool,
+        dt: f32,
+    ) -> bool {
+        axle.window_s += dt;
+        match axle.window_start_mps {
+            None => {
+                axle.window_start_mps = Some(wheel_mps);
+                axle.window_s = 0.0;
+            }
+            Some(start) if axle.window_s >= DECEL_WINDOW_S => {
+                axle.decel_mps2 = (start - wheel_mps) / axle.window_s;
+                axle.window_start_mps = Some(wheel_mps);
+                axle.window_s = 0.0;
+            }
+            Some(_) => {}
+        }
+        let wheel_decel = axle.decel_mps2;
+        if !braking || speed_mps < p.min_speed_mps {
+            axle.active = false;
+            axle.scale = 1.0;
+            return false;
+        }
+        let slip = ((speed_mps - wheel_mps) / speed_mps).max(0.0);
+        let slipping = slip > p.slip_on || wheel_decel - body_decel > p.excess_decel_mps2;
+        if slipping {
+            axle.active = true;
+            axle.scale = (axle.scale - p.release_per_s * dt).max(0.0);
+        } else if axle.active && slip < p.slip_off {
+            axle.scale = (axle.scale + p.reapply_per_s * dt).min(1.0);
+            if axle.scale >= 1.0 {
+                axle.active = false;
+            }
+        }
+        slipping
+    }
+
+    /// One control step of `dt_s` seconds.
+    pub fn step(&mut self, i: &Inputs, dt_s: f32) -> Outputs {
+        let dt = if dt_s.is_finite() && dt_s > 0.0 { dt_s } else { 0.0 };
+        let p = self.p;
+        let r = p.vehicle.wheel_radius_m;
+        let worst = i.health.worst();
+        let safe = worst != Health::Ok;
+        let mut faults = match worst {
+            Health::Ok => 0,
+            Health::Stale => fault::INPUTS_STALE,
+            Health::Invalid => fault::INPUTS_INVALID,
+        };
+
+        // Pedals: the last valid values when the driver message is lost.
+        if i.health.driver == Health::Ok {
+            self.pedal_brake = finite_or(i.brake_pedal_pct, 0.0).clamp(0.0, 100.0);
+            self.pedal_accel = finite_or(i.accel_pedal_pct, 0.0).clamp(0.0, 100.0);
+        }
+        let braking = self.pedal_brake > p.pedal.brake_deadband_pct;
+
+        // Speed estimate.
+        let (v_front, v_rear) = if i.health.chassis == Health::Ok {
+            (finite_or(i.wheel_speed_front_radps, 0.0) * r, finite_or(i.wheel_speed_rear_radps, 0.0) * r)
+        } else {
+            let v = finite_or(i.motor_speed_rpm, 0.0) * core::f32::consts::PI / 30.0 / p.motor.gear_ratio * r;
+            (v, v)
+        };
+        let accel = if i.health.chassis == Health::Ok { finite_or(i.long_accel_mps2, 0.0) } else { 0.0 };
+        let measured = if braking { v_front.max(v_rear) } else { v_rear };
+        let floor = self.speed_mps - (accel.abs() + 2.0) * dt;
+        self.speed_mps = if self.started { measured.max(floor) } else { measured }.max(0.0);
+
+        // Demand.
+        let z = self.pedal_brake / 100.0 * p.pedal.brake_full_decel_mps2 / p.vehicle.gravity_mps2;
+        self.slow_timer_s += dt;
+        if !self.started || self.slow_timer_s >= p.regen.slow_period_s - 1e-6 {
+            self.slow_timer_s = 0.0;
+            self.slow_layer(i, z, braking);
+        }
+        self.started = true;
+
+        // Slip protection.
+        let body_decel = -accel;
+        let slip_f = Self::slip(&p.slip, &mut self.front, v_front, self.speed_mps, body_decel, braking, dt);
+        Self::slip(&p.slip, &mut self.rear, v_rear, self.speed_mps, body_decel, braking, dt);
+        if slip_f {
+            self.holdoff_s = p.slip.regen_holdoff_s;
+        } else {
+            self.holdoff_s = (self.holdoff_s - dt).max(0.0);
+        }
+        if self.front.active {
+            faults |= fault::SLIP_FRONT;
+        }
+        if self.rear.active {
+            faults |= fault::SLIP_REAR;
+        }
+
+        // Regen current and the PID.
+        let k1 = p.k1_a_per_n();
+        let regen_n = if safe || self.holdoff_s > 0.0 || !braking { 0.0 } else { self.regen_target_n };
+        let i_target = (regen_n * k1).min(p.motor.max_current_a);
+        // Slew-limited on the way up (comfort, and no torque step for the slip detector to
+        // mistake for low adhesion); cut at once on the way down (slip, safe state, release).
+        let i_cmd = if i_target > self.i_cmd_a {
+            i_target.min(self.i_cmd_a + p.regen.current_slew_a_per_s * dt)
+        } else {
+            i_target
+        };
+        self.i_cmd_a = i_cmd;
+        let i_meas = (-finite_or(i.armature_current_a, 0.0)).max(0.0);
+        let mut out =
+            Outputs { strategy: self.strategy, fuzzy_ratio: self.ratio, regen_force_n: regen_n, ..Outputs::default() };
+        if i_cmd > 0.0 {
+            let omega_m = finite_or(i.motor_speed_rpm, 0.0).abs() * core::f32::consts::PI / 30.0;
+            let emf = p.motor.ke_vs_per_rad * omega_m;
+            let v_dc = finite_or(i.dc_link_voltage_v, 0.0).max(1.0);
+            let dp = ((emf - p.motor.loop_resistance_ohm * i_cmd) / v_dc).clamp(1.0 - p.motor.max_duty, 1.0);
+            let gains = pid::PidGains { out_max: p.motor.max_duty.min(p.pid.out_max), ..p.pid };
+            let duty = self.pid.update(&gains, i_cmd, i_meas, 1.0 - dp, dt);
+            out.mode = Mode::Regen;
+            out.boost_duty = duty;
+            out.regen_current_cmd_a = i_cmd;
+            if duty >= gains.out_max && i_meas < 0.8 * i_cmd {
+                self.tracking_s += dt;
+            } else {
+                self.tracking_s = 0.0;
+            }
+            if self.tracking_s > 0.2 {
+                faults |= fault::CURRENT_TRACKING;
+            }
+            if self.bms_binding {
+                faults |= fault::BMS_LIMIT;
+            }
+        } else {
+            self.pid.reset();
+            self.tracking_s = 0.0;
+        }
+
+        // Drive, only while not braking and not in the safe state.
+        if !braking && !safe && self.pedal_accel > 0.0 {
+            let m = &p.motor;
+            let omega_m = finite_or(i.motor_speed_rpm, 0.0).abs() * core::f32::consts::PI / 30.0;
+            let mut t = self.pedal_accel / 100.0 * m.max_drive_torque_nm;
+            if omega_m > 1.0 {
+                let p_bms =
+                    finite_or(i.pack_voltage_v, 0.0).max(0.0) * finite_or(i.max_discharge_current_a, 0.0).max(0.0);
+                t = t.min(m.max_power_w / omega_m).min(p_bms / omega_m);
+            }
+            out.mode = Mode::Drive;
+            out.drive_torque_nm = t.max(0.0);
+        }
+
+        // Blending: friction makes up what regen actually delivers.
+        let achieved_n = if out.mode == Mode::Regen { i_meas / k1 } else { 0.0 };
+        let (front_n, rear_n) = if braking { (self.front_n, self.rear_n) } else { (0.0, 0.0) };
+        let front_friction = (front_n - achieved_n).max(0.0) * self.front.scale;
+        let rear_friction = rear_n * self.rear.scale;
+        out.friction_torque_front_nm = front_friction * r;
+        out.friction_torque_rear_nm = rear_friction * r;
+        out.slip_control_front = self.front.active;
+        out.slip_control_rear = self.rear.active;
+        out.fault_bits = faults;
+        out.state = if safe {
+            State::SafeState
+        } else if out.mode == Mode::Drive {
+            State::Drive
+        } else if braking && out.mode == Mode::Regen && front_friction <= 0.0 && rear_friction <= 0.0 {
+            State::Regen
+        } else if braking && (out.mode == Mode::Regen || front_friction > 0.0 || rear_friction > 0.0) {
+            State::Blended
+        } else {
+            State::Standby
+        };
+        out
+    }
+}
+
+#[cfg(test)]
+mod tests;
