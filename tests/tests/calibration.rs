@@ -8,7 +8,8 @@ use regen_plant::PlantParams;
 fn controller_defaults_match_the_plant_defaults() {
     let c = Params::default();
     let p = PlantParams::default();
-    let close = |a: f32, b: f64, what: &str| assert!((f64::from(a) - b).abs() <= 1e-6 * b.abs().max(1.0), "{what}: {a} vs {b}");
+    let close =
+        |a: f32, b: f64, what: &str| assert!((f64::from(a) - b).abs() <= 1e-6 * b.abs().max(1.0), "{what}: {a} vs {b}");
     close(c.vehicle.mass_kg, p.vehicle.mass_kg, "mass");
     close(c.vehicle.wheel_radius_m, p.vehicle.wheel_radius_m, "wheel radius");
     close(c.vehicle.cg_height_m, p.vehicle.cg_height_m, "CG height");
@@ -23,5 +24,9 @@ fn controller_defaults_match_the_plant_defaults() {
     close(c.motor.max_power_w, p.motor.max_power_w, "max power");
     let loop_r = 2.0 * p.motor.phase_resistance_ohm + p.motor.converter_resistance_ohm;
     close(c.motor.loop_resistance_ohm, loop_r, "loop resistance");
-    close(c.pedal.brake_full_decel_mps2, regen_plant::driver::DriverParams::for_plant(&p).brake_full_decel_mps2, "pedal map");
+    close(
+        c.pedal.brake_full_decel_mps2,
+        regen_plant::driver::DriverParams::for_plant(&p).brake_full_decel_mps2,
+        "pedal map",
+    );
 }
