@@ -56,7 +56,10 @@ pub fn parse_line(line: &str) -> Result<LogFrame, ParseError> {
         8 => true,
         _ => return err(format!("id {id_text:?}: expected 3 hex digits (11-bit) or 8 (29-bit)")),
     };
-    let Ok(id) = u32::from_str_radix(id_text, 16) else {
+    // from_str_radix alone would accept a leading '+'.
+    let Some(id) =
+        id_text.bytes().all(|b| b.is_ascii_hexdigit()).then(|| u32::from_str_radix(id_text, 16).ok()).flatten()
+    else {
         return err(format!("id {id_text:?}: not hexadecimal"));
     };
     if (!extended && id > 0x7FF) || id > 0x1FFF_FFFF {
@@ -69,6 +72,9 @@ pub fn parse_line(line: &str) -> Result<LogFrame, ParseError> {
         return Ok(LogFrame { time_s, iface: iface.to_string(), id, extended, remote: true, data: Vec::new() });
     }
     let hex = rest.replace('.', "");
+    if !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
+        return err(format!("data {rest:?}: not hexadecimal"));
+    }
     if hex.len() % 2 != 0 || hex.len() > 16 {
         return err(format!("data {rest:?}: expected 0..8 bytes as pairs of hex digits"));
     }
@@ -128,6 +134,14 @@ mod tests {
             let e = parse_line(line).unwrap_err();
             assert!(e.0.contains(needle), "{line:?}: {e}");
         }
+    }
+
+    #[test]
+    fn regression_fuzz_multibyte_character_in_data_is_an_error_not_a_panic() {
+        // libFuzzer found this: slicing the data field by byte index split a UTF-8 character.
+        let line = std::str::from_utf8(b"(5) G 2ee#.FF\xf3\xb6\x88\x80").unwrap();
+        assert!(parse_line(line).unwrap_err().0.contains("not hexadecimal"));
+        assert!(parse_line("(1.0) vcan0 +FF#00").unwrap_err().0.contains("not hexadecimal"));
     }
 
     #[test]

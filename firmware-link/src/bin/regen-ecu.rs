@@ -1,0 +1,155 @@
+//! `regen-ecu`: the reference controller as a CAN node on a SocketCAN interface (vcan0, or can0).
+//!
+//! `regen-ecu --iface vcan0 [--strategy paper|friction-only|constant-current|limits-only] [--lockstep]`
+//!
+//! Free-running, it runs the controller every 1 ms on its own clock and sends EcuFast / EcuBrake /
+//! EcuStatus on their cycle times. With `--lockstep` it runs once per `PlantStep` tick and answers
+//! with EcuFast last. SIGINT or SIGTERM ends it cleanly with a summary on stderr (exit 0); a
+//! missing interface or a kernel without SocketCAN is exit 2, a link that fails mid-run exit 1.
+//!
+//! This file is the template for wrapping other controller logic for vcan: replace `EcuNode`'s
+//! controller, keep the link handling.
+
+use std::process::ExitCode;
+use std::time::Instant;
+
+use clap::Parser;
+use firmware_link::ecu::EcuNode;
+use regen_controller::Strategy;
+
+#[derive(Parser)]
+#[command(name = "regen-ecu", version, about = "Reference regen-braking controller on a SocketCAN interface")]
+struct Args {
+    /// SocketCAN interface (vcan0, can0, ...).
+    #[arg(long)]
+    iface: String,
+    /// Control strategy.
+    #[arg(long, default_value = "paper", value_parser = parse_strategy)]
+    strategy: Strategy,
+    /// Run once per PlantStep tick instead of on the node's own 1 ms clock.
+    #[arg(long)]
+    lockstep: bool,
+}
+
+fn parse_strategy(s: &str) -> Result<Strategy, String> {
+    Strategy::from_name(s).ok_or_else(|| {
+        let names: Vec<&str> = Strategy::ALL.iter().map(|s| s.name()).collect();
+        format!("unknown strategy {s:?}: expected one of {}", names.join(", "))
+    })
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let rt = match tokio::runtime::Builder::new_current_thread().enable_all().build() {
+        Ok(rt) => rt,
+        Err(e) => {
+            eprintln!("regen-ecu: cannot start the runtime: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    rt.block_on(run(args))
+}
+
+#[cfg(not(target_os = "linux"))]
+async fn run(_: Args) -> ExitCode {
+    eprintln!("regen-ecu: SocketCAN needs Linux");
+    ExitCode::from(2)
+}
+
+#[cfg(target_os = "linux")]
+async fn run(args: Args) -> ExitCode {
+    use firmware_link::transport::{CanRx, CanTx};
+    use tokio::signal::unix::{SignalKind, signal};
+
+    let (mut tx, mut rx) = match firmware_link::socketcan::open(&args.iface, &[]) {
+        Ok(halves) => halves,
+        Err(e) => {
+            eprintln!("regen-ecu: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let (Ok(mut term), Ok(mut int)) = (signal(SignalKind::terminate()), signal(SignalKind::interrupt())) else {
+        eprintln!("regen-ecu: cannot install signal handlers");
+        return ExitCode::from(2);
+    };
+    let mut node = EcuNode::new(args.strategy);
+    let start = Instant::now();
+    let now_us = |start: &Instant| start.elapsed().as_micros() as u64;
+    eprintln!(
+        "regen-ecu: {} strategy on {}, {}",
+        args.strategy.name(),
+        args.iface,
+        if args.lockstep { "lockstep" } else { "free-running at 1 kHz" }
+    );
+    let mut interval = tokio::time::interval(std::time::Duration::from_micros(firmware_link::ecu::STEP_US));
+    interval.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
+    let outcome: Result<(), firmware_link::LinkError> = loop {
+        let frames = if args.lockstep {
+            tokio::select! {
+                _ = term.recv() => break Ok(()),
+                _ = int.recv() => break Ok(()),
+                r = rx.recv() => match r {
+                    Err(e) => break Err(e),
+                    Ok(env) => match node.on_frame(env.time_us, env.frame.id, env.frame.extended, env.frame.data()) {
+                        Some(k) => node.lockstep_step(k),
+                        None => continue,
+                    },
+                },
+            }
+        } else {
+            tokio::select! {
+                _ = term.recv() => break Ok(()),
+                _ = int.recv() => break Ok(()),
+                _ = interval.tick() => {
+                    let mut failed = None;
+                    loop {
+                        match rx.try_recv() {
+                            Ok(Some(env)) => { node.on_frame(env.time_us, env.frame.id, env.frame.extended, env.frame.data()); }
+                            Ok(None) => break,
+                            Err(e) => { failed = Some(e); break; }
+                        }
+                    }
+                    if let Some(e) = failed { break Err(e); }
+                    node.tick(now_us(&start))
+                }
+            }
+        };
+        let mut failed = None;
+        for f in frames.iter() {
+            if let Err(e) = tx.send(f).await {
+                failed = Some(e);
+                break;
+            }
+        }
+        if let Some(e) = failed {
+            break Err(e);
+        }
+    };
+    let c = node.link_counters();
+    let st = tx.stats();
+    eprintln!(
+        "regen-ecu: {} steps; sent {} frames ({} retried, {} dropped); received ok {}, lost {}, repeated {}, wrong sequence {}, wrong CRC {}, wrong length {}, unknown id {}, timeouts {}",
+        node.steps(),
+        st.tx_frames,
+        st.tx_retries,
+        st.tx_dropped,
+        c.ok + c.ok_some_lost,
+        c.lost_frames,
+        c.repeated,
+        c.wrong_sequence,
+        c.wrong_crc,
+        c.wrong_length,
+        c.unknown_id,
+        c.timeouts
+    );
+    match outcome {
+        Ok(()) => {
+            eprintln!("regen-ecu: stopped by signal");
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("regen-ecu: {e}");
+            ExitCode::from(1)
+        }
+    }
+}

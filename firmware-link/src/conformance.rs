@@ -1,0 +1,94 @@
+//! One conformance test body for every transport: the virtual bus runs it in `cargo test`, vcan
+//! runs it in the VM tests (`tests/vcan/run`), a real interface can run it with `link-conformance`.
+//!
+//! Three nodes A, B, C on one bus. What a user expects of vcan:
+//! 1. a frame A sends reaches B and C, unchanged (ids 11 and 29 bit, lengths 0..8), in order;
+//! 2. A does not receive its own frames;
+//! 3. a flood of frames from B reaches A complete and in order;
+//! 4. receive timestamps never go backwards.
+
+use std::time::Duration;
+
+use crate::frame::{Envelope, Frame};
+use crate::transport::{CanRx, CanTx};
+
+/// What the body checked.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Report {
+    /// Frames sent in the mixed-frame part.
+    pub mixed: usize,
+    /// Frames in the flood.
+    pub flood: usize,
+}
+
+fn mixed_frames() -> Vec<Frame> {
+    let mut out = Vec::new();
+    for i in 0..120u32 {
+        let len = (i % 9) as usize;
+        let data: Vec<u8> = (0..len).map(|k| (i as u8).wrapping_mul(31).wrapping_add(k as u8)).collect();
+        let (id, ext) = if i % 5 == 4 { (0x1ABC_0000 + i, true) } else { ((i * 37) % 0x800, false) };
+        out.extend(Frame::new(id, ext, &data));
+    }
+    out
+}
+
+async fn expect<R: CanRx>(rx: &mut R, want: &Frame, who: &str, i: usize, last: &mut u64) -> Result<(), String> {
+    let env: Envelope = tokio::time::timeout(Duration::from_secs(2), rx.recv())
+        .await
+        .map_err(|_| format!("{who}: frame {i} ({want:?}) not received within 2 s"))?
+        .map_err(|e| format!("{who}: receive failed at frame {i}: {e}"))?;
+    if env.frame != *want {
+        return Err(format!("{who}: frame {i}: got {:?}, sent {want:?}", env.frame));
+    }
+    if env.time_us < *last {
+        return Err(format!("{who}: timestamps went backwards at frame {i}: {} after {}", env.time_us, last));
+    }
+    *last = env.time_us;
+    Ok(())
+}
+
+/// Runs the body. `tick` is called after sends for transports whose time must be moved (the
+/// virtual bus with a bitrate); pass a no-op otherwise.
+pub async fn run<TA, RA, TB, RB, TC, RC>(
+    (mut a_tx, mut a_rx): (TA, RA),
+    (mut b_tx, mut b_rx): (TB, RB),
+    (_c_tx, mut c_rx): (TC, RC),
+    tick: impl Fn(),
+) -> Result<Report, String>
+where
+    TA: CanTx,
+    RA: CanRx,
+    TB: CanTx,
+    RB: CanRx,
+    TC: CanTx,
+    RC: CanRx,
+{
+    let frames = mixed_frames();
+    for f in &frames {
+        a_tx.send(f).await.map_err(|e| format!("A: send {f:?}: {e}"))?;
+    }
+    tick();
+    let (mut tb, mut tc) = (0, 0);
+    for (i, f) in frames.iter().enumerate() {
+        expect(&mut b_rx, f, "B", i, &mut tb).await?;
+        expect(&mut c_rx, f, "C", i, &mut tc).await?;
+    }
+    let flood: Vec<Frame> = (0..2000u32).filter_map(|i| Frame::new(0x123, false, &i.to_le_bytes())).collect();
+    for f in &flood {
+        b_tx.send(f).await.map_err(|e| format!("B: flood send: {e}"))?;
+    }
+    tick();
+    let mut ta = 0;
+    for (i, f) in flood.iter().enumerate() {
+        expect(&mut a_rx, f, "A", i, &mut ta).await?;
+    }
+    // Give a real bus time to deliver anything stray, then A must have nothing of its own.
+    tokio::time::sleep(Duration::from_millis(50)).await;
+    if let Some(e) = a_rx.try_recv().map_err(|e| e.to_string())? {
+        return Err(format!("A received {:?}: a node must not see its own frames", e.frame));
+    }
+    if let Some(e) = b_rx.try_recv().map_err(|e| e.to_string())? {
+        return Err(format!("B received its own flood frame {:?}", e.frame));
+    }
+    Ok(Report { mixed: frames.len(), flood: flood.len() })
+}

@@ -1,0 +1,312 @@
+//! The controller as a CAN node, sans-IO: frames and time in, frames out.
+//!
+//! This is the ECU side's adapter, the one place that maps the controller's quantities onto the
+//! DBC's signals, and the template for wrapping other firmware logic for vcan: decode PLANT → ECU
+//! frames through the supervisor (a failed frame never updates the inputs), run the controller,
+//! and encode ECU → PLANT frames on their cycle times with counter and CRC.
+//!
+//! Free-running ([`EcuNode::tick`], every 1 ms on the node's own clock): EcuFast every step,
+//! EcuBrake every 10 ms, EcuStatus every 20 ms. Lockstep ([`EcuNode::on_frame`] returns the step of
+//! a PlantStep tick, then [`EcuNode::lockstep_step`]): one controller step per plant step, the slow
+//! frames on their step multiples, and EcuFast last, carrying the step's low byte as StepEcho.
+
+use regen_controller::{Controller, Health, Inputs, Mode, Outputs, Params, State, Strategy};
+use regen_dbc::e2e;
+use regen_dbc::messages::{
+    self, EcuBrake, EcuFast, EcuFastMode, EcuStatus, EcuStatusControllerState, EcuStatusStrategy, PlantBattery,
+    PlantBms, PlantChassis, PlantDriver, PlantFast, PlantStatus, PlantStep,
+};
+
+use crate::frame::Frame;
+use crate::supervision::{ErrorCounters, Supervisor, SupervisorConfig, Validity, Verdict};
+
+/// Control period of the node, µs (the EcuFast cycle time).
+pub const STEP_US: u64 = EcuFast::CYCLE_TIME_MS as u64 * 1000;
+
+/// Frames one step can produce (EcuBrake, EcuStatus, EcuFast).
+pub type StepFrames = heapless_frames::Frames;
+
+/// A tiny fixed-capacity frame list, so a step does not allocate.
+pub mod heapless_frames {
+    use crate::frame::Frame;
+
+    /// Up to four frames.
+    #[derive(Clone, Copy, Debug, Default)]
+    pub struct Frames {
+        buf: [Option<Frame>; 4],
+        len: usize,
+    }
+
+    impl Frames {
+        /// Appends a frame (ignored past capacity, which the node never reaches).
+        pub fn push(&mut self, f: Frame) {
+            if self.len < self.buf.len() {
+                self.buf[self.len] = Some(f);
+                self.len += 1;
+            }
+        }
+
+        /// The frames in send order.
+        pub fn iter(&self) -> impl Iterator<Item = &Frame> {
+            self.buf[..self.len].iter().flatten()
+        }
+
+        /// How many.
+        pub fn len(&self) -> usize {
+            self.len
+        }
+
+        /// None at all.
+        pub fn is_empty(&self) -> bool {
+            self.len == 0
+        }
+    }
+}
+
+fn health(v: Validity) -> Health {
+    match v {
+        Validity::Valid => Health::Ok,
+        Validity::Invalid => Health::Invalid,
+        Validity::NeverReceived | Validity::Timeout => Health::Stale,
+    }
+}
+
+fn frame_of(id: u32, data: &[u8]) -> Frame {
+    match Frame::new(id, false, data) {
+        Some(f) => f,
+        None => unreachable!("generated messages have 11-bit ids and at most 8 bytes"),
+    }
+}
+
+/// The ECU node.
+#[derive(Clone, Debug)]
+pub struct EcuNode {
+    controller: Controller,
+    supervisor: Supervisor,
+    inputs: Inputs,
+    counters: [u8; 3],
+    time_us: u64,
+    steps: u64,
+    version_mismatch: bool,
+    last_outputs: Outputs,
+    encode_errors: u64,
+}
+
+impl EcuNode {
+    /// A node running `strategy` with the default calibration.
+    pub fn new(strategy: Strategy) -> Self {
+        Self::with_params(Params::default(), strategy, SupervisorConfig::default())
+    }
+
+    /// A node with a calibration and a supervisor configuration.
+    pub fn with_params(params: Params, strategy: Strategy, cfg: SupervisorConfig) -> Self {
+        let plant_msgs: Vec<&'static regen_dbc::spec::MessageSpec> =
+            messages::MESSAGES.iter().copied().filter(|m| m.sender == "PLANT" && m.id != PlantStep::ID).collect();
+        Self {
+            controller: Controller::new(params, strategy),
+            supervisor: Supervisor::new(&plant_msgs, cfg),
+            inputs: Inputs::default(),
+            counters: [0; 3],
+            time_us: 0,
+            steps: 0,
+            version_mismatch: false,
+            last_outputs: Outputs::default(),
+            encode_errors: 0,
+        }
+    }
+
+    /// Receive-supervision counters.
+    pub fn link_counters(&self) -> ErrorCounters {
+        self.supervisor.totals()
+    }
+
+    /// Outputs of the last step.
+    pub fn last_outputs(&self) -> &Outputs {
+        &self.last_outputs
+    }
+
+    /// Controller steps run.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+
+    /// Commands that did not fit the DBC ranges and were saturated (a controller bug if non-zero).
+    pub fn encode_errors(&self) -> u64 {
+        self.encode_errors
+    }
+
+    /// Takes one received frame. Returns `Some(step)` for a valid PlantStep tick (lockstep).
+    pub fn on_frame(&mut self, now_us: u64, id: u32, extended: bool, data: &[u8]) -> Option<u32> {
+        if id == PlantStep::ID && !extended {
+            let m = PlantStep::from_bytes(data).ok()?;
+            return matches!(m.check_e2e(), e2e::E2eCheck::Ok { .. }).then(|| m.step_raw());
+        }
+        if !self.supervisor.on_frame(now_us, id, extended, data).usable() {
+            return None;
+        }
+        let i = &mut self.inputs;
+        match id {
+            PlantFast::ID => {
+                if let Ok(m) = PlantFast::from_bytes(data) {
+                    i.motor_speed_rpm = m.motor_speed_rpm() as f32;
+                    i.armature_current_a = m.armature_current_a() as f32;
+                    i.dc_link_voltage_v = m.dc_link_voltage_v() as f32;
+                    i.back_emf_v = m.back_emf_v() as f32;
+                }
+            }
+            PlantChassis::ID => {
+                if let Ok(m) = PlantChassis::from_bytes(data) {
+                    i.wheel_speed_front_radps = m.wheel_speed_front_radps() as f32;
+                    i.wheel_speed_rear_radps = m.wheel_speed_rear_radps() as f32;
+                    i.long_accel_mps2 = m.long_accel_mps2() as f32;
+                }
+            }
+            PlantDriver::ID => {
+                if let Ok(m) = PlantDriver::from_bytes(data) {
+                    i.brake_pedal_pct = m.brake_pedal_pct() as f32;
+                    i.accel_pedal_pct = m.accel_pedal_pct() as f32;
+                }
+            }
+            PlantBattery::ID => {
+                if let Ok(m) = PlantBattery::from_bytes(data) {
+                    i.soc = m.soc() as f32;
+                    i.pack_voltage_v = m.pack_voltage_v() as f32;
+                    i.pack_current_a = m.pack_current_a() as f32;
+                }
+            }
+            PlantBms::ID => {
+                if let Ok(m) = PlantBms::from_bytes(data) {
+                    i.max_charge_current_a = m.max_charge_current_a() as f32;
+                    i.max_discharge_current_a = m.max_discharge_current_a() as f32;
+                    i.pack_temperature_degc = m.pack_temperature_degc() as f32;
+                }
+            }
+            PlantStatus::ID => {
+                if let Ok(m) = PlantStatus::from_bytes(data) {
+                    self.version_mismatch =
+                        (m.msg_set_major_raw(), m.msg_set_minor_raw()) != messages::MESSAGE_SET_VERSION;
+                }
+            }
+            _ => {}
+        }
+        None
+    }
+
+    fn run(&mut self, now_us: u64, dt_s: f32) -> Outputs {
+        self.time_us = now_us;
+        self.supervisor.poll(now_us);
+        let s = &self.supervisor;
+        self.inputs.health = regen_controller::InputHealth {
+            motor: health(s.validity(PlantFast::ID)),
+            chassis: health(s.validity(PlantChassis::ID)),
+            driver: health(s.validity(PlantDriver::ID)),
+            battery: health(s.validity(PlantBattery::ID)),
+            bms: health(s.validity(PlantBms::ID)),
+        };
+        let mut out = self.controller.step(&self.inputs, dt_s);
+        if self.version_mismatch {
+            out.fault_bits |= regen_controller::fault::VERSION_MISMATCH;
+        }
+        self.steps += 1;
+        self.last_outputs = out;
+        out
+    }
+
+    fn next_counter(&mut self, k: usize) -> u8 {
+        let c = self.counters[k];
+        self.counters[k] = e2e::next_counter(c);
+        c
+    }
+
+    fn fast_frame(&mut self, out: &Outputs, echo: u8) -> Frame {
+        let mut m = EcuFast::new();
+        m.set_mode(match out.mode {
+            Mode::Off => EcuFastMode::Off,
+            Mode::Drive => EcuFastMode::Drive,
+            Mode::Regen => EcuFastMode::Regen,
+        });
+        let mut bad = 0;
+        bad += u64::from(m.set_boost_duty_saturating(f64::from(out.boost_duty)).is_err());
+        bad += u64::from(m.set_regen_current_cmd_a_saturating(f64::from(out.regen_current_cmd_a)).is_err());
+        bad += u64::from(m.set_drive_torque_req_nm_saturating(f64::from(out.drive_torque_nm)).is_err());
+        let _ = m.set_step_echo_raw(echo);
+        let c = self.next_counter(0);
+        m.protect(c);
+        self.encode_errors += bad;
+        frame_of(EcuFast::ID, m.bytes())
+    }
+
+    fn brake_frame(&mut self, out: &Outputs) -> Frame {
+        let mut m = EcuBrake::new();
+        m.set_slip_ctrl_front(out.slip_control_front).set_slip_ctrl_rear(out.slip_control_rear);
+        let mut bad = 0;
+        bad += u64::from(m.set_friction_torque_front_nm_saturating(f64::from(out.friction_torque_front_nm)).is_err());
+        bad += u64::from(m.set_friction_torque_rear_nm_saturating(f64::from(out.friction_torque_rear_nm)).is_err());
+        let c = self.next_counter(1);
+        m.protect(c);
+        self.encode_errors += bad;
+        frame_of(EcuBrake::ID, m.bytes())
+    }
+
+    fn status_frame(&mut self, out: &Outputs) -> Frame {
+        let mut m = EcuStatus::new();
+        m.set_controller_state(match out.state {
+            State::Init => EcuStatusControllerState::Init,
+            State::Standby => EcuStatusControllerState::Standby,
+            State::Drive => EcuStatusControllerState::Drive,
+            State::Regen => EcuStatusControllerState::Regen,
+            State::Blended => EcuStatusControllerState::Blended,
+            State::SafeState => EcuStatusControllerState::SafeState,
+            State::Fault => EcuStatusControllerState::Fault,
+        });
+        m.set_strategy(match out.strategy {
+            Strategy::Paper => EcuStatusStrategy::Paper,
+            Strategy::FrictionOnly => EcuStatusStrategy::FrictionOnly,
+            Strategy::ConstantCurrent => EcuStatusStrategy::ConstantCurrent,
+            Strategy::LimitsOnly => EcuStatusStrategy::LimitsOnly,
+        });
+        let _ = m.set_fault_bits_raw(out.fault_bits);
+        let _ = m.set_msg_set_major_raw(messages::MESSAGE_SET_VERSION.0);
+        let mut bad = 0;
+        bad += u64::from(m.set_fuzzy_ratio_saturating(f64::from(out.fuzzy_ratio)).is_err());
+        bad += u64::from(m.set_regen_force_n_saturating(f64::from(out.regen_force_n)).is_err());
+        let c = self.next_counter(2);
+        m.protect(c);
+        self.encode_errors += bad;
+        frame_of(EcuStatus::ID, m.bytes())
+    }
+
+    fn emit(&mut self, out: &Outputs, step: u64, echo: u8, frames: &mut StepFrames) {
+        let brake_every = u64::from(EcuBrake::CYCLE_TIME_MS) * 1000 / STEP_US;
+        let status_every = u64::from(EcuStatus::CYCLE_TIME_MS) * 1000 / STEP_US;
+        if step.is_multiple_of(brake_every.max(1)) {
+            frames.push(self.brake_frame(out));
+        }
+        if step.is_multiple_of(status_every.max(1)) {
+            frames.push(self.status_frame(out));
+        }
+        frames.push(self.fast_frame(out, echo));
+    }
+
+    /// Free-running: one 1 ms step at `now_us` on the node's own clock.
+    pub fn tick(&mut self, now_us: u64) -> StepFrames {
+        let step = self.steps;
+        let out = self.run(now_us, STEP_US as f32 * 1e-6);
+        let mut frames = StepFrames::default();
+        self.emit(&out, step, 0, &mut frames);
+        frames
+    }
+
+    /// Lockstep: the controller's step `k` (simulated time k × 1 ms), with EcuFast last.
+    pub fn lockstep_step(&mut self, k: u32) -> StepFrames {
+        let out = self.run(u64::from(k) * STEP_US, STEP_US as f32 * 1e-6);
+        let mut frames = StepFrames::default();
+        self.emit(&out, u64::from(k), (k & 0xFF) as u8, &mut frames);
+        frames
+    }
+
+    /// The verdict the supervisor would give a frame, without changing any state.
+    pub fn peek_verdict(&self, now_us: u64, id: u32, data: &[u8]) -> Verdict {
+        self.supervisor.clone().on_frame(now_us, id, false, data)
+    }
+}

@@ -1,0 +1,59 @@
+//! A classical CAN frame and the envelope it travels in.
+
+/// A classical CAN data frame (0..8 bytes).
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Frame {
+    /// Identifier without flags.
+    pub id: u32,
+    /// 29-bit identifier.
+    pub extended: bool,
+    len: u8,
+    data: [u8; 8],
+}
+
+impl Frame {
+    /// A frame, or `None` if the id does not fit or there are more than 8 bytes.
+    pub fn new(id: u32, extended: bool, data: &[u8]) -> Option<Self> {
+        let limit = if extended { 0x1FFF_FFFF } else { 0x7FF };
+        if id > limit || data.len() > 8 {
+            return None;
+        }
+        let mut buf = [0u8; 8];
+        buf[..data.len()].copy_from_slice(data);
+        Some(Self { id, extended, len: data.len() as u8, data: buf })
+    }
+
+    /// Payload.
+    pub fn data(&self) -> &[u8] {
+        &self.data[..usize::from(self.len)]
+    }
+
+    /// Payload, mutable (fault injection flips bits here).
+    pub fn data_mut(&mut self) -> &mut [u8] {
+        &mut self.data[..usize::from(self.len)]
+    }
+}
+
+impl core::fmt::Debug for Frame {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        if self.extended {
+            write!(f, "{:08X}#", self.id)?;
+        } else {
+            write!(f, "{:03X}#", self.id)?;
+        }
+        for b in self.data() {
+            write!(f, "{b:02X}")?;
+        }
+        Ok(())
+    }
+}
+
+/// A received frame with its receive time, µs (bus clock for the virtual bus, a monotonic clock
+/// for SocketCAN, simulated time in lockstep).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Envelope {
+    /// The frame.
+    pub frame: Frame,
+    /// Receive time, µs.
+    pub time_us: u64,
+}

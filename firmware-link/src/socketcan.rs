@@ -1,0 +1,213 @@
+//! SocketCAN transport (real interfaces and vcan) over the `socketcan` crate with tokio.
+//!
+//! - Opening names the failure a user can act on: no such interface, no SocketCAN in this kernel
+//!   (the case on these machines and many CI runners: use `tests/vcan/run`), or another OS error.
+//! - Error frames are received (error filter: all), counted, and turned into a bus state:
+//!   error-active / warning / passive from the controller-problem flags, bus-off from its cause.
+//! - A full transmit queue (`ENOBUFS`, or `EAGAIN` on the non-blocking socket) is retried with a
+//!   short back-off; after `TX_RETRIES` the frame is counted as dropped and the send returns
+//!   [`LinkError::TxQueueFull`]. Nothing is dropped silently.
+//! - Receive timestamps are µs on a monotonic clock started when the interface was opened.
+//!
+//! One socket serves both halves (its calls take `&self`), so a node does not receive its own
+//! frames (`CAN_RAW_RECV_OWN_MSGS` off) while other sockets on the host do (loopback on).
+
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use socketcan::tokio::CanSocket;
+use socketcan::{CanFilter, CanFrame, EmbeddedFrame, ExtendedId, Id, SocketOptions, StandardId};
+
+use crate::frame::{Envelope, Frame};
+use crate::transport::{BusState, CanRx, CanTx, LinkError, LinkStats};
+
+/// Retries of a send that finds the transmit queue full.
+pub const TX_RETRIES: u32 = 50;
+/// Back-off between retries.
+pub const TX_BACKOFF: Duration = Duration::from_micros(200);
+
+#[derive(Debug)]
+struct Shared {
+    sock: CanSocket,
+    iface: String,
+    start: Instant,
+    stats: Mutex<LinkStats>,
+    state: Mutex<BusState>,
+}
+
+impl Shared {
+    fn stats(&self) -> std::sync::MutexGuard<'_, LinkStats> {
+        self.stats.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    fn state(&self) -> std::sync::MutexGuard<'_, BusState> {
+        self.state.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    fn io_error(&self, context: &str, e: std::io::Error) -> LinkError {
+        match e.raw_os_error() {
+            Some(libc::ENETDOWN) | Some(libc::ENXIO) | Some(libc::ENODEV) => {
+                LinkError::InterfaceDown { iface: self.iface.clone() }
+            }
+            _ => LinkError::Io { context: format!("{}: {context}", self.iface), source: e },
+        }
+    }
+}
+
+/// Opens `iface` and returns its two halves. `ids`, if not empty, installs exact-match receive
+/// filters (error frames are always received).
+pub fn open(iface: &str, ids: &[u32]) -> Result<(SocketCanTx, SocketCanRx), LinkError> {
+    let sock = CanSocket::open(iface).map_err(|e| match e.raw_os_error() {
+        Some(libc::ENODEV) => LinkError::NoSuchInterface { iface: iface.to_string() },
+        Some(libc::EAFNOSUPPORT) | Some(libc::EPROTONOSUPPORT) => LinkError::NoKernelCan { iface: iface.to_string() },
+        _ => LinkError::Io { context: format!("{iface}: open"), source: e },
+    })?;
+    let setup = |r: std::io::Result<()>, what: &str| {
+        r.map_err(|e| LinkError::Io { context: format!("{iface}: {what}"), source: e })
+    };
+    setup(sock.set_error_filter_accept_all(), "error filter")?;
+    setup(sock.set_recv_own_msgs(false), "recv_own_msgs")?;
+    setup(sock.set_loopback(true), "loopback")?;
+    if !ids.is_empty() {
+        let filters: Vec<CanFilter> = ids.iter().map(|&id| CanFilter::new(id, 0x7FF)).collect();
+        setup(sock.set_filters(&filters), "filters")?;
+    }
+    let shared = Arc::new(Shared {
+        sock,
+        iface: iface.to_string(),
+        start: Instant::now(),
+        stats: Mutex::new(LinkStats::default()),
+        state: Mutex::new(BusState::ErrorActive),
+    });
+    Ok((SocketCanTx { shared: Arc::clone(&shared) }, SocketCanRx { shared }))
+}
+
+fn to_socketcan(frame: &Frame) -> Option<CanFrame> {
+    let id: Id =
+        if frame.extended { ExtendedId::new(frame.id)?.into() } else { StandardId::new(frame.id as u16)?.into() };
+    CanFrame::new(id, frame.data())
+}
+
+/// Transmit half.
+#[derive(Debug, Clone)]
+pub struct SocketCanTx {
+    shared: Arc<Shared>,
+}
+
+impl CanTx for SocketCanTx {
+    async fn send(&mut self, frame: &Frame) -> Result<(), LinkError> {
+        let Some(f) = to_socketcan(frame) else {
+            return Err(LinkError::Io {
+                context: format!("{}: frame {frame:?}", self.shared.iface),
+                source: std::io::Error::from(std::io::ErrorKind::InvalidInput),
+            });
+        };
+        let mut retries = 0;
+        loop {
+            match self.shared.sock.try_write_frame(f) {
+                Ok(()) => {
+                    self.shared.stats().tx_frames += 1;
+                    return Ok(());
+                }
+                Err(e) if e.raw_os_error() == Some(libc::ENOBUFS) || e.kind() == std::io::ErrorKind::WouldBlock => {
+                    if retries >= TX_RETRIES {
+                        self.shared.stats().tx_dropped += 1;
+                        return Err(LinkError::TxQueueFull { id: frame.id, retries });
+                    }
+                    retries += 1;
+                    self.shared.stats().tx_retries += 1;
+                    tokio::time::sleep(TX_BACKOFF).await;
+                }
+                Err(e) => return Err(self.shared.io_error("send", e)),
+            }
+        }
+    }
+
+    fn stats(&self) -> LinkStats {
+        *self.shared.stats()
+    }
+}
+
+/// Receive half.
+#[derive(Debug)]
+pub struct SocketCanRx {
+    shared: Arc<Shared>,
+}
+
+impl SocketCanRx {
+    /// Handles one frame from the socket: data frames become envelopes, error frames update the
+    /// bus state (bus-off is returned as an error), remote frames are skipped.
+    fn accept(&self, f: CanFrame) -> Result<Option<Envelope>, LinkError> {
+        match f {
+            CanFrame::Data(d) => {
+                let (id, extended) = match d.id() {
+                    Id::Standard(s) => (u32::from(s.as_raw()), false),
+                    Id::Extended(e) => (e.as_raw(), true),
+                };
+                let Some(frame) = Frame::new(id, extended, d.data()) else { return Ok(None) };
+                self.shared.stats().rx_frames += 1;
+                let time_us = self.shared.start.elapsed().as_micros() as u64;
+                Ok(Some(Envelope { frame, time_us }))
+            }
+            CanFrame::Remote(_) => Ok(None),
+            CanFrame::Error(e) => {
+                self.shared.stats().rx_error_frames += 1;
+                let err = e.into_error();
+                let mut state = self.shared.state();
+                if err.is_bus_off() {
+                    *state = BusState::BusOff;
+                    return Err(LinkError::BusOff);
+                }
+                if let Some(p) = err.controller() {
+                    use socketcan::errors::ControllerProblems as P;
+                    *state = if p.intersects(P::TX_PASSIVE | P::RX_PASSIVE) {
+                        BusState::ErrorPassive
+                    } else if p.intersects(P::TX_WARNING | P::RX_WARNING) {
+                        BusState::ErrorWarning
+                    } else if p.contains(P::ACTIVE) {
+                        BusState::ErrorActive
+                    } else {
+                        *state
+                    };
+                }
+                if err.is_restarted() {
+                    *state = BusState::ErrorActive;
+                }
+                Ok(None)
+            }
+        }
+    }
+}
+
+impl CanRx for SocketCanRx {
+    async fn recv(&mut self) -> Result<Envelope, LinkError> {
+        loop {
+            let f = self.shared.sock.read_frame().await.map_err(|e| self.shared.io_error("receive", e))?;
+            if let Some(env) = self.accept(f)? {
+                return Ok(env);
+            }
+        }
+    }
+
+    fn try_recv(&mut self) -> Result<Option<Envelope>, LinkError> {
+        loop {
+            match self.shared.sock.try_read_frame() {
+                Ok(f) => {
+                    if let Some(env) = self.accept(f)? {
+                        return Ok(Some(env));
+                    }
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => return Ok(None),
+                Err(e) => return Err(self.shared.io_error("receive", e)),
+            }
+        }
+    }
+
+    fn bus_state(&self) -> BusState {
+        *self.shared.state()
+    }
+
+    fn stats(&self) -> LinkStats {
+        *self.shared.stats()
+    }
+}

@@ -1,0 +1,436 @@
+//! Receive supervision, sans-IO: frames and time go in, a validity per message comes out.
+//!
+//! Driven by the DBC's message table: each supervised message gets a timeout of `timeout_cycles`
+//! × its `GenMsgCycleTime` (10 by default, opendbc's choice), and each E2E-protected message is
+//! checked for CRC and alive counter. Every frame is classified in the AUTOSAR E2E Profile 1
+//! vocabulary — OK, OKSOMELOST, REPEATED, WRONGSEQUENCE, WRONGCRC — plus wrong length and invalid
+//! counter; a missing message is NONEWDATA once its timeout passes. A failed frame never updates
+//! the message's data. Validity is debounced: a message turns invalid after `bad_to_invalid`
+//! consecutive bad frames and valid again after `good_to_valid` consecutive good ones, so one
+//! corrupt frame does not drop a controller into its safe state, and one good frame does not
+//! lift it out. Frames with ids outside the table are counted as unknown.
+
+use regen_dbc::e2e::{self, E2eCheck};
+use regen_dbc::spec::MessageSpec;
+
+/// Tuning of the supervisor.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SupervisorConfig {
+    /// Timeout in cycle times.
+    pub timeout_cycles: u32,
+    /// Largest counter jump still counted as "some lost" rather than a wrong sequence.
+    pub max_delta_counter: u8,
+    /// Consecutive bad frames before a message is invalid.
+    pub bad_to_invalid: u32,
+    /// Consecutive good frames before it is valid again.
+    pub good_to_valid: u32,
+}
+
+impl Default for SupervisorConfig {
+    fn default() -> Self {
+        Self { timeout_cycles: 10, max_delta_counter: 2, bad_to_invalid: 3, good_to_valid: 2 }
+    }
+}
+
+/// Classification of one received frame.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    /// Next counter, CRC right.
+    Ok,
+    /// CRC right, one or more frames missed (counter jumped by 2..=max_delta+1).
+    OkSomeLost,
+    /// Same counter as the last frame.
+    Repeated,
+    /// Counter jumped too far or went backwards.
+    WrongSequence,
+    /// CRC wrong.
+    WrongCrc,
+    /// Counter 15, which Profile 1 never sends.
+    InvalidCounter,
+    /// Payload length is not the DLC.
+    WrongLength,
+    /// No such message in the table.
+    UnknownId,
+}
+
+impl Verdict {
+    /// Whether the frame's data may be used.
+    pub fn usable(self) -> bool {
+        matches!(self, Verdict::Ok | Verdict::OkSomeLost)
+    }
+}
+
+/// Validity of one message.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Validity {
+    /// Not yet received.
+    #[default]
+    NeverReceived,
+    /// Fresh and intact.
+    Valid,
+    /// Not received within the timeout.
+    Timeout,
+    /// Failing its checks.
+    Invalid,
+}
+
+/// Counts by class over the supervisor's life.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ErrorCounters {
+    /// Frames OK.
+    pub ok: u64,
+    /// Frames OK with some lost before them.
+    pub ok_some_lost: u64,
+    /// Frames lost, from the counter jumps.
+    pub lost_frames: u64,
+    /// Repeated frames.
+    pub repeated: u64,
+    /// Wrong sequence.
+    pub wrong_sequence: u64,
+    /// Wrong CRC.
+    pub wrong_crc: u64,
+    /// Invalid counter.
+    pub invalid_counter: u64,
+    /// Wrong length.
+    pub wrong_length: u64,
+    /// Unknown id.
+    pub unknown_id: u64,
+    /// Timeouts (transitions into timeout).
+    pub timeouts: u64,
+}
+
+impl ErrorCounters {
+    /// Every frame that was not OK, plus timeouts.
+    pub fn errors(&self) -> u64 {
+        self.repeated
+            + self.wrong_sequence
+            + self.wrong_crc
+            + self.invalid_counter
+            + self.wrong_length
+            + self.unknown_id
+            + self.timeouts
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Slot {
+    spec: &'static MessageSpec,
+    timeout_us: u64,
+    last_rx_us: Option<u64>,
+    last_counter: Option<u8>,
+    bad_run: u32,
+    good_run: u32,
+    validity: Validity,
+    invalid_since_us: Option<u64>,
+    counters: ErrorCounters,
+}
+
+/// The supervisor for a fixed set of messages.
+#[derive(Clone, Debug)]
+pub struct Supervisor {
+    cfg: SupervisorConfig,
+    slots: Vec<Slot>,
+    unknown: u64,
+}
+
+impl Supervisor {
+    /// Supervises `messages` (typically the ones the other node sends).
+    pub fn new(messages: &[&'static MessageSpec], cfg: SupervisorConfig) -> Self {
+        let slots = messages
+            .iter()
+            .map(|spec| Slot {
+                spec,
+                timeout_us: u64::from(spec.cycle_time_ms) * 1000 * u64::from(cfg.timeout_cycles.max(1)),
+                last_rx_us: None,
+                last_counter: None,
+                bad_run: 0,
+                good_run: 0,
+                validity: Validity::NeverReceived,
+                invalid_since_us: None,
+                counters: ErrorCounters::default(),
+            })
+            .collect();
+        Self { cfg, slots, unknown: 0 }
+    }
+
+    fn slot_index(&self, id: u32, extended: bool) -> Option<usize> {
+        self.slots.iter().position(|s| s.spec.id == id && s.spec.extended == extended)
+    }
+
+    /// Classifies a frame and updates the message's state. Use the frame's data only if the
+    /// verdict is [`Verdict::usable`].
+    pub fn on_frame(&mut self, now_us: u64, id: u32, extended: bool, data: &[u8]) -> Verdict {
+        let Some(i) = self.slot_index(id, extended) else {
+            self.unknown += 1;
+            return Verdict::UnknownId;
+        };
+        let cfg = self.cfg;
+        let s = &mut self.slots[i];
+        let verdict = if data.len() != usize::from(s.spec.dlc) {
+            Verdict::WrongLength
+        } else if !s.spec.e2e {
+            Verdict::Ok
+        } else {
+            match e2e::check(s.spec.id as u16, data) {
+                E2eCheck::WrongCrc | E2eCheck::TooShort => Verdict::WrongCrc,
+                E2eCheck::InvalidCounter => Verdict::InvalidCounter,
+                E2eCheck::Ok { counter } => match s.last_counter {
+                    None => Verdict::Ok,
+                    Some(last) => {
+                        let delta = (counter + 15 - last) % 15;
+                        if delta == 0 {
+                            Verdict::Repeated
+                        } else if delta == 1 {
+                            Verdict::Ok
+                        } else if delta <= cfg.max_delta_counter + 1 {
+                            s.counters.lost_frames += u64::from(delta - 1);
+                            Verdict::OkSomeLost
+                        } else {
+                            Verdict::WrongSequence
+                        }
+                    }
+                },
+            }
+        };
+        let c = &mut s.counters;
+        match verdict {
+            Verdict::Ok => c.ok += 1,
+            Verdict::OkSomeLost => c.ok_some_lost += 1,
+            Verdict::Repeated => c.repeated += 1,
+            Verdict::WrongSequence => c.wrong_sequence += 1,
+            Verdict::WrongCrc => c.wrong_crc += 1,
+            Verdict::InvalidCounter => c.invalid_counter += 1,
+            Verdict::WrongLength => c.wrong_length += 1,
+            Verdict::UnknownId => {}
+        }
+        // A frame with a good CRC carries a counter the next one is judged against, even when
+        // its sequence was wrong (resynchronisation, as Profile 1 does).
+        if matches!(verdict, Verdict::Ok | Verdict::OkSomeLost | Verdict::WrongSequence | Verdict::Repeated)
+            && s.spec.e2e
+        {
+            s.last_counter = Some(data[1] & 0x0F);
+        }
+        if verdict.usable() {
+            s.last_rx_us = Some(now_us);
+            s.bad_run = 0;
+            s.good_run += 1;
+            let was_bad = matches!(s.validity, Validity::Invalid | Validity::Timeout);
+            if !was_bad || s.good_run >= cfg.good_to_valid {
+                s.validity = Validity::Valid;
+                s.invalid_since_us = None;
+            }
+        } else {
+            s.good_run = 0;
+            s.bad_run += 1;
+            if s.bad_run >= cfg.bad_to_invalid && s.validity != Validity::Invalid {
+                s.validity = Validity::Invalid;
+                s.invalid_since_us = Some(now_us);
+            }
+        }
+        verdict
+    }
+
+    /// Advances time: messages not received within their timeout become [`Validity::Timeout`].
+    pub fn poll(&mut self, now_us: u64) {
+        for s in &mut self.slots {
+            let last = s.last_rx_us.unwrap_or(0);
+            // A message never received counts from t = 0; only a message that was seen and then
+            // went missing counts as a timeout event.
+            if s.validity != Validity::Timeout && now_us.saturating_sub(last) > s.timeout_us {
+                s.counters.timeouts += u64::from(s.validity != Validity::NeverReceived);
+                s.validity = Validity::Timeout;
+                s.invalid_since_us = Some(now_us);
+                s.good_run = 0;
+            }
+        }
+    }
+
+    /// Validity of a message by id.
+    pub fn validity(&self, id: u32) -> Validity {
+        self.slot_index(id, false).map_or(Validity::NeverReceived, |i| self.slots[i].validity)
+    }
+
+    /// Since when a message has not been valid, µs (for "fault detected within N ms").
+    pub fn invalid_since_us(&self, id: u32) -> Option<u64> {
+        self.slot_index(id, false).and_then(|i| self.slots[i].invalid_since_us)
+    }
+
+    /// Counters of one message.
+    pub fn counters(&self, id: u32) -> ErrorCounters {
+        self.slot_index(id, false).map_or_else(ErrorCounters::default, |i| self.slots[i].counters)
+    }
+
+    /// Counters summed over all messages (unknown ids included).
+    pub fn totals(&self) -> ErrorCounters {
+        let mut t = ErrorCounters { unknown_id: self.unknown, ..ErrorCounters::default() };
+        for s in &self.slots {
+            let c = &s.counters;
+            t.ok += c.ok;
+            t.ok_some_lost += c.ok_some_lost;
+            t.lost_frames += c.lost_frames;
+            t.repeated += c.repeated;
+            t.wrong_sequence += c.wrong_sequence;
+            t.wrong_crc += c.wrong_crc;
+            t.invalid_counter += c.invalid_counter;
+            t.wrong_length += c.wrong_length;
+            t.timeouts += c.timeouts;
+        }
+        t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+    use regen_dbc::messages::{EcuFast, MESSAGES, PlantFast};
+
+    fn plant_specs() -> Vec<&'static MessageSpec> {
+        MESSAGES.iter().copied().filter(|m| m.sender == "PLANT").collect()
+    }
+
+    fn fast(counter: u8) -> [u8; 8] {
+        let mut m = PlantFast::new();
+        m.set_hall_sector_raw(1).unwrap();
+        m.protect(counter);
+        *m.bytes()
+    }
+
+    #[test]
+    fn classifies_in_profile_1_terms() {
+        let mut s = Supervisor::new(&plant_specs(), SupervisorConfig::default());
+        let id = PlantFast::ID;
+        assert_eq!(s.on_frame(0, id, false, &fast(0)), Verdict::Ok);
+        assert_eq!(s.on_frame(1000, id, false, &fast(1)), Verdict::Ok);
+        assert_eq!(s.on_frame(2000, id, false, &fast(1)), Verdict::Repeated);
+        assert_eq!(s.on_frame(3000, id, false, &fast(3)), Verdict::OkSomeLost);
+        assert_eq!(s.on_frame(4000, id, false, &fast(9)), Verdict::WrongSequence);
+        assert_eq!(s.on_frame(5000, id, false, &fast(10)), Verdict::Ok, "resynchronised");
+        assert_eq!(s.on_frame(6000, id, false, &fast(0)), Verdict::WrongSequence);
+        let mut bad = fast(1);
+        bad[4] ^= 0x10;
+        assert_eq!(s.on_frame(7000, id, false, &bad), Verdict::WrongCrc);
+        assert_eq!(s.on_frame(8000, id, false, &fast(1)[..7]), Verdict::WrongLength);
+        assert_eq!(s.on_frame(9000, 0x7AB, false, &[0]), Verdict::UnknownId);
+        assert_eq!(s.on_frame(9000, EcuFast::ID, false, &[0; 8]), Verdict::UnknownId, "not supervised here");
+        let c = s.totals();
+        assert_eq!((c.ok, c.repeated, c.ok_some_lost, c.lost_frames, c.wrong_sequence), (3, 1, 1, 1, 2));
+        assert_eq!((c.wrong_crc, c.wrong_length, c.unknown_id), (1, 1, 2));
+    }
+
+    #[test]
+    fn counter_wraps_from_fourteen_to_zero() {
+        let mut s = Supervisor::new(&plant_specs(), SupervisorConfig::default());
+        assert_eq!(s.on_frame(0, PlantFast::ID, false, &fast(14)), Verdict::Ok);
+        assert_eq!(s.on_frame(1000, PlantFast::ID, false, &fast(0)), Verdict::Ok);
+    }
+
+    #[test]
+    fn times_out_after_ten_cycles_and_recovers_after_two_good_frames() {
+        let mut s = Supervisor::new(&plant_specs(), SupervisorConfig::default());
+        s.on_frame(0, PlantFast::ID, false, &fast(0));
+        s.poll(10_000);
+        assert_eq!(s.validity(PlantFast::ID), Validity::Valid, "exactly 10 ms is not yet late");
+        s.poll(10_001);
+        assert_eq!(s.validity(PlantFast::ID), Validity::Timeout);
+        assert_eq!(s.invalid_since_us(PlantFast::ID), Some(10_001));
+        s.on_frame(11_000, PlantFast::ID, false, &fast(1));
+        assert_eq!(s.validity(PlantFast::ID), Validity::Timeout, "one good frame is not enough");
+        s.on_frame(12_000, PlantFast::ID, false, &fast(2));
+        assert_eq!(s.validity(PlantFast::ID), Validity::Valid);
+        assert_eq!(s.counters(PlantFast::ID).timeouts, 1);
+    }
+
+    #[test]
+    fn one_corrupt_frame_is_tolerated_three_make_it_invalid() {
+        let mut s = Supervisor::new(&plant_specs(), SupervisorConfig::default());
+        s.on_frame(0, PlantFast::ID, false, &fast(0));
+        let mut bad = fast(1);
+        bad[2] ^= 1;
+        s.on_frame(1000, PlantFast::ID, false, &bad);
+        assert_eq!(s.validity(PlantFast::ID), Validity::Valid);
+        s.on_frame(2000, PlantFast::ID, false, &bad);
+        s.on_frame(3000, PlantFast::ID, false, &bad);
+        assert_eq!(s.validity(PlantFast::ID), Validity::Invalid);
+    }
+
+    #[derive(Clone, Debug)]
+    enum Event {
+        Good,
+        Corrupt,
+        Skip(u8),
+        Repeat,
+        Wait(u32),
+    }
+
+    fn event() -> impl Strategy<Value = Event> {
+        prop_oneof![
+            6 => Just(Event::Good),
+            1 => Just(Event::Corrupt),
+            1 => (1u8..14).prop_map(Event::Skip),
+            1 => Just(Event::Repeat),
+            1 => (1u32..30).prop_map(Event::Wait),
+        ]
+    }
+
+    proptest! {
+        /// The supervisor as a state machine against a simple model: validity is Valid exactly
+        /// when the debounce says so and no timeout has passed; counters add up to frames seen.
+        #[test]
+        fn supervisor_matches_its_model(events in proptest::collection::vec(event(), 1..200)) {
+            let cfg = SupervisorConfig::default();
+            let mut s = Supervisor::new(&plant_specs(), cfg);
+            let (mut now, mut counter, mut frames) = (0u64, 0u8, 0u64);
+            let mut have_counter = false;
+            let (mut good_run, mut bad_run, mut last_good) = (0u32, 0u32, None::<u64>);
+            let mut model = Validity::NeverReceived;
+            for e in events {
+                let data = match e {
+                    Event::Wait(ms) => {
+                        now += u64::from(ms) * 1000;
+                        s.poll(now);
+                        if now - last_good.unwrap_or(0) > 10_000 && model != Validity::Timeout {
+                            model = Validity::Timeout;
+                            good_run = 0;
+                        }
+                        prop_assert_eq!(s.validity(PlantFast::ID), model);
+                        continue;
+                    }
+                    Event::Good => { counter = e2e::next_counter(counter); fast(counter) }
+                    Event::Skip(k) => { counter = (counter + k) % 15; fast(counter) }
+                    Event::Repeat => fast(counter),
+                    Event::Corrupt => { let mut d = fast(e2e::next_counter(counter)); d[5] ^= 0x40; d }
+                };
+                now += 1000;
+                frames += 1;
+                let v = s.on_frame(now, PlantFast::ID, false, &data);
+                if v.usable() {
+                    last_good = Some(now);
+                    bad_run = 0;
+                    good_run += 1;
+                    if !matches!(model, Validity::Invalid | Validity::Timeout) || good_run >= cfg.good_to_valid {
+                        model = Validity::Valid;
+                    }
+                } else {
+                    good_run = 0;
+                    bad_run += 1;
+                    if bad_run >= cfg.bad_to_invalid { model = Validity::Invalid; }
+                }
+                prop_assert_eq!(s.validity(PlantFast::ID), model);
+                match e {
+                    Event::Corrupt => prop_assert_eq!(v, Verdict::WrongCrc),
+                    Event::Skip(k) if have_counter => {
+                        let want = match k { 1 => Verdict::Ok, 2 | 3 => Verdict::OkSomeLost, _ => Verdict::WrongSequence };
+                        prop_assert_eq!(v, want);
+                    }
+                    Event::Repeat if have_counter => prop_assert_eq!(v, Verdict::Repeated),
+                    Event::Good if have_counter => prop_assert_eq!(v, Verdict::Ok),
+                    _ => {}
+                }
+                if !matches!(e, Event::Corrupt) { have_counter = true; }
+            }
+            let c = s.counters(PlantFast::ID);
+            prop_assert_eq!(c.ok + c.ok_some_lost + c.repeated + c.wrong_sequence + c.wrong_crc + c.invalid_counter + c.wrong_length, frames);
+        }
+    }
+}
