@@ -26,6 +26,10 @@ enum Command {
     },
     /// Decode a candump -L log into one JSON object per frame.
     Decode(cmd::decode::Args),
+    /// Run a scenario against a controller and write its evidence.
+    Run(cmd::run::Args),
+    /// List the shipped scenarios.
+    List(cmd::list::Args),
 }
 
 #[derive(Subcommand)]
@@ -39,6 +43,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Dbc { command: DbcCommand::Check(args) } => cmd::dbc_check::run(&args),
         Command::Decode(args) => cmd::decode::run(&args),
+        Command::Run(args) => cmd::run::main(&args),
+        Command::List(args) => cmd::list::main(&args),
     };
     match result {
         Ok(code) => code,

@@ -34,6 +34,18 @@ pub struct Bell {
     pub c: f32,
 }
 
+fn powi(mut base: f32, mut exp: u32) -> f32 {
+    let mut acc = 1.0f32;
+    while exp > 0 {
+        if exp & 1 == 1 {
+            acc *= base;
+        }
+        base *= base;
+        exp >>= 1;
+    }
+    acc
+}
+
 /// Which side of the universe a set opens towards.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Shoulder {
@@ -45,7 +57,13 @@ enum Shoulder {
 impl Bell {
     /// gbell(x).
     pub fn eval(&self, x: f32) -> f32 {
-        1.0 / (1.0 + libm::powf(libm::fabsf((x - self.c) / self.a), 2.0 * self.b))
+        let u = libm::fabsf((x - self.c) / self.a);
+        let e = 2.0 * self.b;
+        // Every exponent of the report's sets is whole (3, 4, 6, 20, 60): square-and-multiply is
+        // exact and much cheaper than a software powf on a microcontroller.
+        let whole = (1.0..=64.0).contains(&e) && (e as u32) as f32 == e;
+        let p = if whole { powi(u, e as u32) } else { libm::powf(u, e) };
+        1.0 / (1.0 + p)
     }
 
     fn eval_shouldered(&self, x: f32, s: Shoulder) -> f32 {
@@ -136,9 +154,28 @@ fn output_membership(k: u8, y: f32) -> f32 {
 
 /// The aggregated (max of min-clipped) output membership at `y` for given rule strengths.
 pub fn aggregate(strengths: &[f32; 18], y: f32) -> f32 {
-    let mut agg = 0.0f32;
+    aggregate_sets(&set_strengths(strengths), y)
+}
+
+/// Strength of each output set MF0..MF10: rules sharing a set combine by max (Mamdani), so the
+/// aggregate needs 11 clipped sets, not 18 clipped rules.
+fn set_strengths(strengths: &[f32; 18]) -> [f32; 11] {
+    let mut sets = [0.0f32; 11];
     for (w, rule) in strengths.iter().zip(RULES.iter()) {
-        agg = agg.max(w.min(output_membership(rule.output, y)));
+        let k = usize::from(rule.output);
+        sets[k] = sets[k].max(*w);
+    }
+    sets
+}
+
+/// The aggregate at `y` from set strengths: a triangle of half-width 0.1 centred at k/10 is zero
+/// outside [k − 1, k + 1]/10, so only the sets around `y` can contribute; one more on each side
+/// covers rounding at the boundaries (0.9 × 10 is 9.0 in f32, yet MF8 is 3.6e-7 there).
+fn aggregate_sets(sets: &[f32; 11], y: f32) -> f32 {
+    let mid = libm::floorf(y * 10.0).clamp(0.0, 10.0) as usize;
+    let mut agg = 0.0f32;
+    for k in mid.saturating_sub(1)..=(mid + 2).min(10) {
+        agg = agg.max(sets[k].min(output_membership(k as u8, y)));
     }
     agg
 }
@@ -175,11 +212,22 @@ pub fn infer(front_force_n: f32, soc: f32, speed_kph: f32) -> Inference {
         let sp = if rule.speed == Level::L { mu_v[0] } else { mu_v[1] };
         *w = sp.min(mu_s[idx(rule.soc)]).min(mu_f[idx(rule.force)]);
     }
+    let sets = set_strengths(&strengths);
+    // Centroid on the sample grid y = i / 200: set k's triangle is 1 − |i − 20k| / 20 there,
+    // exact in integers, and only sets i/20 − 1 ..= i/20 + 1 reach sample i.
+    const PER_SET: usize = (SAMPLES - 1) / 10;
     let (mut num, mut den) = (0.0f32, 0.0f32);
     for i in 0..SAMPLES {
-        let y = i as f32 / (SAMPLES - 1) as f32;
-        let agg = aggregate(&strengths, y);
-        num += agg * y;
+        let mid = i / PER_SET;
+        let mut agg = 0.0f32;
+        for k in mid.saturating_sub(1)..=(mid + 1).min(10) {
+            let dist = i.abs_diff(k * PER_SET);
+            if dist < PER_SET {
+                let tri = (PER_SET - dist) as f32 / PER_SET as f32;
+                agg = agg.max(sets[k].min(tri));
+            }
+        }
+        num += agg * (i as f32 / (SAMPLES - 1) as f32);
         den += agg;
     }
     let ratio = if den > 1e-9 { (num / den).clamp(0.0, 1.0) } else { 0.0 };
@@ -193,6 +241,56 @@ mod tests {
 
     fn centre(set: &[Bell], level: Level) -> f32 {
         set[idx(level).min(set.len() - 1)].c
+    }
+
+    /// The straightforward aggregate over all 18 rules and all 11 sets, to check the fast one.
+    fn aggregate_reference(strengths: &[f32; 18], y: f32) -> f32 {
+        strengths.iter().zip(RULES.iter()).map(|(w, r)| w.min(output_membership(r.output, y))).fold(0.0, f32::max)
+    }
+
+    #[test]
+    fn integer_powers_match_powf() {
+        for &b in &[FORCE[0], FORCE[1], SOC[1], SPEED[0], SPEED[1]] {
+            for k in 0..50 {
+                let x = b.c + (k as f32 - 25.0) * b.a / 10.0;
+                let u = libm::fabsf((x - b.c) / b.a);
+                let r = 1.0 / (1.0 + libm::powf(u, 2.0 * b.b));
+                assert!((b.eval(x) - r).abs() <= 1e-6 * r.max(1e-3), "{b:?} at {x}: {} vs {r}", b.eval(x));
+            }
+        }
+    }
+
+    #[test]
+    fn grid_centroid_matches_the_reference_aggregate() {
+        for &(f, s, v) in &[(300.0, 0.5, 10.0), (850.0, 0.9, 60.0), (1500.0, 0.1, 40.0), (1200.0, 0.3, 31.0)] {
+            let inf = infer(f, s, v);
+            let (mut num, mut den) = (0.0f32, 0.0f32);
+            for i in 0..SAMPLES {
+                let y = i as f32 / (SAMPLES - 1) as f32;
+                let a = aggregate_reference(&inf.strengths, y);
+                num += a * y;
+                den += a;
+            }
+            assert!((inf.ratio - num / den).abs() < 1e-5, "({f}, {s}, {v}): {} vs {}", inf.ratio, num / den);
+        }
+    }
+
+    #[test]
+    fn fast_aggregate_equals_the_reference_everywhere() {
+        let mut x = 0x1234_5678u32;
+        for _ in 0..2000 {
+            let mut w = [0.0f32; 18];
+            for v in w.iter_mut() {
+                x ^= x << 13;
+                x ^= x >> 17;
+                x ^= x << 5;
+                *v = (x % 1001) as f32 / 1000.0;
+            }
+            for k in 0..=1000 {
+                let y = k as f32 / 1000.0;
+                assert_eq!(aggregate(&w, y), aggregate_reference(&w, y), "y {y}");
+            }
+        }
     }
 
     #[test]

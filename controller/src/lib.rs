@@ -355,7 +355,7 @@ impl Controller {
         let dp_min = 1.0 - m.max_duty;
         let converter = ((emf - dp_min * v_dc) / r_loop).max(0.0).min(emf / (2.0 * r_loop)) / k1;
         // BMS: battery current D'·i = (E·i − R·i²) / V_dc must stay below the limit.
-        let i_chg = finite_or(i.max_charge_current_a, 0.0).max(0.0);
+        let i_chg = finite_or(i.max_charge_current_a, 0.0).max(0.0) * self.p.regen.bms_margin;
         let disc = emf * emf - 4.0 * r_loop * v_dc * i_chg;
         let bms = if disc > 0.0 { (emf - libm::sqrtf(disc)) / (2.0 * r_loop) / k1 } else { f32::INFINITY };
         let cap = motor.min(inverter).min(converter);

@@ -82,6 +82,9 @@ pub struct RegenCal {
     /// … and is zero below this one (km/h). The paper: "the EV will switch to mechanical
     /// braking if the speed is too low".
     pub fade_zero_kph: f32,
+    /// Share of the BMS's charge limit the controller plans to use: the limit arrives every
+    /// 10 ms and moves with SOC and temperature, so planning exactly on it overshoots.
+    pub bms_margin: f32,
     /// Rise rate of the regen current command, A/s.
     pub current_slew_a_per_s: f32,
     /// The `constant-current` baseline's regen current, A.
@@ -145,6 +148,7 @@ impl Default for Params {
                 fade_full_kph: 10.0,
                 fade_zero_kph: 5.0,
                 current_slew_a_per_s: 3000.0,
+                bms_margin: 0.95,
                 constant_current_a: 100.0,
                 fastsim_max_regen: 0.98,
                 slow_period_s: 0.01,

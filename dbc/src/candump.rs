@@ -4,8 +4,6 @@
 //! bench records `frames.log` in it. Timestamps are written from integer microseconds so that
 //! two lockstep runs write byte-identical logs.
 
-use std::fmt::Write as _;
-
 /// One frame from a log.
 #[derive(Debug, Clone, PartialEq)]
 pub struct LogFrame {
@@ -89,15 +87,55 @@ pub fn parse_line(line: &str) -> Result<LogFrame, ParseError> {
 }
 
 /// Appends one log line (with a trailing newline) for a frame at `time_us` microseconds.
+/// Table-driven: the bench writes a line per frame, hundreds of thousands per run.
 pub fn write_line(out: &mut String, time_us: u64, iface: &str, id: u32, extended: bool, data: &[u8]) {
-    let _ = write!(out, "({}.{:06}) {iface} ", time_us / 1_000_000, time_us % 1_000_000);
-    if extended {
-        let _ = write!(out, "{id:08X}#");
-    } else {
-        let _ = write!(out, "{id:03X}#");
+    const HEX: &[u8; 16] = b"0123456789ABCDEF";
+    let mut buf = [0u8; 96];
+    let mut n = 0;
+    let mut push = |b: u8| {
+        if n < buf.len() {
+            buf[n] = b;
+            n += 1;
+        }
+    };
+    push(b'(');
+    let secs = time_us / 1_000_000;
+    let mut digits = [0u8; 20];
+    let mut d = 0;
+    let mut v = secs;
+    loop {
+        digits[d] = b'0' + (v % 10) as u8;
+        d += 1;
+        v /= 10;
+        if v == 0 {
+            break;
+        }
     }
+    for i in (0..d).rev() {
+        push(digits[i]);
+    }
+    push(b'.');
+    let micros = time_us % 1_000_000;
+    for p in [100_000, 10_000, 1_000, 100, 10, 1] {
+        push(b'0' + ((micros / p) % 10) as u8);
+    }
+    push(b')');
+    push(b' ');
+    let idw = if extended { 8 } else { 3 };
+    let mut idbuf = [0u8; 8];
+    for (i, slot) in idbuf[..idw].iter_mut().enumerate() {
+        *slot = HEX[((id >> (4 * (idw - 1 - i))) & 0xF) as usize];
+    }
+    // The interface name is copied as is; it is ASCII for every real interface.
+    out.reserve(n + iface.len() + idw + 2 + 2 * data.len() + 1);
+    out.push_str(core::str::from_utf8(&buf[..n]).unwrap_or_default());
+    out.push_str(iface);
+    out.push(' ');
+    out.push_str(core::str::from_utf8(&idbuf[..idw]).unwrap_or_default());
+    out.push('#');
     for b in data {
-        let _ = write!(out, "{b:02X}");
+        out.push(HEX[usize::from(b >> 4)] as char);
+        out.push(HEX[usize::from(b & 0xF)] as char);
     }
     out.push('\n');
 }

@@ -2,6 +2,8 @@
 
 pub mod dbc_check;
 pub mod decode;
+pub mod list;
+pub mod run;
 
 use std::path::Path;
 

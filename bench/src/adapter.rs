@@ -1,0 +1,301 @@
+//! The plant's adapter: the one place that knows both plant quantities and CAN signals.
+//!
+//! Outbound, it turns the plant's sensors, the driver's pedals and the run state into the DBC's
+//! PLANT → ECU frames, each on its cycle time with its own alive counter and CRC. Inbound, it runs
+//! the ECU → PLANT frames through a receive supervisor and maps the last valid commands onto an
+//! [`Actuation`]. When the controller's commands are stale or invalid (the controller is silent,
+//! killed, or its frames are corrupt), the plant falls back to its safe state: inverter off and the
+//! friction brakes following the pedal on the ideal split, as a hydraulic backup would.
+
+use firmware_link::frame::Frame;
+use firmware_link::supervision::{ErrorCounters, Supervisor, SupervisorConfig, Validity};
+use regen_dbc::codec::CodecError;
+use regen_dbc::messages::{
+    self, EcuBrake, EcuFast, EcuFastMode, EcuStatus, PlantBattery, PlantBms, PlantChassis, PlantDriver, PlantFast,
+    PlantStatus, PlantStatusPlantMode, PlantStatusRunState,
+};
+use regen_plant::cycles::ideal_split_n;
+use regen_plant::driver::Pedals;
+use regen_plant::{Actuation, MotorMode, PlantParams, Sensors};
+
+/// What the plant publishes about the run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RunState {
+    /// Before the first step.
+    Init,
+    /// Running.
+    Running,
+    /// Done.
+    Finished,
+    /// Stopped by an error.
+    Aborted,
+}
+
+/// The controller's status as last received.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct EcuReport {
+    /// Controller state raw value (EcuStatus.ControllerState).
+    pub state: u8,
+    /// Fault bits.
+    pub fault_bits: u8,
+    /// Fuzzy ratio.
+    pub fuzzy_ratio: f64,
+    /// Regen force.
+    pub regen_force_n: f64,
+    /// Regen current command.
+    pub regen_current_cmd_a: f64,
+    /// Boost duty commanded.
+    pub boost_duty: f64,
+    /// Whether an EcuStatus has been received at all (the heartbeat).
+    pub heard: bool,
+}
+
+/// The plant-side adapter.
+#[derive(Debug)]
+pub struct PlantAdapter {
+    counters: [u8; 6],
+    next_due_us: [u64; 6],
+    supervisor: Supervisor,
+    fast: Option<EcuFast>,
+    brake: Option<EcuBrake>,
+    report: EcuReport,
+    safe: bool,
+    safe_since_us: Option<u64>,
+    encode_saturated: u64,
+    lockstep: bool,
+    controlled: bool,
+}
+
+const CYCLES_MS: [u32; 6] = [
+    PlantFast::CYCLE_TIME_MS,
+    PlantChassis::CYCLE_TIME_MS,
+    PlantDriver::CYCLE_TIME_MS,
+    PlantBattery::CYCLE_TIME_MS,
+    PlantBms::CYCLE_TIME_MS,
+    PlantStatus::CYCLE_TIME_MS,
+];
+
+fn frame(id: u32, bytes: &[u8]) -> Frame {
+    match Frame::new(id, false, bytes) {
+        Some(f) => f,
+        None => unreachable!("generated messages fit classical frames"),
+    }
+}
+
+impl PlantAdapter {
+    /// A new adapter; `lockstep` goes into PlantStatus.
+    pub fn new(lockstep: bool) -> Self {
+        let ecu: Vec<&'static regen_dbc::spec::MessageSpec> =
+            messages::MESSAGES.iter().copied().filter(|m| m.sender == "ECU").collect();
+        Self {
+            counters: [0; 6],
+            next_due_us: [0; 6],
+            supervisor: Supervisor::new(&ecu, SupervisorConfig::default()),
+            fast: None,
+            brake: None,
+            report: EcuReport::default(),
+            safe: false,
+            safe_since_us: None,
+            encode_saturated: 0,
+            lockstep,
+            controlled: false,
+        }
+    }
+
+    fn counter(&mut self, i: usize) -> u8 {
+        let c = self.counters[i];
+        self.counters[i] = regen_dbc::e2e::next_counter(c);
+        c
+    }
+
+    fn saturate(&mut self, r: Result<(), CodecError>) {
+        if r.is_err() {
+            self.encode_saturated += 1;
+        }
+    }
+
+    /// PLANT → ECU frames due at `now_us`, appended to `out` in id order.
+    pub fn outbound(&mut self, now_us: u64, s: &Sensors, pedals: &Pedals, run: RunState, out: &mut Vec<Frame>) {
+        let due: [bool; 6] = core::array::from_fn(|i| now_us >= self.next_due_us[i]);
+        for (i, d) in due.iter().enumerate() {
+            if *d {
+                self.next_due_us[i] = now_us + u64::from(CYCLES_MS[i]) * 1000;
+            }
+        }
+        if due[0] {
+            let mut m = PlantFast::new();
+            let _ = m.set_hall_sector_raw(s.hall_sector.clamp(1, 6));
+            let r = [
+                m.set_motor_speed_rpm_saturating(s.motor_speed_rpm).map(|_| ()),
+                m.set_armature_current_a_saturating(s.armature_current_a).map(|_| ()),
+                m.set_dc_link_voltage_v_saturating(s.dc_link_voltage_v).map(|_| ()),
+                m.set_back_emf_v_saturating(s.back_emf_v).map(|_| ()),
+            ];
+            r.into_iter().for_each(|r| self.saturate(r));
+            let c = self.counter(0);
+            m.protect(c);
+            out.push(frame(PlantFast::ID, m.bytes()));
+        }
+        if due[1] {
+            let mut m = PlantChassis::new();
+            let r = [
+                m.set_wheel_speed_front_radps_saturating(s.wheel_speed_front_radps).map(|_| ()),
+                m.set_wheel_speed_rear_radps_saturating(s.wheel_speed_rear_radps).map(|_| ()),
+                m.set_long_accel_mps2_saturating(s.long_accel_mps2).map(|_| ()),
+            ];
+            r.into_iter().for_each(|r| self.saturate(r));
+            let c = self.counter(1);
+            m.protect(c);
+            out.push(frame(PlantChassis::ID, m.bytes()));
+        }
+        if due[2] {
+            let mut m = PlantDriver::new();
+            let r = [
+                m.set_brake_pedal_pct_saturating(pedals.brake_pct).map(|_| ()),
+                m.set_accel_pedal_pct_saturating(pedals.accel_pct).map(|_| ()),
+            ];
+            r.into_iter().for_each(|r| self.saturate(r));
+            let c = self.counter(2);
+            m.protect(c);
+            out.push(frame(PlantDriver::ID, m.bytes()));
+        }
+        if due[3] {
+            let mut m = PlantBattery::new();
+            let r = [
+                m.set_soc_saturating(s.soc).map(|_| ()),
+                m.set_pack_voltage_v_saturating(s.pack_voltage_v).map(|_| ()),
+                m.set_pack_current_a_saturating(s.pack_current_a).map(|_| ()),
+            ];
+            r.into_iter().for_each(|r| self.saturate(r));
+            let c = self.counter(3);
+            m.protect(c);
+            out.push(frame(PlantBattery::ID, m.bytes()));
+        }
+        if due[4] {
+            let mut m = PlantBms::new();
+            let r = [
+                m.set_max_charge_current_a_saturating(s.max_charge_current_a).map(|_| ()),
+                m.set_max_discharge_current_a_saturating(s.max_discharge_current_a).map(|_| ()),
+                m.set_pack_temperature_degc_saturating(s.pack_temperature_degc).map(|_| ()),
+            ];
+            r.into_iter().for_each(|r| self.saturate(r));
+            let c = self.counter(4);
+            m.protect(c);
+            out.push(frame(PlantBms::ID, m.bytes()));
+        }
+        if due[5] {
+            let mut m = PlantStatus::new();
+            m.set_plant_mode(if self.lockstep {
+                PlantStatusPlantMode::Lockstep
+            } else {
+                PlantStatusPlantMode::Realtime
+            });
+            m.set_run_state(match run {
+                RunState::Init => PlantStatusRunState::Init,
+                RunState::Running => PlantStatusRunState::Running,
+                RunState::Finished => PlantStatusRunState::Finished,
+                RunState::Aborted => PlantStatusRunState::Aborted,
+            });
+            let _ = m.set_msg_set_major_raw(messages::MESSAGE_SET_VERSION.0);
+            let _ = m.set_msg_set_minor_raw(messages::MESSAGE_SET_VERSION.1);
+            let r = m.set_sim_time_s_saturating(now_us as f64 * 1e-6).map(|_| ());
+            self.saturate(r);
+            let c = self.counter(5);
+            m.protect(c);
+            out.push(frame(PlantStatus::ID, m.bytes()));
+        }
+    }
+
+    /// Takes one ECU → PLANT frame (after receive-side faults).
+    pub fn inbound(&mut self, now_us: u64, f: &Frame) {
+        if !self.supervisor.on_frame(now_us, f.id, f.extended, f.data()).usable() {
+            return;
+        }
+        match f.id {
+            EcuFast::ID => {
+                if let Ok(m) = EcuFast::from_bytes(f.data()) {
+                    self.report.regen_current_cmd_a = m.regen_current_cmd_a();
+                    self.report.boost_duty = m.boost_duty();
+                    self.fast = Some(m);
+                }
+            }
+            EcuBrake::ID => self.brake = EcuBrake::from_bytes(f.data()).ok(),
+            EcuStatus::ID => {
+                if let Ok(m) = EcuStatus::from_bytes(f.data()) {
+                    self.report.state = m.controller_state_raw();
+                    self.report.fault_bits = m.fault_bits_raw();
+                    self.report.fuzzy_ratio = m.fuzzy_ratio();
+                    self.report.regen_force_n = m.regen_force_n();
+                    self.report.heard = true;
+                }
+            }
+            _ => {}
+        }
+    }
+
+    /// The actuation for the next plant step: the controller's last valid commands, or the safe
+    /// state if they are not valid now.
+    pub fn actuation(&mut self, now_us: u64, pedals: &Pedals, p: &PlantParams) -> Actuation {
+        self.supervisor.poll(now_us);
+        let ok = |v: Validity| v == Validity::Valid;
+        let valid = ok(self.supervisor.validity(EcuFast::ID)) && ok(self.supervisor.validity(EcuBrake::ID));
+        match (valid, self.fast, self.brake) {
+            (true, Some(f), Some(b)) => {
+                self.safe = false;
+                self.controlled = true;
+                Actuation {
+                    mode: match f.mode() {
+                        Ok(EcuFastMode::Drive) => MotorMode::Drive,
+                        Ok(EcuFastMode::Regen) => MotorMode::Regen,
+                        _ => MotorMode::Off,
+                    },
+                    boost_duty: f.boost_duty(),
+                    drive_torque_nm: f.drive_torque_req_nm(),
+                    friction_torque_front_nm: b.friction_torque_front_nm(),
+                    friction_torque_rear_nm: b.friction_torque_rear_nm(),
+                }
+            }
+            _ => {
+                // Before the controller has ever been heard this is the start-up state, not a fault.
+                if !self.safe && self.controlled {
+                    self.safe_since_us = Some(now_us);
+                }
+                self.safe = true;
+                let z = pedals.brake_pct / 100.0;
+                let (f, r) = ideal_split_n(&p.vehicle, z);
+                let radius = p.vehicle.wheel_radius_m;
+                Actuation {
+                    mode: MotorMode::Off,
+                    friction_torque_front_nm: f * radius,
+                    friction_torque_rear_nm: r * radius,
+                    ..Actuation::default()
+                }
+            }
+        }
+    }
+
+    /// Whether the plant is in its safe state now.
+    pub fn safe_state(&self) -> bool {
+        self.safe
+    }
+
+    /// When the plant last entered its safe state after having been controlled.
+    pub fn safe_since_us(&self) -> Option<u64> {
+        self.safe_since_us
+    }
+
+    /// The controller's last status.
+    pub fn report(&self) -> &EcuReport {
+        &self.report
+    }
+
+    /// Receive counters of ECU → PLANT frames.
+    pub fn link_counters(&self) -> ErrorCounters {
+        self.supervisor.totals()
+    }
+
+    /// Plant values outside the DBC ranges that were saturated on the way out.
+    pub fn encode_saturated(&self) -> u64 {
+        self.encode_saturated
+    }
+}

@@ -1,0 +1,433 @@
+//! Bus fault injection, seeded and deterministic.
+//!
+//! Faults act where the bench has control: PLANT → ECU messages on the plant's transmit path (so
+//! the bus and `frames.log` carry the faulted frames), ECU → PLANT messages on the plant's receive
+//! path (a real board's transmissions cannot be altered; its frames are logged as sent). Every
+//! random choice comes from one xoshiro256** stream seeded by the run's seed, so the same
+//! scenario and seed inject the same faults into the same frames. `PlantStep`, the lockstep clock,
+//! is never faulted. Kinds (ISO 26262-6 Annex D communication faults and CANoe's disturbances):
+//! drop (probability or a burst), delay, duplicate, reorder, corrupt (one bit flipped after the CRC,
+//! so the receiver's E2E check must catch it), freeze (the last payload before the fault repeated,
+//! with its stale counter), babble (a flood on the message's id), silence (every ECU frame lost),
+//! bus_off (the plant's node off the bus in both directions).
+
+use firmware_link::frame::Frame;
+use regen_dbc::messages::{MESSAGES, PlantStep};
+
+use crate::scenario::FaultSpec;
+
+/// xoshiro256**, seeded through splitmix64: small, fast, and the same on every platform and
+/// release (unlike a library's "standard" generator).
+#[derive(Clone, Debug)]
+pub struct Rng([u64; 4]);
+
+impl Rng {
+    /// From a seed.
+    pub fn new(seed: u64) -> Self {
+        let mut z = seed;
+        let mut next = || {
+            z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+            let mut x = z;
+            x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            x ^ (x >> 31)
+        };
+        Self([next(), next(), next(), next()])
+    }
+
+    /// Next 64 random bits.
+    pub fn next_u64(&mut self) -> u64 {
+        let s = &mut self.0;
+        let result = s[1].wrapping_mul(5).rotate_left(7).wrapping_mul(9);
+        let t = s[1] << 17;
+        s[2] ^= s[0];
+        s[3] ^= s[1];
+        s[1] ^= s[2];
+        s[0] ^= s[3];
+        s[2] ^= t;
+        s[3] = s[3].rotate_left(45);
+        result
+    }
+
+    /// Uniform in [0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Standard normal (Box–Muller).
+    pub fn normal(&mut self) -> f64 {
+        let u1 = self.uniform().max(f64::MIN_POSITIVE);
+        let u2 = self.uniform();
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+}
+
+#[derive(Clone, Debug)]
+struct Active {
+    spec: FaultSpec,
+    id: Option<u32>,
+    from_us: u64,
+    until_us: u64,
+    burst_left: u32,
+    frozen: Option<Frame>,
+    hits: u64,
+}
+
+/// What the injector did, by kind.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct FaultCounts {
+    /// Frames dropped (drop, silence, bus_off).
+    pub dropped: u64,
+    /// Frames delayed.
+    pub delayed: u64,
+    /// Frames duplicated.
+    pub duplicated: u64,
+    /// Frames reordered.
+    pub reordered: u64,
+    /// Frames corrupted.
+    pub corrupted: u64,
+    /// Frames replaced by a frozen copy.
+    pub frozen: u64,
+    /// Babble frames injected.
+    pub babbled: u64,
+}
+
+/// The injector.
+#[derive(Clone, Debug)]
+pub struct Injector {
+    faults: Vec<Active>,
+    rng: Rng,
+    held_out: Vec<(u64, Frame)>,
+    held_in: Vec<(u64, Frame)>,
+    reorder_out: Option<Frame>,
+    reorder_in: Option<Frame>,
+    last_seen: Vec<(u32, Frame)>,
+    counts: FaultCounts,
+}
+
+fn is_plant(id: u32) -> bool {
+    MESSAGES.iter().any(|m| m.id == id && m.sender == "PLANT")
+}
+
+impl Injector {
+    /// Faults of a scenario, `end_us` closing open windows.
+    pub fn new(specs: &[FaultSpec], seed: u64, end_us: u64) -> Self {
+        let faults = specs
+            .iter()
+            .map(|s| Active {
+                id: MESSAGES.iter().find(|m| m.name == s.message).map(|m| m.id),
+                from_us: (s.from_s * 1e6) as u64,
+                until_us: s.until_s.map_or(end_us, |u| (u * 1e6) as u64),
+                burst_left: s.burst.unwrap_or(0),
+                frozen: None,
+                hits: 0,
+                spec: s.clone(),
+            })
+            .collect();
+        Self {
+            faults,
+            rng: Rng::new(seed ^ 0xFA17_5EED),
+            held_out: Vec::new(),
+            held_in: Vec::new(),
+            reorder_out: None,
+            reorder_in: None,
+            last_seen: Vec::new(),
+            counts: FaultCounts::default(),
+        }
+    }
+
+    /// Counts so far.
+    pub fn counts(&self) -> FaultCounts {
+        self.counts
+    }
+
+    /// Start of the earliest fault, µs.
+    pub fn first_fault_us(&self) -> Option<u64> {
+        self.faults.iter().map(|f| f.from_us).min()
+    }
+
+    /// Whether any fault is in its window.
+    pub fn any_active(&self, now_us: u64) -> bool {
+        self.faults.iter().any(|f| now_us >= f.from_us && now_us < f.until_us)
+    }
+
+    /// Whether the plant's node is off the bus now.
+    pub fn bus_off(&self, now_us: u64) -> bool {
+        self.faults.iter().any(|f| f.spec.kind == "bus_off" && now_us >= f.from_us && now_us < f.until_us)
+    }
+
+    fn remember(&mut self, f: &Frame) {
+        match self.last_seen.iter_mut().find(|(id, _)| *id == f.id) {
+            Some(slot) => slot.1 = *f,
+            None => self.last_seen.push((f.id, *f)),
+        }
+    }
+
+    /// Applies the faults to one frame of its direction; results go to `out` (or are held).
+    fn apply(&mut self, now_us: u64, frame: Frame, inbound: bool, out: &mut Vec<Frame>) {
+        let mut f = frame;
+        let mut copies = 1;
+        let mut hold: Option<u64> = None;
+        let mut reorder = false;
+        for a in &mut self.faults {
+            if now_us < a.from_us || now_us >= a.until_us {
+                // Capture the payload to freeze before the window opens.
+                continue;
+            }
+            if a.id.is_some_and(|id| id != f.id) {
+                continue;
+            }
+            match a.spec.kind.as_str() {
+                "silence" if inbound => copies = 0,
+                "bus_off" => copies = 0,
+                "drop" => {
+                    if let Some(p) = a.spec.probability {
+                        if self.rng.uniform() < p {
+                            copies = 0;
+                        }
+                    } else if a.burst_left > 0 {
+                        a.burst_left -= 1;
+                        copies = 0;
+                    }
+                }
+                "delay" => hold = Some(now_us + (a.spec.delay_ms.unwrap_or(0.0) * 1000.0) as u64),
+                "duplicate" => copies = copies.max(1) * 2,
+                "reorder" => reorder = true,
+                "corrupt" => {
+                    let n = f.data().len();
+                    if n > 0 {
+                        let bit = (self.rng.next_u64() % (n as u64 * 8)) as usize;
+                        f.data_mut()[bit / 8] ^= 1 << (bit % 8);
+                        self.counts.corrupted += 1;
+                    }
+                }
+                "freeze" => {
+                    if a.frozen.is_none() {
+                        a.frozen = self.last_seen.iter().find(|(id, _)| *id == f.id).map(|(_, fr)| *fr).or(Some(f));
+                    }
+                    if let Some(fr) = a.frozen {
+                        f = fr;
+                        self.counts.frozen += 1;
+                    }
+                }
+                _ => {}
+            }
+            a.hits += 1;
+        }
+        if copies == 0 {
+            self.counts.dropped += 1;
+            return;
+        }
+        if copies > 1 {
+            self.counts.duplicated += copies as u64 - 1;
+        }
+        if let Some(t) = hold {
+            self.counts.delayed += 1;
+            let held = if inbound { &mut self.held_in } else { &mut self.held_out };
+            for _ in 0..copies {
+                held.push((t, f));
+            }
+            return;
+        }
+        let slot = if inbound { &mut self.reorder_in } else { &mut self.reorder_out };
+        if reorder && slot.is_none() {
+            *slot = Some(f);
+            self.counts.reordered += 1;
+            return;
+        }
+        for _ in 0..copies {
+            out.push(f);
+        }
+        if let Some(prev) = slot.take() {
+            out.push(prev);
+        }
+    }
+
+    /// PLANT → ECU frames of this step through the faults, plus released delayed frames and
+    /// babble, into `out`.
+    pub fn outbound(&mut self, now_us: u64, frames: &[Frame], out: &mut Vec<Frame>) {
+        if self.faults.is_empty() {
+            out.extend_from_slice(frames);
+            return;
+        }
+        release(&mut self.held_out, now_us, out);
+        for f in frames {
+            if f.id == PlantStep::ID {
+                out.push(*f);
+                continue;
+            }
+            let before = self.last_seen.iter().any(|(id, _)| *id == f.id);
+            self.apply(now_us, *f, false, out);
+            if !before || !self.freezing(now_us, f.id) {
+                self.remember(f);
+            }
+        }
+        self.babble(now_us, out);
+    }
+
+    fn freezing(&self, now_us: u64, id: u32) -> bool {
+        self.faults.iter().any(|a| {
+            a.spec.kind == "freeze" && a.id.is_none_or(|x| x == id) && now_us >= a.from_us && now_us < a.until_us
+        })
+    }
+
+    /// ECU → PLANT frames as received, through the faults, into `out`.
+    pub fn inbound(&mut self, now_us: u64, frames: &[Frame], out: &mut Vec<Frame>) {
+        if self.faults.is_empty() {
+            out.extend_from_slice(frames);
+            return;
+        }
+        release(&mut self.held_in, now_us, out);
+        for f in frames {
+            let before = self.last_seen.iter().any(|(id, _)| *id == f.id);
+            if is_plant(f.id) {
+                out.push(*f);
+                continue;
+            }
+            self.apply(now_us, *f, true, out);
+            if !before || !self.freezing(now_us, f.id) {
+                self.remember(f);
+            }
+        }
+    }
+
+    fn babble(&mut self, now_us: u64, out: &mut Vec<Frame>) {
+        for i in 0..self.faults.len() {
+            let a = &self.faults[i];
+            if a.spec.kind != "babble" || now_us < a.from_us || now_us >= a.until_us {
+                continue;
+            }
+            let (Some(id), Some(rate)) = (a.id, a.spec.rate_per_ms) else { continue };
+            let dlc = MESSAGES.iter().find(|m| m.id == id).map_or(8, |m| usize::from(m.dlc));
+            for _ in 0..rate {
+                let bytes = self.rng.next_u64().to_le_bytes();
+                if let Some(f) = Frame::new(id, false, &bytes[..dlc]) {
+                    out.push(f);
+                    self.counts.babbled += 1;
+                }
+            }
+        }
+    }
+}
+
+fn release(held: &mut Vec<(u64, Frame)>, now_us: u64, out: &mut Vec<Frame>) {
+    let mut i = 0;
+    while i < held.len() {
+        if held[i].0 <= now_us {
+            out.push(held.remove(i).1);
+        } else {
+            i += 1;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use regen_dbc::messages::{EcuFast, PlantFast};
+
+    fn spec(kind: &str, message: &str) -> FaultSpec {
+        FaultSpec {
+            kind: kind.into(),
+            message: message.into(),
+            from_s: 0.001,
+            until_s: Some(0.005),
+            probability: None,
+            burst: None,
+            delay_ms: None,
+            rate_per_ms: None,
+        }
+    }
+
+    fn fast(c: u8) -> Frame {
+        let mut m = PlantFast::new();
+        m.set_hall_sector_raw(1).unwrap();
+        m.protect(c);
+        Frame::new(PlantFast::ID, false, m.bytes()).unwrap()
+    }
+
+    fn run(inj: &mut Injector, steps: u8) -> Vec<(u64, Frame)> {
+        let mut all = Vec::new();
+        for k in 0..steps {
+            let mut out = Vec::new();
+            inj.outbound(u64::from(k) * 1000, &[fast(k % 15)], &mut out);
+            all.extend(out.into_iter().map(|f| (u64::from(k), f)));
+        }
+        all
+    }
+
+    #[test]
+    fn the_same_seed_gives_the_same_faults() {
+        let mut s = spec("drop", "PlantFast");
+        s.probability = Some(0.5);
+        s.until_s = None;
+        let a = run(&mut Injector::new(&[s.clone()], 7, 1_000_000), 200);
+        let b = run(&mut Injector::new(&[s.clone()], 7, 1_000_000), 200);
+        let c = run(&mut Injector::new(&[s], 8, 1_000_000), 200);
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+        assert!(a.len() > 80 && a.len() < 120, "about half dropped: {}", a.len());
+    }
+
+    #[test]
+    fn corrupt_flips_one_bit_that_the_crc_catches() {
+        let mut inj = Injector::new(&[spec("corrupt", "PlantFast")], 1, 1_000_000);
+        let out = run(&mut inj, 8);
+        let bad: Vec<_> = out
+            .iter()
+            .filter(|(_, f)| PlantFast::from_bytes(f.data()).unwrap().check_e2e() == regen_dbc::e2e::E2eCheck::WrongCrc)
+            .collect();
+        assert_eq!(bad.len(), 4, "steps 1..4 corrupted");
+        assert_eq!(inj.counts().corrupted, 4);
+    }
+
+    #[test]
+    fn freeze_repeats_the_last_payload_with_its_stale_counter() {
+        let mut inj = Injector::new(&[spec("freeze", "PlantFast")], 1, 1_000_000);
+        let out = run(&mut inj, 7);
+        let counters: Vec<u8> = out.iter().map(|(_, f)| f.data()[1] & 0x0F).collect();
+        assert_eq!(counters, vec![0, 0, 0, 0, 0, 5, 6]);
+    }
+
+    #[test]
+    fn delay_holds_frames_and_reorder_swaps_neighbours() {
+        let mut s = spec("delay", "PlantFast");
+        s.delay_ms = Some(2.5);
+        let out = run(&mut Injector::new(&[s], 1, 1_000_000), 8);
+        let order: Vec<(u64, u8)> = out.iter().map(|(k, f)| (*k, f.data()[1] & 0x0F)).collect();
+        // Held 2.5 ms: step 1's frame is released at step 4, step 2's at 5 (before step 5's own,
+        // which is outside the window).
+        assert_eq!(order[..4], [(0, 0), (4, 1), (5, 2), (5, 5)]);
+        let out = run(&mut Injector::new(&[spec("reorder", "PlantFast")], 1, 1_000_000), 5);
+        let order: Vec<u8> = out.iter().map(|(_, f)| f.data()[1] & 0x0F).collect();
+        assert_eq!(order, vec![0, 2, 1, 4, 3]);
+    }
+
+    #[test]
+    fn silence_drops_controller_frames_only_and_plant_step_is_never_touched() {
+        let mut s = spec("silence", "*");
+        s.from_s = 0.0;
+        let mut inj = Injector::new(&[s], 1, 1_000_000);
+        let mut out = Vec::new();
+        let ecu = Frame::new(EcuFast::ID, false, &[0; 8]).unwrap();
+        inj.inbound(1000, &[ecu, fast(0)], &mut out);
+        assert_eq!(out, vec![fast(0)]);
+        let mut b = spec("bus_off", "*");
+        b.from_s = 0.0;
+        let mut inj = Injector::new(&[b], 1, 1_000_000);
+        let tick = firmware_link::lockstep::tick_frame(1, false, 0);
+        let mut out = Vec::new();
+        inj.outbound(1000, &[fast(0), tick], &mut out);
+        assert_eq!(out, vec![tick]);
+    }
+
+    #[test]
+    fn babble_floods_the_named_id() {
+        let mut s = spec("babble", "PlantFast");
+        s.rate_per_ms = Some(5);
+        let mut inj = Injector::new(&[s], 1, 1_000_000);
+        let out = run(&mut inj, 6);
+        assert_eq!(out.len(), 6 + 4 * 5);
+        assert_eq!(inj.counts().babbled, 20);
+    }
+}
