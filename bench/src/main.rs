@@ -30,6 +30,8 @@ enum Command {
     Run(cmd::run::Args),
     /// List the shipped scenarios.
     List(cmd::list::Args),
+    /// Run a scenario over a grid of parameters (or `sweep merge` shard tables).
+    Sweep(cmd::sweep::Args),
 }
 
 #[derive(Subcommand)]
@@ -45,6 +47,13 @@ fn main() -> ExitCode {
         Command::Decode(args) => cmd::decode::run(&args),
         Command::Run(args) => cmd::run::main(&args),
         Command::List(args) => cmd::list::main(&args),
+        Command::Sweep(args) => match cmd::sweep::main(&args) {
+            Ok(code) => Ok(code),
+            Err(e) => {
+                eprintln!("hilbench: {e:#}");
+                return ExitCode::from(2);
+            }
+        },
     };
     match result {
         Ok(code) => code,

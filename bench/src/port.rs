@@ -72,7 +72,9 @@ impl EcuPort for BuiltinVirtual {
         let frames = match (lockstep, ticked) {
             (true, Some(step)) => self.node.lockstep_step(step),
             (true, None) => {
-                return Err(BenchError::Link(format!("lockstep: the builtin controller saw no PlantStep for step {k}")));
+                return Err(BenchError::Link(format!(
+                    "lockstep: the builtin controller saw no PlantStep for step {k}"
+                )));
             }
             (false, _) => self.node.tick(now_us),
         };

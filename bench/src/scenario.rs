@@ -328,10 +328,12 @@ impl Scenario {
                 (None, Some(a)) => a,
                 _ => return Err(bad(dline, "[driver.braking]", "set exactly one of z or deceleration_mps2".into())),
             };
-            if !(decel > 0.0 && decel <= 15.0)
-                || !(b.initial_speed_kph > 0.0 && b.initial_speed_kph <= 250.0)
-                || b.cruise_s < 0.0
-            {
+            let valid = decel > 0.0
+                && decel <= 15.0
+                && b.initial_speed_kph > 0.0
+                && b.initial_speed_kph <= 250.0
+                && b.cruise_s >= 0.0;
+            if !valid {
                 return Err(bad(
                     dline,
                     "[driver.braking]",
@@ -344,7 +346,8 @@ impl Scenario {
                 cruise_s: b.cruise_s,
             }
         } else if let Some(pd) = &d.pedal {
-            if !(0.0..=100.0).contains(&pd.brake_pct) || !(pd.initial_speed_kph > 0.0) || pd.at_s < 0.0 {
+            let valid = (0.0..=100.0).contains(&pd.brake_pct) && pd.initial_speed_kph > 0.0 && pd.at_s >= 0.0;
+            if !valid {
                 return Err(bad(
                     dline,
                     "[driver.pedal]",

@@ -174,8 +174,9 @@ fn set_strengths(strengths: &[f32; 18]) -> [f32; 11] {
 fn aggregate_sets(sets: &[f32; 11], y: f32) -> f32 {
     let mid = libm::floorf(y * 10.0).clamp(0.0, 10.0) as usize;
     let mut agg = 0.0f32;
-    for k in mid.saturating_sub(1)..=(mid + 2).min(10) {
-        agg = agg.max(sets[k].min(output_membership(k as u8, y)));
+    let first = mid.saturating_sub(1);
+    for (k, w) in sets.iter().enumerate().take((mid + 2).min(10) + 1).skip(first) {
+        agg = agg.max(w.min(output_membership(k as u8, y)));
     }
     agg
 }
@@ -220,11 +221,11 @@ pub fn infer(front_force_n: f32, soc: f32, speed_kph: f32) -> Inference {
     for i in 0..SAMPLES {
         let mid = i / PER_SET;
         let mut agg = 0.0f32;
-        for k in mid.saturating_sub(1)..=(mid + 1).min(10) {
+        for (k, w) in sets.iter().enumerate().take((mid + 1).min(10) + 1).skip(mid.saturating_sub(1)) {
             let dist = i.abs_diff(k * PER_SET);
             if dist < PER_SET {
                 let tri = (PER_SET - dist) as f32 / PER_SET as f32;
-                agg = agg.max(sets[k].min(tri));
+                agg = agg.max(w.min(tri));
             }
         }
         num += agg * (i as f32 / (SAMPLES - 1) as f32);

@@ -431,7 +431,11 @@ impl Controller {
             return false;
         }
         let slip = ((speed_mps - wheel_mps) / speed_mps).max(0.0);
-        let slipping = slip > p.slip_on || wheel_decel - body_decel > p.excess_decel_mps2;
+        // Deceleration beyond the body's counts only once the wheel really slips: while braking
+        // builds up, the wheel legitimately runs ahead of the body into its ~1–2 % working slip,
+        // and a brake onset must not read as low adhesion (regression: every braking event lost
+        // its first second of regen to a false detection).
+        let slipping = slip > p.slip_on || (slip > 0.5 * p.slip_off && wheel_decel - body_decel > p.excess_decel_mps2);
         if slipping {
             axle.active = true;
             axle.scale = (axle.scale - p.release_per_s * dt).max(0.0);

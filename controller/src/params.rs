@@ -70,7 +70,8 @@ pub struct SlipCal {
     pub reapply_per_s: f32,
     /// Regen stays off this long after a front slip event, s.
     pub regen_holdoff_s: f32,
-    /// Below this speed slip is not judged (the estimate is poor), m/s.
+    /// Below this speed slip is not judged (the estimate is poor), m/s. Production ABS stays
+    /// active down to a few km/h; 1 m/s (3.6 km/h).
     pub min_speed_mps: f32,
 }
 
@@ -142,7 +143,7 @@ impl Default for Params {
                 release_per_s: 8.0,
                 reapply_per_s: 2.0,
                 regen_holdoff_s: 1.0,
-                min_speed_mps: 2.0,
+                min_speed_mps: 1.0,
             },
             regen: RegenCal {
                 fade_full_kph: 10.0,

@@ -4,6 +4,7 @@ pub mod dbc_check;
 pub mod decode;
 pub mod list;
 pub mod run;
+pub mod sweep;
 
 use std::path::Path;
 

@@ -1,0 +1,292 @@
+//! `hilbench sweep`: one scenario over a grid of parameters, in parallel, with one results table;
+//! `--shard I/N` runs only its share so a batch scheduler (Slurm array, Kubernetes indexed job, CI
+//! matrix) can spread the grid over machines, and `hilbench sweep merge` joins the shards.
+//!
+//! A parameter is a dotted path into the scenario file (`initial.soc`, `plant.vehicle.mass_kg`,
+//! `driver.braking.z`, `driver.braking.initial_speed_kph`) set to N values from FROM to TO; every
+//! grid point is the file with those values, validated as any scenario is. Points are numbered in
+//! row-major order of the parameters as given; shard I of N (0 ≤ I < N) runs the points whose index
+//! is I modulo N, so shards of one grid never overlap and always cover it.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+
+use anyhow::{Context, anyhow, bail};
+use hilbench::scenario::Scenario;
+use serde_json::{Value, json};
+
+use super::run as run_cmd;
+
+/// Arguments.
+#[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct Args {
+    #[command(subcommand)]
+    merge: Option<MergeCmd>,
+    /// Scenario file.
+    scenario: Option<PathBuf>,
+    /// NAME=FROM..TO:N (repeatable).
+    #[arg(long = "param")]
+    params: Vec<String>,
+    /// Parallel runs (default: the machine's cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Run only share I of N (0-based).
+    #[arg(long)]
+    shard: Option<String>,
+    /// Output directory.
+    #[arg(long, default_value = "out/sweep")]
+    out: PathBuf,
+    /// Builtin controller strategy (default: the scenario's).
+    #[arg(long)]
+    strategy: Option<String>,
+}
+
+#[derive(clap::Subcommand)]
+enum MergeCmd {
+    /// Join the results tables of shard directories.
+    Merge {
+        /// Shard output directories.
+        dirs: Vec<PathBuf>,
+        /// Where the merged table goes.
+        #[arg(long, default_value = "out/sweep")]
+        out: PathBuf,
+    },
+}
+
+struct Param {
+    path: Vec<String>,
+    values: Vec<f64>,
+}
+
+fn parse_param(s: &str) -> anyhow::Result<Param> {
+    let err = || anyhow!("--param {s:?}: expected NAME=FROM..TO:N, e.g. initial.soc=0.5..0.9:5");
+    let (name, range) = s.split_once('=').ok_or_else(err)?;
+    let (span, n) = range.rsplit_once(':').ok_or_else(err)?;
+    let (from, to) = span.split_once("..").ok_or_else(err)?;
+    let (from, to): (f64, f64) = (from.trim().parse().map_err(|_| err())?, to.trim().parse().map_err(|_| err())?);
+    let n: usize = n.trim().parse().map_err(|_| err())?;
+    if n == 0 || n > 10_000 || !from.is_finite() || !to.is_finite() || name.is_empty() {
+        return Err(err());
+    }
+    let values = (0..n).map(|i| if n == 1 { from } else { from + (to - from) * i as f64 / (n - 1) as f64 }).collect();
+    Ok(Param { path: name.split('.').map(str::to_string).collect(), values })
+}
+
+fn parse_shard(s: &str) -> anyhow::Result<(usize, usize)> {
+    let err = || anyhow!("--shard {s:?}: expected I/N with 0 ≤ I < N");
+    let (i, n) = s.split_once('/').ok_or_else(err)?;
+    let (i, n): (usize, usize) = (i.parse().map_err(|_| err())?, n.parse().map_err(|_| err())?);
+    if n == 0 || i >= n {
+        return Err(err());
+    }
+    Ok((i, n))
+}
+
+fn set_path(table: &mut toml::Table, path: &[String], value: f64) -> anyhow::Result<()> {
+    let (last, parents) = path.split_last().ok_or_else(|| anyhow!("empty parameter name"))?;
+    let mut t = table;
+    for p in parents {
+        t = t
+            .entry(p.clone())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+            .as_table_mut()
+            .ok_or_else(|| anyhow!("{}: {p} is not a table in the scenario", path.join(".")))?;
+    }
+    t.insert(last.clone(), toml::Value::Float(value));
+    Ok(())
+}
+
+const COLUMNS: &[&str] = &[
+    "distance_m",
+    "energy.braking_j",
+    "energy.regen_j",
+    "energy.friction_j",
+    "energy.recovery_ratio",
+    "soc.end",
+    "max_front_slip",
+    "max_front_lock_s",
+    "charge_limit_exceeded_s",
+    "stopping_distance_m",
+];
+
+fn lookup(summary: &Value, dotted: &str) -> Value {
+    dotted.split('.').fold(summary.clone(), |v, k| v.get(k).cloned().unwrap_or(Value::Null))
+}
+
+fn write_table(out: &Path, names: &[String], rows: &[Value]) -> anyhow::Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("{}", out.display()))?;
+    std::fs::write(
+        out.join("results.json"),
+        serde_json::to_string_pretty(&json!({"params": names, "rows": rows}))? + "\n",
+    )?;
+    let mut csv = String::from("index,");
+    csv.push_str(&names.join(","));
+    csv.push_str(",passed,");
+    csv.push_str(&COLUMNS.join(","));
+    csv.push('\n');
+    for r in rows {
+        let mut cells = vec![r["index"].to_string()];
+        cells.extend(names.iter().map(|n| r["params"][n].to_string()));
+        cells.push(r["passed"].to_string());
+        cells.extend(COLUMNS.iter().map(|c| match &r["metrics"][*c] {
+            Value::Null => String::new(),
+            v => v.to_string(),
+        }));
+        csv.push_str(&cells.join(","));
+        csv.push('\n');
+    }
+    std::fs::write(out.join("results.csv"), csv)?;
+    Ok(())
+}
+
+fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<ExitCode> {
+    if dirs.is_empty() {
+        bail!("sweep merge: name the shard directories to join");
+    }
+    let mut names: Option<Vec<String>> = None;
+    let mut rows: Vec<Value> = Vec::new();
+    let mut total = None;
+    for d in dirs {
+        let p = d.join("results.json");
+        let v: Value = serde_json::from_str(&std::fs::read_to_string(&p).with_context(|| format!("{}", p.display()))?)
+            .with_context(|| format!("{}: not a results table", p.display()))?;
+        let n: Vec<String> =
+            serde_json::from_value(v["params"].clone()).with_context(|| format!("{}: no params", p.display()))?;
+        if names.as_ref().is_some_and(|m| *m != n) {
+            bail!("{}: parameters {n:?} differ from the other shards'", p.display());
+        }
+        names = Some(n);
+        for r in v["rows"].as_array().cloned().unwrap_or_default() {
+            total = total.or(r["grid_size"].as_u64());
+            rows.push(r);
+        }
+    }
+    rows.sort_by_key(|r| r["index"].as_u64().unwrap_or(u64::MAX));
+    let before = rows.len();
+    rows.dedup_by_key(|r| r["index"].as_u64());
+    if rows.len() != before {
+        bail!("sweep merge: {} grid points appear in more than one shard", before - rows.len());
+    }
+    if let Some(t) = total
+        && rows.len() as u64 != t
+    {
+        eprintln!("hilbench: sweep merge: {} of {t} grid points present (shards missing?)", rows.len());
+    }
+    write_table(out, names.as_deref().unwrap_or(&[]), &rows)?;
+    println!("merged {} points from {} shards into {}", rows.len(), dirs.len(), out.join("results.csv").display());
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Runs the sweep: exit 0 all points passed, 1 some failed, 2 bad input.
+pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
+    if let Some(MergeCmd::Merge { dirs, out }) = &args.merge {
+        return merge(dirs, out);
+    }
+    let Some(file) = &args.scenario else { bail!("sweep: name a scenario file (or `sweep merge DIR...`)") };
+    let params: Vec<Param> = args.params.iter().map(|p| parse_param(p)).collect::<anyhow::Result<_>>()?;
+    if params.is_empty() {
+        bail!("sweep: give at least one --param NAME=FROM..TO:N");
+    }
+    let (shard, shards) = args.shard.as_deref().map(parse_shard).transpose()?.unwrap_or((0, 1));
+    let text = std::fs::read_to_string(file).with_context(|| format!("{}", file.display()))?;
+    let base: toml::Table = toml::from_str(&text).with_context(|| format!("{}", file.display()))?;
+    let dir = file.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let grid: usize = params.iter().map(|p| p.values.len()).product();
+    let names: Vec<String> = params.iter().map(|p| p.path.join(".")).collect();
+    // Build and validate every point of this shard before running any.
+    let mut points = Vec::new();
+    for index in (shard..grid).step_by(shards) {
+        let mut rest = index;
+        let mut table = base.clone();
+        let mut values = serde_json::Map::new();
+        for p in params.iter().rev() {
+            let v = p.values[rest % p.values.len()];
+            rest /= p.values.len();
+            set_path(&mut table, &p.path, v)?;
+            values.insert(p.path.join("."), json!(v));
+        }
+        let name = format!("{}#{index}", file.display());
+        let scn =
+            Scenario::parse(&toml::to_string(&table)?, &name, &dir).map_err(|e| anyhow!("grid point {index}: {e}"))?;
+        points.push((index, values, scn));
+    }
+    let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
+    eprintln!(
+        "hilbench: sweep of {} over {grid} points, shard {shard}/{shards}: {} points on {jobs} threads",
+        file.display(),
+        points.len()
+    );
+    let next = AtomicUsize::new(0);
+    let done = AtomicUsize::new(0);
+    let rows: Mutex<Vec<Value>> = Mutex::new(Vec::new());
+    let failed = AtomicUsize::new(0);
+    let errors: Mutex<Vec<String>> = Mutex::new(Vec::new());
+    let points = Arc::new(points);
+    let tty = std::io::stderr().is_terminal();
+    std::thread::scope(|s| {
+        for _ in 0..jobs.min(points.len().max(1)) {
+            s.spawn(|| {
+                loop {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some((index, values, scn)) = points.get(i) else { break };
+                    let run_args = run_cmd::Args {
+                        scenario: PathBuf::from(&scn.file),
+                        bus: "virtual".into(),
+                        mode: "lockstep".into(),
+                        ecu: args.strategy.as_ref().map_or("builtin".into(), |s| format!("builtin:{s}")),
+                        rate: None,
+                        seed: None,
+                        out: Some(args.out.join(format!("point-{index:05}"))),
+                        no_frames: true,
+                    };
+                    match run_cmd::execute(&run_args, scn, true) {
+                        Ok(d) => {
+                            if !d.passed {
+                                failed.fetch_add(1, Ordering::Relaxed);
+                            }
+                            let metrics: serde_json::Map<String, Value> = COLUMNS.iter().map(|c| (c.to_string(), lookup(&d.summary, c))).collect();
+                            let row = json!({"index": index, "grid_size": grid, "params": values, "passed": d.passed, "metrics": metrics});
+                            rows.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push(row);
+                        }
+                        Err(e) => errors.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push(format!("point {index}: {e}")),
+                    }
+                    let n = done.fetch_add(1, Ordering::Relaxed) + 1;
+                    if tty {
+                        let width = 40;
+                        let filled = n * width / points.len();
+                        eprint!("\r[{}{}] {n}/{}", "#".repeat(filled), " ".repeat(width - filled), points.len());
+                    }
+                }
+            });
+        }
+    });
+    if tty {
+        eprintln!();
+    }
+    let mut rows = rows.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
+    rows.sort_by_key(|r| r["index"].as_u64());
+    write_table(&args.out, &names, &rows)?;
+    let errors = errors.into_inner().unwrap_or_else(std::sync::PoisonError::into_inner);
+    for e in &errors {
+        eprintln!("hilbench: {e}");
+    }
+    let failed = failed.load(Ordering::Relaxed);
+    println!(
+        "{} points run, {} passed, {failed} failed expectations, {} could not complete; table: {}",
+        rows.len() + errors.len(),
+        rows.len() - failed,
+        errors.len(),
+        args.out.join("results.csv").display()
+    );
+    Ok(if !errors.is_empty() {
+        ExitCode::from(2)
+    } else if failed > 0 {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
+}
