@@ -4,7 +4,7 @@
 //! Three nodes A, B, C on one bus. What a user expects of vcan:
 //! 1. a frame A sends reaches B and C, unchanged (ids 11 and 29 bit, lengths 0..8), in order;
 //! 2. A does not receive its own frames;
-//! 3. a flood of frames from B reaches A complete and in order;
+//! 3. a flood of frames from B (bursts of 100) reaches a reading A complete and in order;
 //! 4. receive timestamps never go backwards.
 
 use std::time::Duration;
@@ -73,14 +73,19 @@ where
         expect(&mut b_rx, f, "B", i, &mut tb).await?;
         expect(&mut c_rx, f, "C", i, &mut tc).await?;
     }
+    // The flood goes out in bursts of 100 with the receiver reading between them: a SocketCAN
+    // receive buffer holds a few hundred frames (default rmem), and a receiver that does not read
+    // loses the rest in the kernel, as a real one would.
     let flood: Vec<Frame> = (0..2000u32).filter_map(|i| Frame::new(0x123, false, &i.to_le_bytes())).collect();
-    for f in &flood {
-        b_tx.send(f).await.map_err(|e| format!("B: flood send: {e}"))?;
-    }
-    tick();
     let mut ta = 0;
-    for (i, f) in flood.iter().enumerate() {
-        expect(&mut a_rx, f, "A", i, &mut ta).await?;
+    for (c, chunk) in flood.chunks(100).enumerate() {
+        for f in chunk {
+            b_tx.send(f).await.map_err(|e| format!("B: flood send: {e}"))?;
+        }
+        tick();
+        for (i, f) in chunk.iter().enumerate() {
+            expect(&mut a_rx, f, "A", c * 100 + i, &mut ta).await?;
+        }
     }
     // Give a real bus time to deliver anything stray, then A must have nothing of its own.
     tokio::time::sleep(Duration::from_millis(50)).await;

@@ -90,6 +90,7 @@ pub struct EcuNode {
     version_mismatch: bool,
     last_outputs: Outputs,
     encode_errors: u64,
+    next_step_us: u64,
 }
 
 impl EcuNode {
@@ -112,6 +113,7 @@ impl EcuNode {
             version_mismatch: false,
             last_outputs: Outputs::default(),
             encode_errors: 0,
+            next_step_us: 0,
         }
     }
 
@@ -297,8 +299,16 @@ impl EcuNode {
         frames
     }
 
+    /// The simulated time frames received now belong to in lockstep: those after tick k − 1 are
+    /// step k's inputs. A lockstep node must stamp frames with this, not a wall clock, or its
+    /// supervisor would compare two clocks.
+    pub fn lockstep_clock_us(&self) -> u64 {
+        self.next_step_us
+    }
+
     /// Lockstep: the controller's step `k` (simulated time k × 1 ms), with EcuFast last.
     pub fn lockstep_step(&mut self, k: u32) -> StepFrames {
+        self.next_step_us = (u64::from(k) + 1) * STEP_US;
         let out = self.run(u64::from(k) * STEP_US, STEP_US as f32 * 1e-6);
         let mut frames = StepFrames::default();
         self.emit(&out, u64::from(k), (k & 0xFF) as u8, &mut frames);

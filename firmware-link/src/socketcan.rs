@@ -55,8 +55,15 @@ impl Shared {
 }
 
 /// Opens `iface` and returns its two halves. `ids`, if not empty, installs exact-match receive
-/// filters (error frames are always received).
+/// filters (error frames are always received). Must be called within a Tokio runtime (the socket
+/// registers with its reactor); outside one it is an error, not a panic.
 pub fn open(iface: &str, ids: &[u32]) -> Result<(SocketCanTx, SocketCanRx), LinkError> {
+    if tokio::runtime::Handle::try_current().is_err() {
+        return Err(LinkError::Io {
+            context: format!("{iface}: open"),
+            source: std::io::Error::other("socketcan::open must be called within a Tokio runtime"),
+        });
+    }
     let sock = CanSocket::open(iface).map_err(|e| match e.raw_os_error() {
         Some(libc::ENODEV) => LinkError::NoSuchInterface { iface: iface.to_string() },
         Some(libc::EAFNOSUPPORT) | Some(libc::EPROTONOSUPPORT) => LinkError::NoKernelCan { iface: iface.to_string() },

@@ -90,7 +90,7 @@ async fn run(args: Args) -> ExitCode {
                 _ = int.recv() => break Ok(()),
                 r = rx.recv() => match r {
                     Err(e) => break Err(e),
-                    Ok(env) => match node.on_frame(env.time_us, env.frame.id, env.frame.extended, env.frame.data()) {
+                    Ok(env) => match node.on_frame(node.lockstep_clock_us(), env.frame.id, env.frame.extended, env.frame.data()) {
                         Some(k) => node.lockstep_step(k),
                         None => continue,
                     },
