@@ -10,6 +10,7 @@ pub mod expect;
 pub mod faults;
 pub mod plot;
 pub mod port;
+pub mod reproduce;
 pub mod rt;
 pub mod run;
 pub mod scenario;

@@ -32,6 +32,8 @@ enum Command {
     List(cmd::list::Args),
     /// Run a scenario over a grid of parameters (or `sweep merge` shard tables).
     Sweep(cmd::sweep::Args),
+    /// Regenerate the paper's and the report's results beside the published values.
+    Reproduce(cmd::reproduce::Args),
 }
 
 #[derive(Subcommand)]
@@ -47,6 +49,7 @@ fn main() -> ExitCode {
         Command::Decode(args) => cmd::decode::run(&args),
         Command::Run(args) => cmd::run::main(&args),
         Command::List(args) => cmd::list::main(&args),
+        Command::Reproduce(args) => cmd::reproduce::main(&args),
         Command::Sweep(args) => match cmd::sweep::main(&args) {
             Ok(code) => Ok(code),
             Err(e) => {

@@ -30,8 +30,13 @@ fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
-/// A line chart, 720 × 260 px.
+/// A line chart over time, 720 × 260 px.
 pub fn line_chart(title: &str, y_label: &str, x: &[f64], series: &[Series<'_>]) -> String {
+    chart(title, "time (s)", y_label, x, series)
+}
+
+/// A line chart with any x axis.
+pub fn chart(title: &str, x_label: &str, y_label: &str, x: &[f64], series: &[Series<'_>]) -> String {
     let (w, h, l, r, t, b) = (720.0, 260.0, 60.0, 150.0, 28.0, 36.0);
     let (pw, ph) = (w - l - r, h - t - b);
     let xs = (x.first().copied().unwrap_or(0.0), x.last().copied().unwrap_or(1.0));
@@ -80,7 +85,7 @@ pub fn line_chart(title: &str, y_label: &str, x: &[f64], series: &[Series<'_>]) 
         );
     }
     let _ = write!(s, r##"<rect x="{l}" y="{t}" width="{pw}" height="{ph}" fill="none" stroke="#888"/>"##);
-    let _ = write!(s, r#"<text x="{}" y="{}" text-anchor="middle">time (s)</text>"#, l + pw / 2.0, h - 4.0);
+    let _ = write!(s, r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#, l + pw / 2.0, h - 4.0, esc(x_label));
     let _ = write!(
         s,
         r#"<text transform="translate(14,{}) rotate(-90)" text-anchor="middle">{}</text>"#,

@@ -44,10 +44,16 @@ pub struct BuiltinVirtual {
 impl BuiltinVirtual {
     /// A fresh bus with the plant and the builtin controller on it.
     pub fn new(strategy: Strategy) -> Self {
+        Self::with_params(regen_controller::Params::default(), strategy)
+    }
+
+    /// As [`Self::new`] with a controller calibration (e.g. for the test-bench motor).
+    pub fn with_params(params: regen_controller::Params, strategy: Strategy) -> Self {
         let bus = VirtualBus::new();
         let (plant_tx, plant_rx) = bus.node().split();
         let (ecu_tx, ecu_rx) = bus.node().split();
-        Self { plant_tx, plant_rx, ecu_tx, ecu_rx, bus, node: EcuNode::new(strategy), strategy }
+        let node = EcuNode::with_params(params, strategy, firmware_link::supervision::SupervisorConfig::default());
+        Self { plant_tx, plant_rx, ecu_tx, ecu_rx, bus, node, strategy }
     }
 
     /// The controller node (for its link counters).

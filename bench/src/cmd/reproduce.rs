@@ -1,0 +1,82 @@
+//! `hilbench reproduce [--out DIR] [--quick]`: the paper's and the report's results beside ours.
+
+use std::path::PathBuf;
+use std::process::{Command, ExitCode};
+
+use anyhow::Context;
+use hilbench::reproduce::{markdown, reproduce};
+
+/// Arguments.
+#[derive(clap::Args)]
+pub struct Args {
+    /// Output directory.
+    #[arg(long, default_value = "out/reproduction")]
+    out: PathBuf,
+    /// Shorter grids and ECE-15 only (what CI runs).
+    #[arg(long)]
+    quick: bool,
+}
+
+/// Exit 0 when every row's check holds, 1 when one does not, 2 when something could not run.
+pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
+    let (rows, figures) = match reproduce(args.quick) {
+        Ok(x) => x,
+        Err(e) => {
+            eprintln!("hilbench: reproduce: {e}");
+            return Ok(ExitCode::from(2));
+        }
+    };
+    std::fs::create_dir_all(&args.out).with_context(|| format!("{}", args.out.display()))?;
+    std::fs::write(args.out.join("reproduction.md"), markdown(&rows, args.quick))?;
+    std::fs::write(args.out.join("reproduction.json"), serde_json::to_string_pretty(&rows)? + "\n")?;
+    let mut png_missing = None;
+    for f in &figures {
+        let svg = args.out.join(format!("{}.svg", f.name));
+        std::fs::write(&svg, &f.svg)?;
+        if png_missing.is_none() {
+            let png = args.out.join(format!("{}.png", f.name));
+            match Command::new("rsvg-convert").arg("-w").arg("900").arg(&svg).arg("-o").arg(&png).status() {
+                Ok(s) if s.success() => {}
+                Ok(s) => png_missing = Some(format!("rsvg-convert failed ({s})")),
+                Err(e) => {
+                    png_missing =
+                        Some(format!("rsvg-convert not available ({e}); install librsvg2-bin for PNG figures"))
+                }
+            }
+        }
+    }
+    if let Some(why) = &png_missing {
+        eprintln!("hilbench: reproduce: PNG figures not written: {why}");
+    }
+    let failed: Vec<_> = rows.iter().filter(|r| !r.holds).collect();
+    for r in &rows {
+        eprintln!(
+            "  {} {:<44} paper {:<14} ours {:>12.4} {}",
+            if r.holds { "ok  " } else { "FAIL" },
+            r.id,
+            truncate(&r.paper, 14),
+            r.ours,
+            r.unit
+        );
+    }
+    println!(
+        "{} rows ({} agree, {} differ with a stated reason), {} figures; {} check(s) failed; {}",
+        rows.len(),
+        rows.iter().filter(|r| r.agreement.contains("agrees")).count(),
+        rows.iter().filter(|r| r.agreement.contains("differs")).count(),
+        figures.len(),
+        failed.len(),
+        args.out.join("reproduction.md").display()
+    );
+    Ok(if failed.is_empty() && png_missing.is_none() {
+        ExitCode::SUCCESS
+    } else if failed.is_empty() {
+        ExitCode::from(2)
+    } else {
+        ExitCode::from(1)
+    })
+}
+
+fn truncate(s: &str, n: usize) -> String {
+    if s.chars().count() <= n { s.to_string() } else { s.chars().take(n - 1).collect::<String>() + "…" }
+}
