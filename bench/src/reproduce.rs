@@ -978,17 +978,17 @@ fn outcomes(out: &mut Out, quick: bool) -> Result<(), BenchError> {
         None,
         Strategy::Paper,
     );
-    let mut by_r = Vec::new();
-    for scale in [1.0, 3.0] {
+    // One braking event from SOC 0.6 with a plant event applied at t = 0.
+    let with_event = |event: crate::scenario::EventSpec| -> Result<f64, BenchError> {
         let r = simulate(&base, Strategy::Paper, |x| {
             x.plant.battery.initial_soc = 0.6;
-            x.events.push(crate::scenario::EventSpec {
-                at_s: Some(0.0),
-                battery_resistance_scale: Some(scale),
-                ..Default::default()
-            });
+            x.events.push(crate::scenario::EventSpec { at_s: Some(0.0), ..event });
         })?;
-        by_r.push(metric(&r, "energy.recovery_ratio"));
+        Ok(metric(&r, "energy.recovery_ratio"))
+    };
+    let mut by_r = [0.0; 2];
+    for (slot, scale) in by_r.iter_mut().zip([1.0, 3.0]) {
+        *slot = with_event(crate::scenario::EventSpec { battery_resistance_scale: Some(scale), ..Default::default() })?;
     }
     row(
         out,
@@ -1002,17 +1002,9 @@ fn outcomes(out: &mut Out, quick: bool) -> Result<(), BenchError> {
         "negative",
         by_r[1] < by_r[0],
     );
-    let mut by_i = Vec::new();
-    for limit in [20.0, 200.0] {
-        let r = simulate(&base, Strategy::Paper, |x| {
-            x.plant.battery.initial_soc = 0.6;
-            x.events.push(crate::scenario::EventSpec {
-                at_s: Some(0.0),
-                max_charge_a: Some(limit),
-                ..Default::default()
-            });
-        })?;
-        by_i.push(metric(&r, "energy.recovery_ratio"));
+    let mut by_i = [0.0; 2];
+    for (slot, limit) in by_i.iter_mut().zip([20.0, 200.0]) {
+        *slot = with_event(crate::scenario::EventSpec { max_charge_a: Some(limit), ..Default::default() })?;
     }
     row(
         out,

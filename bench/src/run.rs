@@ -482,7 +482,7 @@ pub fn run(scn: &Scenario, opts: &RunOptions, port: &mut dyn EcuPort) -> Result<
         .map(|f| (format!("{} {}", f.kind, f.message), f.from_s, f.until_s.unwrap_or(sim_s)))
         .collect();
     let steps_done = done_steps.max(1);
-    let timing = Timing {
+    let mut timing = Timing {
         wall_s,
         sim_s,
         speedup: if wall_s > 0.0 { sim_s / wall_s } else { 0.0 },
@@ -497,7 +497,6 @@ pub fn run(scn: &Scenario, opts: &RunOptions, port: &mut dyn EcuPort) -> Result<
         }),
         rt_setup,
     };
-    let mut timing = timing;
     if let Some(p) = pacer {
         let mut v = p.lateness_us.clone();
         v.sort_unstable();

@@ -18,7 +18,7 @@ use regen_dbc::messages::{
 };
 
 use crate::frame::Frame;
-use crate::supervision::{ErrorCounters, Supervisor, SupervisorConfig, Validity, Verdict};
+use crate::supervision::{ErrorCounters, Supervisor, SupervisorConfig, Validity};
 
 /// Control period of the node, µs (the EcuFast cycle time).
 pub const STEP_US: u64 = EcuFast::CYCLE_TIME_MS as u64 * 1000;
@@ -313,10 +313,5 @@ impl EcuNode {
         let mut frames = StepFrames::default();
         self.emit(&out, u64::from(k), (k & 0xFF) as u8, &mut frames);
         frames
-    }
-
-    /// The verdict the supervisor would give a frame, without changing any state.
-    pub fn peek_verdict(&self, now_us: u64, id: u32, data: &[u8]) -> Verdict {
-        self.supervisor.clone().on_frame(now_us, id, false, data)
     }
 }

@@ -40,20 +40,38 @@ sys.exit(1 if bad or not b["passed"] else 0)
 PY
 then pass "ECE-15 lockstep, hilbench + regen-ecu over vcan0: metrics identical to the virtual bus ($(grep -o '[0-9]*× real time' "$O/ece15_vcan.log"))"; else fail "ECE-15 lockstep over vcan0" "$O/ece15_vcan.log" "$O/compare.log" "$O/ecu_lockstep.log"; fi
 
-# 3. candump's capture is the bench's frames.log, frame for frame, and decodes with the DBC.
+# 3. candump's capture is the bench's frames.log, frame for frame, and decodes with the DBC. A third
+#    socket on vcan sees each sender's frames in order, but no global order between two senders on
+#    an SMP guest (each frame is delivered on its sender's CPU), so the capture is compared as a
+#    multiset: no captured frame absent from frames.log, and nothing missing but the frames candump
+#    itself reports dropped (-d: the kernel's overflow counter for its socket). Every frame carries
+#    its own alive counter and CRC, so equal multisets mean the same traffic.
 if python3 - "$O/candump.log" "$O/ece15_vcan/frames.log" > "$O/capture.log" 2>&1 <<'PY'
-import sys
-cap = [l.split()[2] for l in open(sys.argv[1]) if l.strip()]
+import re, sys
+from collections import Counter
+cap, drops = [], 0
+for line in open(sys.argv[1]):
+    m = re.search(r"total drops (\d+)", line)
+    if m:
+        drops = max(drops, int(m.group(1)))
+    elif line.strip():
+        cap.append(line.split()[2])
 log = [l.split()[2] for l in open(sys.argv[2]) if l.strip()]
-print(len(cap), "captured,", len(log), "logged")
-sys.exit(0 if cap == log else 1)
+extra = Counter(cap) - Counter(log)
+missing = sum((Counter(log) - Counter(cap)).values())
+moved = sum(a != b for a, b in zip(cap, log))
+print(f"{len(cap)} captured + {drops} dropped by candump = {len(cap) + drops} of {len(log)} logged; {moved} positions differ in order")
+if extra:
+    print("captured but never logged:", list(extra)[:5])
+sys.exit(0 if not extra and missing == drops else 1)
 PY
 then
-    $B/hilbench decode "$O/candump.log" > "$O/capture.jsonl" 2> "$O/capture_decode.err"
+    grep -v DROPCOUNT "$O/candump.log" > "$O/candump_frames.log"
+    $B/hilbench decode "$O/candump_frames.log" > "$O/capture.jsonl" 2> "$O/capture_decode.err"
     if [ ! -s "$O/capture_decode.err" ] && ! grep -q '"message":null' "$O/capture.jsonl"; then
-        pass "candump capture equals frames.log ($(head -1 "$O/capture.log")) and every frame decodes"
+        pass "candump capture matches frames.log ($(head -1 "$O/capture.log")) and every frame decodes"
     else fail "every captured frame decodes" "$O/capture_decode.err"; fi
-else fail "candump capture equals frames.log" "$O/capture.log" "$O/candump.err"; fi
+else fail "candump capture matches frames.log" "$O/capture.log" "$O/candump.err"; fi
 
 # 4. A log replayed by canplayer is read back by the bench's decoder.
 $B/hilbench run scenarios/brake_30kph_z03.toml --out "$O/replay_src" > /dev/null 2>&1
