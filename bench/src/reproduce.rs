@@ -138,6 +138,11 @@ fn metric(r: &RunResult, k: &str) -> f64 {
     r.metrics.get(k).copied().flatten().unwrap_or(f64::NAN)
 }
 
+fn col_i(r: &RunResult, name: &str, i: usize) -> f64 {
+    let c = COLUMNS.iter().position(|c| *c == name).unwrap_or(0);
+    r.signals.get(i * COLUMNS.len() + c).copied().unwrap_or(f64::NAN)
+}
+
 fn col(r: &RunResult, name: &str) -> Vec<f64> {
     let i = COLUMNS.iter().position(|c| *c == name).unwrap_or(0);
     r.signals.chunks_exact(COLUMNS.len()).map(|row| row[i]).collect()
@@ -488,6 +493,8 @@ fn fuzzy(out: &mut Out) {
 fn pedal_runs(out: &mut Out, quick: bool) -> Result<(), BenchError> {
     let p = PlantParams::paper_vehicle();
     let mut series_speed = Vec::new();
+    let mut series_force = Vec::new();
+    let mut series_soc = Vec::new();
     let mut t_axis = Vec::new();
     for (label, pct, color) in [("light (8 %)", 8.0, "#2ca02c"), ("50 %", 50.0, "#ff7f0e"), ("full", 100.0, "#d62728")]
     {
@@ -541,10 +548,48 @@ fn pedal_runs(out: &mut Out, quick: bool) -> Result<(), BenchError> {
         if t_axis.is_empty() {
             t_axis = col(&r, "t_s");
         }
-        let mut s = col(&r, "speed_kph");
-        s.resize(t_axis.len(), f64::NAN);
-        series_speed.push(Series { label, y: s, color });
+        let fit = |mut v: Vec<f64>| {
+            v.resize(t_axis.len(), f64::NAN);
+            v
+        };
+        series_speed.push(Series { label, y: fit(col(&r, "speed_kph")), color });
+        let friction: Vec<f64> = col(&r, "friction_force_front_n")
+            .iter()
+            .zip(col(&r, "friction_force_rear_n"))
+            .map(|(f, r)| f + r)
+            .collect();
+        series_force.push(Series {
+            label: ["regen, light", "regen, 50 %", "regen, full"][series_force.len() / 2],
+            y: fit(col(&r, "regen_force_n")),
+            color,
+        });
+        series_force.push(Series {
+            label: ["friction, light", "friction, 50 %", "friction, full"][series_force.len() / 2],
+            y: fit(friction),
+            color: "#999",
+        });
+        series_soc.push(Series { label, y: fit(col(&r, "soc")), color });
     }
+    out.figures.push(Figure {
+        name: "fig12_14_regen_vs_friction".into(),
+        svg: chart(
+            "Paper Figs. 12–14: regenerative vs friction braking force",
+            "time (s)",
+            "N",
+            &t_axis,
+            &series_force,
+        ),
+    });
+    out.figures.push(Figure {
+        name: "fig12_14_soc".into(),
+        svg: chart(
+            "Paper Figs. 12–14: SOC during the three brakings (from 0.9)",
+            "time (s)",
+            "SOC",
+            &t_axis,
+            &series_soc,
+        ),
+    });
     out.figures.push(Figure {
         name: "fig12_14_pedal_speed".into(),
         svg: chart(
@@ -642,6 +687,38 @@ fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> {
             ],
         ),
     });
+    // Fig. 17: cumulative braking energy at the wheels and energy into the pack while charging.
+    {
+        let dt = t.get(1).copied().unwrap_or(0.01) - t.first().copied().unwrap_or(0.0);
+        let force: Vec<f64> = col(&r, "regen_force_n")
+            .iter()
+            .zip(col(&r, "friction_force_front_n"))
+            .zip(col(&r, "friction_force_rear_n"))
+            .map(|((a, b), c)| a + b + c)
+            .collect();
+        let (mut braking, mut charged) = (0.0, 0.0);
+        let mut cum_b = Vec::with_capacity(t.len());
+        let mut cum_c = Vec::with_capacity(t.len());
+        for (i, f) in force.iter().enumerate() {
+            braking += f * col_i(&r, "speed_kph", i) / 3.6 * dt / 1e3;
+            charged += (-col_i(&r, "pack_current_a", i)).max(0.0) * col_i(&r, "pack_voltage_v", i) * dt / 1e3;
+            cum_b.push(braking);
+            cum_c.push(charged);
+        }
+        out.figures.push(Figure {
+            name: "fig17_energy_recovery".into(),
+            svg: chart(
+                "Paper Fig. 17: braking energy and energy into the pack while charging, ECE-15",
+                "time (s)",
+                "kJ",
+                &t,
+                &[
+                    Series { label: "wheel braking", y: cum_b, color: "#d62728" },
+                    Series { label: "into the pack", y: cum_c, color: "#2ca02c" },
+                ],
+            ),
+        });
+    }
     out.figures.push(Figure {
         name: "fig18_dc_bus_current".into(),
         svg: chart(
