@@ -75,13 +75,6 @@ const CYCLES_MS: [u32; 6] = [
     PlantStatus::CYCLE_TIME_MS,
 ];
 
-fn frame(id: u32, bytes: &[u8]) -> Frame {
-    match Frame::new(id, false, bytes) {
-        Some(f) => f,
-        None => unreachable!("generated messages fit classical frames"),
-    }
-}
-
 impl PlantAdapter {
     /// A new adapter; `lockstep` goes into PlantStatus.
     pub fn new(lockstep: bool) -> Self {
@@ -134,7 +127,7 @@ impl PlantAdapter {
             r.into_iter().for_each(|r| self.saturate(r));
             let c = self.counter(0);
             m.protect(c);
-            out.push(frame(PlantFast::ID, m.bytes()));
+            out.push(Frame::from_message(&m));
         }
         if due[1] {
             let mut m = PlantChassis::new();
@@ -146,7 +139,7 @@ impl PlantAdapter {
             r.into_iter().for_each(|r| self.saturate(r));
             let c = self.counter(1);
             m.protect(c);
-            out.push(frame(PlantChassis::ID, m.bytes()));
+            out.push(Frame::from_message(&m));
         }
         if due[2] {
             let mut m = PlantDriver::new();
@@ -157,7 +150,7 @@ impl PlantAdapter {
             r.into_iter().for_each(|r| self.saturate(r));
             let c = self.counter(2);
             m.protect(c);
-            out.push(frame(PlantDriver::ID, m.bytes()));
+            out.push(Frame::from_message(&m));
         }
         if due[3] {
             let mut m = PlantBattery::new();
@@ -169,7 +162,7 @@ impl PlantAdapter {
             r.into_iter().for_each(|r| self.saturate(r));
             let c = self.counter(3);
             m.protect(c);
-            out.push(frame(PlantBattery::ID, m.bytes()));
+            out.push(Frame::from_message(&m));
         }
         if due[4] {
             let mut m = PlantBms::new();
@@ -181,7 +174,7 @@ impl PlantAdapter {
             r.into_iter().for_each(|r| self.saturate(r));
             let c = self.counter(4);
             m.protect(c);
-            out.push(frame(PlantBms::ID, m.bytes()));
+            out.push(Frame::from_message(&m));
         }
         if due[5] {
             let mut m = PlantStatus::new();
@@ -202,7 +195,7 @@ impl PlantAdapter {
             self.saturate(r);
             let c = self.counter(5);
             m.protect(c);
-            out.push(frame(PlantStatus::ID, m.bytes()));
+            out.push(Frame::from_message(&m));
         }
     }
 

@@ -70,7 +70,6 @@ struct Active {
     until_us: u64,
     burst_left: u32,
     frozen: Option<Frame>,
-    hits: u64,
 }
 
 /// What the injector did, by kind.
@@ -120,7 +119,6 @@ impl Injector {
                 until_us: s.until_s.map_or(end_us, |u| (u * 1e6) as u64),
                 burst_left: s.burst.unwrap_or(0),
                 frozen: None,
-                hits: 0,
                 spec: s.clone(),
             })
             .collect();
@@ -171,7 +169,6 @@ impl Injector {
         let mut reorder = false;
         for a in &mut self.faults {
             if now_us < a.from_us || now_us >= a.until_us {
-                // Capture the payload to freeze before the window opens.
                 continue;
             }
             if a.id.is_some_and(|id| id != f.id) {
@@ -212,7 +209,6 @@ impl Injector {
                 }
                 _ => {}
             }
-            a.hits += 1;
         }
         if copies == 0 {
             self.counts.dropped += 1;

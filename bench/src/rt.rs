@@ -78,11 +78,6 @@ impl Pacer {
         }
         self.next += 1;
     }
-
-    /// Wall time since start.
-    pub fn elapsed(&self) -> Duration {
-        self.start.elapsed()
-    }
 }
 
 #[cfg(target_os = "linux")]

@@ -71,13 +71,6 @@ fn health(v: Validity) -> Health {
     }
 }
 
-fn frame_of(id: u32, data: &[u8]) -> Frame {
-    match Frame::new(id, false, data) {
-        Some(f) => f,
-        None => unreachable!("generated messages have 11-bit ids and at most 8 bytes"),
-    }
-}
-
 /// The ECU node.
 #[derive(Clone, Debug)]
 pub struct EcuNode {
@@ -235,7 +228,7 @@ impl EcuNode {
         let c = self.next_counter(0);
         m.protect(c);
         self.encode_errors += bad;
-        frame_of(EcuFast::ID, m.bytes())
+        Frame::from_message(&m)
     }
 
     fn brake_frame(&mut self, out: &Outputs) -> Frame {
@@ -247,7 +240,7 @@ impl EcuNode {
         let c = self.next_counter(1);
         m.protect(c);
         self.encode_errors += bad;
-        frame_of(EcuBrake::ID, m.bytes())
+        Frame::from_message(&m)
     }
 
     fn status_frame(&mut self, out: &Outputs) -> Frame {
@@ -275,7 +268,7 @@ impl EcuNode {
         let c = self.next_counter(2);
         m.protect(c);
         self.encode_errors += bad;
-        frame_of(EcuStatus::ID, m.bytes())
+        Frame::from_message(&m)
     }
 
     fn emit(&mut self, out: &Outputs, step: u64, echo: u8, frames: &mut StepFrames) {

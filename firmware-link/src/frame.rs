@@ -23,6 +23,20 @@ impl Frame {
         Some(Self { id, extended, len: data.len() as u8, data: buf })
     }
 
+    /// The frame a generated message (or any `embedded_can::Frame`) travels in. Infallible: an
+    /// `embedded_can` id is valid by construction and its payload is at most 8 bytes.
+    pub fn from_message(m: &impl embedded_can::Frame) -> Self {
+        let (id, extended) = match m.id() {
+            embedded_can::Id::Standard(s) => (u32::from(s.as_raw()), false),
+            embedded_can::Id::Extended(e) => (e.as_raw(), true),
+        };
+        let src = m.data();
+        let n = src.len().min(8);
+        let mut data = [0u8; 8];
+        data[..n].copy_from_slice(&src[..n]);
+        Self { id, extended, len: n as u8, data }
+    }
+
     /// Payload.
     pub fn data(&self) -> &[u8] {
         &self.data[..usize::from(self.len)]
@@ -56,4 +70,21 @@ pub struct Envelope {
     pub frame: Frame,
     /// Receive time, µs.
     pub time_us: u64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use regen_dbc::messages::{EcuBrake, PlantFast};
+
+    #[test]
+    fn a_generated_message_becomes_the_same_frame_as_its_id_and_bytes() {
+        let mut m = PlantFast::new();
+        m.set_motor_speed_rpm(1234.0).unwrap().set_hall_sector_raw(3).unwrap();
+        m.protect(5);
+        assert_eq!(Frame::from_message(&m), Frame::new(PlantFast::ID, false, m.bytes()).unwrap());
+        let b = EcuBrake::new();
+        let f = Frame::from_message(&b);
+        assert_eq!((f.id, f.extended, f.data().len()), (EcuBrake::ID, false, EcuBrake::DLC));
+    }
 }

@@ -13,10 +13,7 @@ pub fn tick_frame(k: u32, last: bool, counter: u8) -> Frame {
     let _ = m.set_step_raw(k);
     m.set_last_step(last);
     m.protect(counter);
-    match Frame::new(PlantStep::ID, false, m.bytes()) {
-        Some(f) => f,
-        None => unreachable!("PlantStep fits a classical frame"),
-    }
+    Frame::from_message(&m)
 }
 
 /// Why a lockstep wait ended without an answer.

@@ -57,9 +57,6 @@ pub enum LinkError {
         /// Retries made.
         retries: u32,
     },
-    /// The other end of an in-process link is gone.
-    #[error("link closed")]
-    Closed,
     /// Any other I/O error.
     #[error("{context}: {source}")]
     Io {
