@@ -11,8 +11,8 @@ use firmware_link::frame::Frame;
 use firmware_link::supervision::{ErrorCounters, Supervisor, SupervisorConfig, Validity};
 use regen_dbc::codec::CodecError;
 use regen_dbc::messages::{
-    self, EcuBrake, EcuFast, EcuFastMode, EcuStatus, PlantBattery, PlantBms, PlantChassis, PlantDriver, PlantFast,
-    PlantStatus, PlantStatusPlantMode, PlantStatusRunState,
+    self, EcuBrake, EcuFast, EcuFastMode, EcuStatus, EcuStatusControllerState, PlantBattery, PlantBms, PlantChassis,
+    PlantDriver, PlantFast, PlantStatus, PlantStatusPlantMode, PlantStatusRunState,
 };
 use regen_plant::cycles::ideal_split_n;
 use regen_plant::driver::Pedals;
@@ -31,23 +31,87 @@ pub enum RunState {
     Aborted,
 }
 
+/// The controller's state as its heartbeat (EcuStatus) reports it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerState {
+    /// Not heard yet, or before its first step.
+    #[default]
+    Init,
+    /// Neither braking nor driving.
+    Standby,
+    /// Motoring.
+    Drive,
+    /// Braking on regen alone.
+    Regen,
+    /// Braking on regen and friction.
+    Blended,
+    /// Its inputs are stale or invalid: regen off, friction from the pedal.
+    SafeState,
+    /// Stopped by a fault.
+    Fault,
+}
+
+/// The controller's fault flags (EcuStatus.FaultBits), by name.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct FaultFlags {
+    /// An input message is stale.
+    pub inputs_stale: bool,
+    /// An input message is invalid.
+    pub inputs_invalid: bool,
+    /// Front slip control active.
+    pub slip_front: bool,
+    /// Rear slip control active.
+    pub slip_rear: bool,
+    /// The BMS charge limit caps regen.
+    pub bms_limit: bool,
+    /// The measured current does not follow the command.
+    pub current_tracking: bool,
+    /// The plant's message set differs from the controller's.
+    pub version_mismatch: bool,
+    /// An input failed its plausibility check (an impossible wheel speed or acceleration).
+    pub implausible_input: bool,
+}
+
+impl FaultFlags {
+    /// The controller saw a link problem (stale or invalid inputs).
+    pub fn link(&self) -> bool {
+        self.inputs_stale || self.inputs_invalid
+    }
+}
+
 /// The controller's status as last received.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct EcuReport {
-    /// Controller state raw value (EcuStatus.ControllerState).
-    pub state: u8,
-    /// Fault bits.
-    pub fault_bits: u8,
+pub struct ControllerReport {
+    /// State.
+    pub state: ControllerState,
+    /// Fault flags.
+    pub faults: FaultFlags,
     /// Fuzzy ratio.
     pub fuzzy_ratio: f64,
-    /// Regen force.
-    pub regen_force_n: f64,
-    /// Regen current command.
+    /// Regen current command, A (from EcuFast).
     pub regen_current_cmd_a: f64,
-    /// Boost duty commanded.
-    pub boost_duty: f64,
     /// Whether an EcuStatus has been received at all (the heartbeat).
     pub heard: bool,
+    state_raw: u8,
+    fault_raw: u8,
+}
+
+impl ControllerReport {
+    /// The controller reports its safe state.
+    pub fn safe_state(&self) -> bool {
+        self.heard && self.state == ControllerState::SafeState
+    }
+
+    /// The DBC's raw ControllerState (for signals.csv).
+    pub fn state_code(&self) -> u8 {
+        self.state_raw
+    }
+
+    /// The DBC's raw FaultBits (for signals.csv).
+    pub fn fault_code(&self) -> u8 {
+        self.fault_raw
+    }
 }
 
 /// The plant-side adapter.
@@ -58,12 +122,15 @@ pub struct PlantAdapter {
     supervisor: Supervisor,
     fast: Option<EcuFast>,
     brake: Option<EcuBrake>,
-    report: EcuReport,
+    report: ControllerReport,
     safe: bool,
     safe_since_us: Option<u64>,
     encode_saturated: u64,
     lockstep: bool,
     controlled: bool,
+    last_fast_us: Option<u64>,
+    version_ok: bool,
+    peer_major: u8,
 }
 
 const CYCLES_MS: [u32; 6] = [
@@ -86,12 +153,15 @@ impl PlantAdapter {
             supervisor: Supervisor::new(&ecu, SupervisorConfig::default()),
             fast: None,
             brake: None,
-            report: EcuReport::default(),
+            report: ControllerReport::default(),
             safe: false,
             safe_since_us: None,
             encode_saturated: 0,
             lockstep,
             controlled: false,
+            last_fast_us: None,
+            version_ok: true,
+            peer_major: messages::MESSAGE_SET_VERSION.0,
         }
     }
 
@@ -208,18 +278,43 @@ impl PlantAdapter {
             EcuFast::ID => {
                 if let Ok(m) = EcuFast::from_bytes(f.data()) {
                     self.report.regen_current_cmd_a = m.regen_current_cmd_a();
-                    self.report.boost_duty = m.boost_duty();
+                    self.last_fast_us = Some(now_us);
                     self.fast = Some(m);
                 }
             }
             EcuBrake::ID => self.brake = EcuBrake::from_bytes(f.data()).ok(),
             EcuStatus::ID => {
                 if let Ok(m) = EcuStatus::from_bytes(f.data()) {
-                    self.report.state = m.controller_state_raw();
-                    self.report.fault_bits = m.fault_bits_raw();
-                    self.report.fuzzy_ratio = m.fuzzy_ratio();
-                    self.report.regen_force_n = m.regen_force_n();
-                    self.report.heard = true;
+                    let bits = m.fault_bits_raw();
+                    let bit = |b: u8| bits & (1 << b) != 0;
+                    self.report = ControllerReport {
+                        state: match m.controller_state() {
+                            Ok(EcuStatusControllerState::Init) => ControllerState::Init,
+                            Ok(EcuStatusControllerState::Standby) => ControllerState::Standby,
+                            Ok(EcuStatusControllerState::Drive) => ControllerState::Drive,
+                            Ok(EcuStatusControllerState::Regen) => ControllerState::Regen,
+                            Ok(EcuStatusControllerState::Blended) => ControllerState::Blended,
+                            Ok(EcuStatusControllerState::SafeState) => ControllerState::SafeState,
+                            Ok(EcuStatusControllerState::Fault) | Err(_) => ControllerState::Fault,
+                        },
+                        faults: FaultFlags {
+                            inputs_stale: bit(0),
+                            inputs_invalid: bit(1),
+                            slip_front: bit(2),
+                            slip_rear: bit(3),
+                            bms_limit: bit(4),
+                            current_tracking: bit(5),
+                            version_mismatch: bit(6),
+                            implausible_input: bit(7),
+                        },
+                        fuzzy_ratio: m.fuzzy_ratio(),
+                        regen_current_cmd_a: self.report.regen_current_cmd_a,
+                        heard: true,
+                        state_raw: m.controller_state_raw(),
+                        fault_raw: bits,
+                    };
+                    self.version_ok = m.msg_set_major_raw() == messages::MESSAGE_SET_VERSION.0;
+                    self.peer_major = m.msg_set_major_raw();
                 }
             }
             _ => {}
@@ -231,7 +326,13 @@ impl PlantAdapter {
     pub fn actuation(&mut self, now_us: u64, pedals: &Pedals, p: &PlantParams) -> Actuation {
         self.supervisor.poll(now_us);
         let ok = |v: Validity| v == Validity::Valid;
-        let valid = ok(self.supervisor.validity(EcuFast::ID)) && ok(self.supervisor.validity(EcuBrake::ID));
+        // The heartbeat is supervised like the commands: once heard, a frozen (repeated counter)
+        // or lost EcuStatus means the controller cannot vouch for its commands.
+        let heartbeat = self.supervisor.validity(EcuStatus::ID);
+        // Never heard is the start-up; the supervisor turns it into a timeout 200 ms after t = 0.
+        let heartbeat_ok = ok(heartbeat) || heartbeat == Validity::NeverReceived;
+        let valid =
+            ok(self.supervisor.validity(EcuFast::ID)) && ok(self.supervisor.validity(EcuBrake::ID)) && heartbeat_ok;
         match (valid, self.fast, self.brake) {
             (true, Some(f), Some(b)) => {
                 self.safe = false;
@@ -278,13 +379,24 @@ impl PlantAdapter {
     }
 
     /// The controller's last status.
-    pub fn report(&self) -> &EcuReport {
+    pub fn report(&self) -> &ControllerReport {
         &self.report
     }
 
     /// Receive counters of ECU → PLANT frames.
     pub fn link_counters(&self) -> ErrorCounters {
         self.supervisor.totals()
+    }
+
+    /// When the newest EcuFast arrived, µs.
+    pub fn last_command_us(&self) -> Option<u64> {
+        self.last_fast_us
+    }
+
+    /// `Err(controller's major version)` if the heartbeat carries another message set's major
+    /// version than ours (Ok until heard).
+    pub fn message_set(&self) -> Result<(), u8> {
+        if self.version_ok { Ok(()) } else { Err(self.peer_major) }
     }
 
     /// Plant values outside the DBC ranges that were saturated on the way out.

@@ -9,12 +9,17 @@
 //! drop (probability or a burst), delay, duplicate, reorder, corrupt (one bit flipped after the CRC,
 //! so the receiver's E2E check must catch it), freeze (the last payload before the fault repeated,
 //! with its stale counter), babble (a flood on the message's id), silence (every ECU frame lost),
-//! bus_off (the plant's node off the bus in both directions).
+//! bus_off (the plant's node off the bus in both directions), masquerade (a third node's
+//! well-formed frames: right CRC, the next counter, random values) and misaddress (a payload under
+//! another message's id). A fault on a PLANT message acts towards the controller; on an ECU
+//! message (babble and masquerade included: they come from a third node) towards the plant.
+//! Probabilities of 1 draw nothing from the stream, so adding a certain fault does not shift the
+//! random choices of the others.
 
 use firmware_link::frame::Frame;
 use regen_dbc::messages::{MESSAGES, PlantStep};
 
-use crate::scenario::FaultSpec;
+use crate::scenario::{DropMode, Fault, FaultKind};
 
 /// xoshiro256**, seeded through splitmix64: small, fast, and the same on every platform and
 /// release (unlike a library's "standard" generator).
@@ -64,12 +69,19 @@ impl Rng {
 
 #[derive(Clone, Debug)]
 struct Active {
-    spec: FaultSpec,
+    fault: Fault,
     id: Option<u32>,
     from_us: u64,
     until_us: u64,
     burst_left: u32,
     frozen: Option<Frame>,
+    next_forge_us: u64,
+}
+
+impl Active {
+    fn open(&self, now_us: u64) -> bool {
+        now_us >= self.from_us && now_us < self.until_us
+    }
 }
 
 /// What the injector did, by kind.
@@ -89,6 +101,10 @@ pub struct FaultCounts {
     pub frozen: u64,
     /// Babble frames injected.
     pub babbled: u64,
+    /// Forged (masquerading) frames injected.
+    pub masqueraded: u64,
+    /// Frames sent under another id.
+    pub misaddressed: u64,
 }
 
 /// The injector.
@@ -110,16 +126,20 @@ fn is_plant(id: u32) -> bool {
 
 impl Injector {
     /// Faults of a scenario, `end_us` closing open windows.
-    pub fn new(specs: &[FaultSpec], seed: u64, end_us: u64) -> Self {
-        let faults = specs
+    pub fn new(faults: &[Fault], seed: u64, end_us: u64) -> Self {
+        let faults = faults
             .iter()
-            .map(|s| Active {
-                id: MESSAGES.iter().find(|m| m.name == s.message).map(|m| m.id),
-                from_us: (s.from_s * 1e6) as u64,
-                until_us: s.until_s.map_or(end_us, |u| (u * 1e6) as u64),
-                burst_left: s.burst.unwrap_or(0),
+            .map(|f| Active {
+                id: f.message.map(|m| m.id),
+                from_us: (f.from_s * 1e6).round() as u64,
+                until_us: f.until_s.map_or(end_us, |u| (u * 1e6).round() as u64),
+                burst_left: match f.kind {
+                    FaultKind::Drop(DropMode::Burst(n)) => n,
+                    _ => 0,
+                },
                 frozen: None,
-                spec: s.clone(),
+                next_forge_us: (f.from_s * 1e6).round() as u64,
+                fault: *f,
             })
             .collect();
         Self {
@@ -146,12 +166,12 @@ impl Injector {
 
     /// Whether any fault is in its window.
     pub fn any_active(&self, now_us: u64) -> bool {
-        self.faults.iter().any(|f| now_us >= f.from_us && now_us < f.until_us)
+        self.faults.iter().any(|f| f.open(now_us))
     }
 
     /// Whether the plant's node is off the bus now.
     pub fn bus_off(&self, now_us: u64) -> bool {
-        self.faults.iter().any(|f| f.spec.kind == "bus_off" && now_us >= f.from_us && now_us < f.until_us)
+        self.faults.iter().any(|f| f.fault.kind == FaultKind::BusOff && f.open(now_us))
     }
 
     fn remember(&mut self, f: &Frame) {
@@ -161,6 +181,10 @@ impl Injector {
         }
     }
 
+    fn chance(rng: &mut Rng, p: f64) -> bool {
+        p >= 1.0 || rng.uniform() < p
+    }
+
     /// Applies the faults to one frame of its direction; results go to `out` (or are held).
     fn apply(&mut self, now_us: u64, frame: Frame, inbound: bool, out: &mut Vec<Frame>) {
         let mut f = frame;
@@ -168,37 +192,39 @@ impl Injector {
         let mut hold: Option<u64> = None;
         let mut reorder = false;
         for a in &mut self.faults {
-            if now_us < a.from_us || now_us >= a.until_us {
+            if !a.open(now_us) || a.id.is_some_and(|id| id != frame.id) {
                 continue;
             }
-            if a.id.is_some_and(|id| id != f.id) {
-                continue;
-            }
-            match a.spec.kind.as_str() {
-                "silence" if inbound => copies = 0,
-                "bus_off" => copies = 0,
-                "drop" => {
-                    if let Some(p) = a.spec.probability {
-                        if self.rng.uniform() < p {
-                            copies = 0;
-                        }
-                    } else if a.burst_left > 0 {
+            match a.fault.kind {
+                FaultKind::Silence if inbound => copies = 0,
+                FaultKind::BusOff => copies = 0,
+                FaultKind::Drop(DropMode::Probability(p)) => {
+                    if self.rng.uniform() < p {
+                        copies = 0;
+                    }
+                }
+                FaultKind::Drop(DropMode::Burst(_)) => {
+                    if a.burst_left > 0 {
                         a.burst_left -= 1;
                         copies = 0;
                     }
                 }
-                "delay" => hold = Some(now_us + (a.spec.delay_ms.unwrap_or(0.0) * 1000.0) as u64),
-                "duplicate" => copies = copies.max(1) * 2,
-                "reorder" => reorder = true,
-                "corrupt" => {
+                FaultKind::Delay { delay_us } => hold = Some(now_us + delay_us),
+                FaultKind::Duplicate { probability } => {
+                    if Self::chance(&mut self.rng, probability) {
+                        copies = copies.max(1) * 2;
+                    }
+                }
+                FaultKind::Reorder => reorder = true,
+                FaultKind::Corrupt { probability } => {
                     let n = f.data().len();
-                    if n > 0 {
+                    if n > 0 && Self::chance(&mut self.rng, probability) {
                         let bit = (self.rng.next_u64() % (n as u64 * 8)) as usize;
                         f.data_mut()[bit / 8] ^= 1 << (bit % 8);
                         self.counts.corrupted += 1;
                     }
                 }
-                "freeze" => {
+                FaultKind::Freeze => {
                     if a.frozen.is_none() {
                         a.frozen = self.last_seen.iter().find(|(id, _)| *id == f.id).map(|(_, fr)| *fr).or(Some(f));
                     }
@@ -207,7 +233,13 @@ impl Injector {
                         self.counts.frozen += 1;
                     }
                 }
-                _ => {}
+                FaultKind::Misaddress { as_message } => {
+                    if let Some(m) = Frame::new(as_message.id, as_message.extended, f.data()) {
+                        f = m;
+                        self.counts.misaddressed += 1;
+                    }
+                }
+                FaultKind::Silence | FaultKind::Babble { .. } | FaultKind::Masquerade => {}
             }
         }
         if copies == 0 {
@@ -240,7 +272,7 @@ impl Injector {
     }
 
     /// PLANT → ECU frames of this step through the faults, plus released delayed frames and
-    /// babble, into `out`.
+    /// what third nodes send towards the controller (babble, masquerade on plant ids), into `out`.
     pub fn outbound(&mut self, now_us: u64, frames: &[Frame], out: &mut Vec<Frame>) {
         if self.faults.is_empty() {
             out.extend_from_slice(frames);
@@ -258,16 +290,15 @@ impl Injector {
                 self.remember(f);
             }
         }
-        self.babble(now_us, out);
+        self.third_node(now_us, false, out);
     }
 
     fn freezing(&self, now_us: u64, id: u32) -> bool {
-        self.faults.iter().any(|a| {
-            a.spec.kind == "freeze" && a.id.is_none_or(|x| x == id) && now_us >= a.from_us && now_us < a.until_us
-        })
+        self.faults.iter().any(|a| a.fault.kind == FaultKind::Freeze && a.id.is_none_or(|x| x == id) && a.open(now_us))
     }
 
-    /// ECU → PLANT frames as received, through the faults, into `out`.
+    /// ECU → PLANT frames as received, through the faults, plus what third nodes send towards
+    /// the plant (babble, masquerade on controller ids), into `out`.
     pub fn inbound(&mut self, now_us: u64, frames: &[Frame], out: &mut Vec<Frame>) {
         if self.faults.is_empty() {
             out.extend_from_slice(frames);
@@ -285,22 +316,49 @@ impl Injector {
                 self.remember(f);
             }
         }
+        self.third_node(now_us, true, out);
     }
 
-    fn babble(&mut self, now_us: u64, out: &mut Vec<Frame>) {
+    /// Babble and masquerade frames of this step, towards the plant (`inbound`) or the controller.
+    fn third_node(&mut self, now_us: u64, inbound: bool, out: &mut Vec<Frame>) {
         for i in 0..self.faults.len() {
             let a = &self.faults[i];
-            if a.spec.kind != "babble" || now_us < a.from_us || now_us >= a.until_us {
+            let Some(spec) = a.fault.message else { continue };
+            if !a.open(now_us) || (spec.sender == "ECU") != inbound {
                 continue;
             }
-            let (Some(id), Some(rate)) = (a.id, a.spec.rate_per_ms) else { continue };
-            let dlc = MESSAGES.iter().find(|m| m.id == id).map_or(8, |m| usize::from(m.dlc));
-            for _ in 0..rate {
-                let bytes = self.rng.next_u64().to_le_bytes();
-                if let Some(f) = Frame::new(id, false, &bytes[..dlc]) {
-                    out.push(f);
-                    self.counts.babbled += 1;
+            let dlc = usize::from(spec.dlc);
+            match a.fault.kind {
+                FaultKind::Babble { rate_per_ms } => {
+                    for _ in 0..rate_per_ms {
+                        let bytes = self.rng.next_u64().to_le_bytes();
+                        if let Some(f) = Frame::new(spec.id, spec.extended, &bytes[..dlc.min(8)]) {
+                            out.push(f);
+                            self.counts.babbled += 1;
+                        }
+                    }
                 }
+                FaultKind::Masquerade if now_us >= a.next_forge_us => {
+                    // The counter the genuine sender's next frame will carry, so the forgery passes
+                    // the receiver's CRC and sequence checks; the genuine frame then arrives
+                    // "repeated".
+                    let counter = self
+                        .last_seen
+                        .iter()
+                        .find(|(id, _)| *id == spec.id)
+                        .map_or(0, |(_, f)| regen_dbc::e2e::next_counter(f.data().get(1).map_or(0, |b| b & 0x0F)));
+                    let mut bytes = self.rng.next_u64().to_le_bytes();
+                    let data = &mut bytes[..dlc.min(8)];
+                    if spec.e2e {
+                        regen_dbc::e2e::protect(spec.id as u16, data, counter);
+                    }
+                    if let Some(f) = Frame::new(spec.id, spec.extended, data) {
+                        out.push(f);
+                        self.counts.masqueraded += 1;
+                    }
+                    self.faults[i].next_forge_us = now_us + u64::from(spec.cycle_time_ms.max(1)) * 1000;
+                }
+                _ => {}
             }
         }
     }
@@ -320,18 +378,15 @@ fn release(held: &mut Vec<(u64, Frame)>, now_us: u64, out: &mut Vec<Frame>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use regen_dbc::messages::{EcuFast, PlantFast};
+    use regen_dbc::e2e::E2eCheck;
+    use regen_dbc::messages::{EcuBrake, EcuFast, PlantChassis, PlantFast};
 
-    fn spec(kind: &str, message: &str) -> FaultSpec {
-        FaultSpec {
-            kind: kind.into(),
-            message: message.into(),
+    fn spec(kind: FaultKind, message: &str) -> Fault {
+        Fault {
+            kind,
+            message: MESSAGES.iter().copied().find(|m| m.name == message),
             from_s: 0.001,
             until_s: Some(0.005),
-            probability: None,
-            burst: None,
-            delay_ms: None,
-            rate_per_ms: None,
         }
     }
 
@@ -354,11 +409,10 @@ mod tests {
 
     #[test]
     fn the_same_seed_gives_the_same_faults() {
-        let mut s = spec("drop", "PlantFast");
-        s.probability = Some(0.5);
+        let mut s = spec(FaultKind::Drop(DropMode::Probability(0.5)), "PlantFast");
         s.until_s = None;
-        let a = run(&mut Injector::new(&[s.clone()], 7, 1_000_000), 200);
-        let b = run(&mut Injector::new(&[s.clone()], 7, 1_000_000), 200);
+        let a = run(&mut Injector::new(&[s], 7, 1_000_000), 200);
+        let b = run(&mut Injector::new(&[s], 7, 1_000_000), 200);
         let c = run(&mut Injector::new(&[s], 8, 1_000_000), 200);
         assert_eq!(a, b);
         assert_ne!(a, c);
@@ -367,7 +421,7 @@ mod tests {
 
     #[test]
     fn corrupt_flips_one_bit_that_the_crc_catches() {
-        let mut inj = Injector::new(&[spec("corrupt", "PlantFast")], 1, 1_000_000);
+        let mut inj = Injector::new(&[spec(FaultKind::Corrupt { probability: 1.0 }, "PlantFast")], 1, 1_000_000);
         let out = run(&mut inj, 8);
         let bad: Vec<_> = out
             .iter()
@@ -379,7 +433,7 @@ mod tests {
 
     #[test]
     fn freeze_repeats_the_last_payload_with_its_stale_counter() {
-        let mut inj = Injector::new(&[spec("freeze", "PlantFast")], 1, 1_000_000);
+        let mut inj = Injector::new(&[spec(FaultKind::Freeze, "PlantFast")], 1, 1_000_000);
         let out = run(&mut inj, 7);
         let counters: Vec<u8> = out.iter().map(|(_, f)| f.data()[1] & 0x0F).collect();
         assert_eq!(counters, vec![0, 0, 0, 0, 0, 5, 6]);
@@ -387,28 +441,27 @@ mod tests {
 
     #[test]
     fn delay_holds_frames_and_reorder_swaps_neighbours() {
-        let mut s = spec("delay", "PlantFast");
-        s.delay_ms = Some(2.5);
+        let s = spec(FaultKind::Delay { delay_us: 2500 }, "PlantFast");
         let out = run(&mut Injector::new(&[s], 1, 1_000_000), 8);
         let order: Vec<(u64, u8)> = out.iter().map(|(k, f)| (*k, f.data()[1] & 0x0F)).collect();
         // Held 2.5 ms: step 1's frame is released at step 4, step 2's at 5 (before step 5's own,
         // which is outside the window).
         assert_eq!(order[..4], [(0, 0), (4, 1), (5, 2), (5, 5)]);
-        let out = run(&mut Injector::new(&[spec("reorder", "PlantFast")], 1, 1_000_000), 5);
+        let out = run(&mut Injector::new(&[spec(FaultKind::Reorder, "PlantFast")], 1, 1_000_000), 5);
         let order: Vec<u8> = out.iter().map(|(_, f)| f.data()[1] & 0x0F).collect();
         assert_eq!(order, vec![0, 2, 1, 4, 3]);
     }
 
     #[test]
     fn silence_drops_controller_frames_only_and_plant_step_is_never_touched() {
-        let mut s = spec("silence", "*");
+        let mut s = spec(FaultKind::Silence, "*");
         s.from_s = 0.0;
         let mut inj = Injector::new(&[s], 1, 1_000_000);
         let mut out = Vec::new();
         let ecu = Frame::new(EcuFast::ID, false, &[0; 8]).unwrap();
         inj.inbound(1000, &[ecu, fast(0)], &mut out);
         assert_eq!(out, vec![fast(0)]);
-        let mut b = spec("bus_off", "*");
+        let mut b = spec(FaultKind::BusOff, "*");
         b.from_s = 0.0;
         let mut inj = Injector::new(&[b], 1, 1_000_000);
         let tick = firmware_link::lockstep::tick_frame(1, false, 0);
@@ -419,11 +472,76 @@ mod tests {
 
     #[test]
     fn babble_floods_the_named_id() {
-        let mut s = spec("babble", "PlantFast");
-        s.rate_per_ms = Some(5);
+        let s = spec(FaultKind::Babble { rate_per_ms: 5 }, "PlantFast");
         let mut inj = Injector::new(&[s], 1, 1_000_000);
         let out = run(&mut inj, 6);
         assert_eq!(out.len(), 6 + 4 * 5);
         assert_eq!(inj.counts().babbled, 20);
+    }
+
+    #[test]
+    fn probability_applies_to_duplicate_and_corrupt() {
+        let mut d = spec(FaultKind::Duplicate { probability: 0.3 }, "PlantFast");
+        d.until_s = None;
+        let out = run(&mut Injector::new(&[d], 5, 1_000_000), 200);
+        let extra = out.len() - 200;
+        assert!((30..90).contains(&extra), "about 30 % of 199 duplicated: {extra}");
+        let mut c = spec(FaultKind::Corrupt { probability: 0.0 }, "PlantFast");
+        c.until_s = None;
+        let mut inj = Injector::new(&[c], 5, 1_000_000);
+        run(&mut inj, 50);
+        assert_eq!(inj.counts().corrupted, 0, "probability 0 corrupts nothing");
+    }
+
+    #[test]
+    fn masquerade_forges_frames_that_pass_the_crc_with_the_next_counter() {
+        let mut s = spec(FaultKind::Masquerade, "PlantFast");
+        s.until_s = None;
+        let mut inj = Injector::new(&[s], 9, 1_000_000);
+        let out = run(&mut inj, 4);
+        // Steps 1..3: the genuine frame, then the forgery carrying the counter the next genuine
+        // frame will have.
+        let forged: Vec<&Frame> = out.iter().map(|(_, f)| f).skip(1).skip(1).step_by(2).collect();
+        assert_eq!(inj.counts().masqueraded, 3);
+        for (k, f) in forged.iter().enumerate() {
+            match PlantFast::from_bytes(f.data()).unwrap().check_e2e() {
+                E2eCheck::Ok { counter } => assert_eq!(counter as usize, k + 2),
+                other => panic!("forgery must pass E2E: {other:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn misaddress_sends_the_payload_under_the_other_id_where_its_crc_fails() {
+        let brake = MESSAGES.iter().copied().find(|m| m.name == "EcuBrake").unwrap();
+        let mut s = spec(FaultKind::Misaddress { as_message: brake }, "EcuFast");
+        s.from_s = 0.0;
+        let mut inj = Injector::new(&[s], 1, 1_000_000);
+        let mut m = EcuFast::new();
+        m.protect(3);
+        let genuine = Frame::from_message(&m);
+        let mut out = Vec::new();
+        inj.inbound(1000, &[genuine], &mut out);
+        assert_eq!(out.len(), 1);
+        assert_eq!(out[0].id, EcuBrake::ID);
+        assert_eq!(out[0].data(), genuine.data());
+        assert_ne!(
+            regen_dbc::e2e::check(EcuBrake::ID as u16, out[0].data()),
+            regen_dbc::e2e::check(EcuFast::ID as u16, genuine.data())
+        );
+    }
+
+    #[test]
+    fn babble_and_masquerade_on_controller_ids_reach_the_plant() {
+        let mut s = spec(FaultKind::Babble { rate_per_ms: 2 }, "EcuBrake");
+        s.from_s = 0.0;
+        let mut inj = Injector::new(&[s], 1, 1_000_000);
+        let mut out = Vec::new();
+        inj.outbound(1000, &[fast(0)], &mut out);
+        assert_eq!(out, vec![fast(0)], "nothing towards the controller");
+        inj.inbound(1000, &[], &mut out);
+        assert_eq!(out.len(), 3);
+        assert!(out[1..].iter().all(|f| f.id == EcuBrake::ID));
+        let _ = PlantChassis::ID;
     }
 }

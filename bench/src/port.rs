@@ -11,9 +11,11 @@ use std::time::Duration;
 
 use firmware_link::ecu::EcuNode;
 use firmware_link::frame::{Envelope, Frame};
+use firmware_link::supervision::ErrorCounters;
 use firmware_link::transport::{CanRx, LinkStats};
 use firmware_link::vbus::{VirtualBus, VirtualRx, VirtualTx};
 use regen_controller::Strategy;
+use regen_plant::PlantParams;
 
 use crate::BenchError;
 
@@ -26,9 +28,46 @@ pub trait EcuPort {
     fn exchange(&mut self, k: u32, now_us: u64, lockstep: bool, out: &mut Vec<Envelope>) -> Result<(), BenchError>;
     /// Transmit and receive counters of the plant's node.
     fn stats(&self) -> LinkStats;
+    /// The builtin controller's receive-supervision counters (`None` for an external one, whose
+    /// counters the bench cannot see).
+    fn controller_rx(&self) -> Option<ErrorCounters> {
+        None
+    }
+    /// Commands the builtin controller had to saturate to fit the DBC (a controller bug if
+    /// non-zero; `None` for an external one).
+    fn controller_encode_errors(&self) -> Option<u64> {
+        None
+    }
     /// A name for reports.
     fn describe(&self) -> String;
 }
+
+/// The builtin controller's calibration for the plant it drives: the vehicle and motor the
+/// scenario's `[plant]` describes, the rest (pedal map, slip, regen, PID) as tuned by default.
+/// A controller calibrated for another car would make every verdict about the wrong system.
+pub fn calibration(p: &PlantParams) -> regen_controller::Params {
+    let mut c = regen_controller::Params::default();
+    let v = &p.vehicle;
+    c.vehicle.mass_kg = v.mass_kg as f32;
+    c.vehicle.wheel_radius_m = v.wheel_radius_m as f32;
+    c.vehicle.cg_height_m = v.cg_height_m as f32;
+    c.vehicle.wheelbase_m = v.wheelbase_m as f32;
+    c.vehicle.cg_to_rear_axle_m = v.cg_to_rear_axle_m as f32;
+    c.vehicle.gravity_mps2 = v.gravity_mps2 as f32;
+    c.pedal.brake_full_decel_mps2 = v.gravity_mps2 as f32;
+    let m = &p.motor;
+    c.motor.gear_ratio = m.gear_ratio as f32;
+    c.motor.ke_vs_per_rad = m.ke_vs_per_rad as f32;
+    c.motor.loop_resistance_ohm = (2.0 * m.phase_resistance_ohm + m.converter_resistance_ohm) as f32;
+    c.motor.max_regen_torque_nm = m.max_regen_torque_nm as f32;
+    c.motor.max_drive_torque_nm = m.max_torque_nm as f32;
+    c.motor.max_power_w = m.max_power_w as f32;
+    c.motor.max_current_a = m.max_current_a as f32;
+    c
+}
+
+/// The CAN bus's bitrate in regen.dbc's contract (the virtual bus models it by default).
+pub const DEFAULT_BITRATE_BPS: u32 = 1_000_000;
 
 /// The builtin controller on the in-process bus.
 pub struct BuiltinVirtual {
@@ -39,26 +78,18 @@ pub struct BuiltinVirtual {
     bus: VirtualBus,
     node: EcuNode,
     strategy: Strategy,
+    bitrate_bps: Option<u32>,
 }
 
 impl BuiltinVirtual {
-    /// A fresh bus with the plant and the builtin controller on it.
-    pub fn new(strategy: Strategy) -> Self {
-        Self::with_params(regen_controller::Params::default(), strategy)
-    }
-
-    /// As [`Self::new`] with a controller calibration (e.g. for the test-bench motor).
-    pub fn with_params(params: regen_controller::Params, strategy: Strategy) -> Self {
-        let bus = VirtualBus::new();
+    /// A fresh bus with the plant and the builtin controller on it, calibrated with `params`;
+    /// `bitrate_bps` models the wire (arbitration, frame times), `None` delivers at once.
+    pub fn new(params: regen_controller::Params, strategy: Strategy, bitrate_bps: Option<u32>) -> Self {
+        let bus = bitrate_bps.map_or_else(VirtualBus::new, VirtualBus::with_bitrate);
         let (plant_tx, plant_rx) = bus.node().split();
         let (ecu_tx, ecu_rx) = bus.node().split();
         let node = EcuNode::with_params(params, strategy, firmware_link::supervision::SupervisorConfig::default());
-        Self { plant_tx, plant_rx, ecu_tx, ecu_rx, bus, node, strategy }
-    }
-
-    /// The controller node (for its link counters).
-    pub fn node(&self) -> &EcuNode {
-        &self.node
+        Self { plant_tx, plant_rx, ecu_tx, ecu_rx, bus, node, strategy, bitrate_bps }
     }
 }
 
@@ -69,6 +100,9 @@ impl EcuPort for BuiltinVirtual {
 
     fn exchange(&mut self, k: u32, now_us: u64, lockstep: bool, out: &mut Vec<Envelope>) -> Result<(), BenchError> {
         self.bus.set_time_us(now_us);
+        if lockstep {
+            self.bus.flush();
+        }
         let mut ticked = None;
         while let Some(env) = self.ecu_rx.try_recv().map_err(|e| BenchError::Link(e.to_string()))? {
             if let Some(step) = self.node.on_frame(now_us, env.frame.id, env.frame.extended, env.frame.data()) {
@@ -87,6 +121,9 @@ impl EcuPort for BuiltinVirtual {
         for f in frames.iter() {
             self.ecu_tx.send_now(f).map_err(|e| BenchError::Link(e.to_string()))?;
         }
+        if lockstep {
+            self.bus.flush();
+        }
         while let Some(env) = self.plant_rx.try_recv().map_err(|e| BenchError::Link(e.to_string()))? {
             out.push(env);
         }
@@ -97,8 +134,17 @@ impl EcuPort for BuiltinVirtual {
         firmware_link::transport::CanTx::stats(&self.plant_tx)
     }
 
+    fn controller_rx(&self) -> Option<ErrorCounters> {
+        Some(self.node.link_counters())
+    }
+
+    fn controller_encode_errors(&self) -> Option<u64> {
+        Some(self.node.encode_errors())
+    }
+
     fn describe(&self) -> String {
-        format!("virtual bus, builtin {} controller", self.strategy.name())
+        let wire = self.bitrate_bps.map_or_else(|| "no bitrate model".to_string(), |b| format!("{} kbit/s", b / 1000));
+        format!("virtual bus ({wire}), builtin {} controller", self.strategy.name())
     }
 }
 
@@ -133,7 +179,7 @@ mod socketcan_port {
 
     impl SocketCanPort {
         /// Opens `iface`; with `builtin`, the reference controller gets its own socket on it.
-        pub fn open(iface: &str, builtin: Option<Strategy>) -> Result<Self, BenchError> {
+        pub fn open(iface: &str, builtin: Option<(regen_controller::Params, Strategy)>) -> Result<Self, BenchError> {
             let rt = tokio::runtime::Builder::new_current_thread()
                 .enable_all()
                 .build()
@@ -141,11 +187,12 @@ mod socketcan_port {
             let (tx, rx) =
                 rt.block_on(async { socketcan::open(iface, &[]) }).map_err(|e| BenchError::Input(e.to_string()))?;
             let builtin = match builtin {
-                Some(s) => {
+                Some((params, s)) => {
                     let (etx, erx) = rt
                         .block_on(async { socketcan::open(iface, &[]) })
                         .map_err(|e| BenchError::Input(e.to_string()))?;
-                    Some((etx, erx, EcuNode::new(s), s))
+                    let node = EcuNode::with_params(params, s, firmware_link::supervision::SupervisorConfig::default());
+                    Some((etx, erx, node, s))
                 }
                 None => None,
             };
@@ -237,6 +284,14 @@ mod socketcan_port {
 
         fn stats(&self) -> LinkStats {
             self.tx.stats()
+        }
+
+        fn controller_rx(&self) -> Option<ErrorCounters> {
+            self.builtin.as_ref().map(|(_, _, n, _)| n.link_counters())
+        }
+
+        fn controller_encode_errors(&self) -> Option<u64> {
+            self.builtin.as_ref().map(|(_, _, n, _)| n.encode_errors())
         }
 
         fn describe(&self) -> String {

@@ -8,7 +8,7 @@
 //! check does not hold. Nothing is tuned to hit a number: every run uses the plant's and the
 //! controller's defaults (or the paper's Table II motor, for the test-bench figures).
 
-use regen_controller::{Params, Strategy};
+use regen_controller::Strategy;
 use regen_plant::PlantParams;
 use regen_plant::bldc::{self, Boost, DcLoad};
 use regen_plant::cycles::{Cycle, ideal_split_n, required_force_n};
@@ -16,10 +16,14 @@ use regen_plant::driver::Profile;
 use serde::Serialize;
 
 use crate::BenchError;
+use crate::evidence::TableRecorder;
+use crate::metrics::{Metric, Metrics};
 use crate::plot::{Series, chart};
 use crate::port::BuiltinVirtual;
-use crate::run::{COLUMNS, RunOptions, RunResult, run};
-use crate::scenario::{RunSpec, Scenario};
+use crate::port::calibration;
+use crate::record::{Column, SignalTable};
+use crate::run::{RunOptions, Status, StopFlag, run};
+use crate::scenario::{RunSpec, Scenario, StrategyName};
 
 /// One row of the reproduction.
 #[derive(Clone, Debug, Serialize)]
@@ -87,19 +91,6 @@ fn close(a: f64, b: f64, rel: f64) -> bool {
     (a - b).abs() <= rel * b.abs().max(1e-12)
 }
 
-/// Controller calibration for a plant (the bench-motor preset needs its own).
-fn cal_for(p: &PlantParams) -> Params {
-    let mut c = Params::default();
-    c.motor.gear_ratio = p.motor.gear_ratio as f32;
-    c.motor.ke_vs_per_rad = p.motor.ke_vs_per_rad as f32;
-    c.motor.loop_resistance_ohm = (2.0 * p.motor.phase_resistance_ohm + p.motor.converter_resistance_ohm) as f32;
-    c.motor.max_regen_torque_nm = p.motor.max_regen_torque_nm as f32;
-    c.motor.max_drive_torque_nm = p.motor.max_torque_nm as f32;
-    c.motor.max_power_w = p.motor.max_power_w as f32;
-    c.motor.max_current_a = p.motor.max_current_a as f32;
-    c
-}
-
 fn scenario(name: &str, plant: PlantParams, profile: Profile, duration_s: Option<f64>, strategy: Strategy) -> Scenario {
     Scenario {
         file: "<reproduce>".into(),
@@ -108,44 +99,42 @@ fn scenario(name: &str, plant: PlantParams, profile: Profile, duration_s: Option
         seed: 1,
         plant,
         profile,
-        run: RunSpec { rate_hz: 1000.0, duration_s, strategy: strategy.name().into() },
+        run: RunSpec { duration_s, strategy: StrategyName::of(strategy), ..RunSpec::default() },
         events: Vec::new(),
         faults: Vec::new(),
         expects: Vec::new(),
     }
 }
 
-fn simulate(scn: &Scenario, strategy: Strategy, setup: impl FnOnce(&mut Scenario)) -> Result<RunResult, BenchError> {
+/// A reproduction run: its metrics and every 10 ms row of its signals.
+struct Sim {
+    metrics: Metrics,
+    table: SignalTable,
+}
+
+fn simulate(scn: &Scenario, strategy: Strategy, setup: impl FnOnce(&mut Scenario)) -> Result<Sim, BenchError> {
     let mut scn = scn.clone();
     setup(&mut scn);
-    let mut port = BuiltinVirtual::with_params(cal_for(&scn.plant), strategy);
-    let opts = RunOptions {
-        lockstep: true,
-        seed: 1,
-        rate_hz: 1000.0,
-        record_frames: false,
-        iface: "vbus0".into(),
-        progress: false,
-    };
-    let r = run(&scn, &opts, &mut port)?;
-    if let Some(a) = &r.aborted {
+    let mut port = BuiltinVirtual::new(calibration(&scn.plant), strategy, None);
+    let opts = RunOptions { lockstep: true, seed: 1, rate_hz: 1000.0, progress: false };
+    let mut rec = TableRecorder::new(10);
+    let r = run(&scn, &opts, &mut port, &mut rec, &StopFlag::default())?;
+    if let Some(a) = r.status.reason().filter(|_| r.status != Status::Completed) {
         return Err(BenchError::Link(format!("reproduce: {}: {a}", scn.name)));
     }
-    Ok(r)
+    Ok(Sim { metrics: r.metrics, table: rec.table })
 }
 
-fn metric(r: &RunResult, k: &str) -> f64 {
-    r.metrics.get(k).copied().flatten().unwrap_or(f64::NAN)
+fn metric(r: &Sim, m: Metric) -> f64 {
+    r.metrics.or_nan(m)
 }
 
-fn col_i(r: &RunResult, name: &str, i: usize) -> f64 {
-    let c = COLUMNS.iter().position(|c| *c == name).unwrap_or(0);
-    r.signals.get(i * COLUMNS.len() + c).copied().unwrap_or(f64::NAN)
+fn col_i(r: &Sim, c: Column, i: usize) -> f64 {
+    r.table.at(c, i)
 }
 
-fn col(r: &RunResult, name: &str) -> Vec<f64> {
-    let i = COLUMNS.iter().position(|c| *c == name).unwrap_or(0);
-    r.signals.chunks_exact(COLUMNS.len()).map(|row| row[i]).collect()
+fn col(r: &Sim, c: Column) -> Vec<f64> {
+    r.table.col(c)
 }
 
 fn converter(out: &mut Out) {
@@ -501,11 +490,11 @@ fn pedal_runs(out: &mut Out, quick: bool) -> Result<(), BenchError> {
         let profile = Profile::BrakePedal { initial_speed_mps: 20.0, brake_pct: pct, at_s: 1.0 };
         let scn = scenario(label, p.clone(), profile, Some(if quick { 8.0 } else { 20.0 }), Strategy::Paper);
         let r = simulate(&scn, Strategy::Paper, |_| {})?;
-        let share = metric(&r, "energy.regen_j") / metric(&r, "energy.braking_j").max(1.0);
+        let share = metric(&r, Metric::EnergyRegenJ) / metric(&r, Metric::EnergyBrakingJ).max(1.0);
         if pct < 10.0 {
-            let regen_force: f64 = col(&r, "regen_force_n").iter().sum();
+            let regen_force: f64 = col(&r, Column::RegenForceN).iter().sum();
             let friction: f64 =
-                col(&r, "friction_force_front_n").iter().chain(col(&r, "friction_force_rear_n").iter()).sum();
+                col(&r, Column::FrictionForceFrontN).iter().chain(col(&r, Column::FrictionForceRearN).iter()).sum();
             let regen_share = regen_force / (regen_force + friction).max(1.0);
             row(
                 out,
@@ -519,7 +508,7 @@ fn pedal_runs(out: &mut Out, quick: bool) -> Result<(), BenchError> {
                 "within 0..1 and above zero",
                 regen_share > 0.0 && regen_share < 1.0,
             );
-            let soc_up = metric(&r, "soc.delta");
+            let soc_up = metric(&r, Metric::SocDelta);
             row(
                 out,
                 "fig12.light_pedal.soc_rise",
@@ -546,21 +535,21 @@ fn pedal_runs(out: &mut Out, quick: bool) -> Result<(), BenchError> {
             (0.0..=1.0).contains(&share),
         );
         if t_axis.is_empty() {
-            t_axis = col(&r, "t_s");
+            t_axis = col(&r, Column::TS);
         }
         let fit = |mut v: Vec<f64>| {
             v.resize(t_axis.len(), f64::NAN);
             v
         };
-        series_speed.push(Series { label, y: fit(col(&r, "speed_kph")), color });
-        let friction: Vec<f64> = col(&r, "friction_force_front_n")
+        series_speed.push(Series { label, y: fit(col(&r, Column::SpeedKph)), color });
+        let friction: Vec<f64> = col(&r, Column::FrictionForceFrontN)
             .iter()
-            .zip(col(&r, "friction_force_rear_n"))
+            .zip(col(&r, Column::FrictionForceRearN))
             .map(|(f, r)| f + r)
             .collect();
         series_force.push(Series {
             label: ["regen, light", "regen, 50 %", "regen, full"][series_force.len() / 2],
-            y: fit(col(&r, "regen_force_n")),
+            y: fit(col(&r, Column::RegenForceN)),
             color,
         });
         series_force.push(Series {
@@ -568,7 +557,7 @@ fn pedal_runs(out: &mut Out, quick: bool) -> Result<(), BenchError> {
             y: fit(friction),
             color: "#999",
         });
-        series_soc.push(Series { label, y: fit(col(&r, "soc")), color });
+        series_soc.push(Series { label, y: fit(col(&r, Column::Soc)), color });
     }
     out.figures.push(Figure {
         name: "fig12_14_regen_vs_friction".into(),
@@ -607,7 +596,7 @@ fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> {
     let p = PlantParams::paper_vehicle();
     let scn = scenario("ece15", p.clone(), Profile::Cycle(Cycle::ece15()), None, Strategy::Paper);
     let r = simulate(&scn, Strategy::Paper, |_| {})?;
-    let ratio = metric(&r, "energy.recovery_ratio");
+    let ratio = metric(&r, Metric::EnergyRecoveryRatio);
     row(
         out,
         "fig17.recovered_fraction",
@@ -620,7 +609,7 @@ fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> {
         "within 25..45 % (our model's own value, 35.8 % at release)",
         (25.0..=45.0).contains(&(ratio * 100.0)),
     );
-    let ratio_e = metric(&r, "energy.regen_j") / metric(&r, "energy.kinetic_drop_j").max(1.0);
+    let ratio_e = metric(&r, Metric::EnergyRegenJ) / metric(&r, Metric::EnergyKineticDropJ).max(1.0);
     row(
         out,
         "eq16.regen_over_kinetic",
@@ -634,8 +623,8 @@ fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> {
         (20.0..=45.0).contains(&(ratio_e * 100.0)),
     );
     // SOC rises in each deceleration (paper Fig. 19).
-    let t = col(&r, "t_s");
-    let soc = col(&r, "soc");
+    let t = col(&r, Column::TS);
+    let soc = col(&r, Column::Soc);
     let mut rises = 0;
     for (a, b) in [(23.0, 28.0), (85.0, 96.0), (155.0, 163.0), (176.0, 188.0)] {
         let at = |x: f64| t.iter().position(|&tt| tt >= x).map_or(f64::NAN, |i| soc[i]);
@@ -655,12 +644,12 @@ fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> {
         "4",
         rises == 4,
     );
-    let speed = col(&r, "speed_kph");
+    let speed = col(&r, Column::SpeedKph);
     let (fd, ffr, ff, reg) = (
-        col(&r, "demand_force_n"),
-        col(&r, "friction_force_rear_n"),
-        col(&r, "friction_force_front_n"),
-        col(&r, "regen_force_n"),
+        col(&r, Column::DemandForceN),
+        col(&r, Column::FrictionForceRearN),
+        col(&r, Column::FrictionForceFrontN),
+        col(&r, Column::RegenForceN),
     );
     out.figures.push(Figure {
         name: "fig15_speed".into(),
@@ -690,18 +679,18 @@ fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> {
     // Fig. 17: cumulative braking energy at the wheels and energy into the pack while charging.
     {
         let dt = t.get(1).copied().unwrap_or(0.01) - t.first().copied().unwrap_or(0.0);
-        let force: Vec<f64> = col(&r, "regen_force_n")
+        let force: Vec<f64> = col(&r, Column::RegenForceN)
             .iter()
-            .zip(col(&r, "friction_force_front_n"))
-            .zip(col(&r, "friction_force_rear_n"))
+            .zip(col(&r, Column::FrictionForceFrontN))
+            .zip(col(&r, Column::FrictionForceRearN))
             .map(|((a, b), c)| a + b + c)
             .collect();
         let (mut braking, mut charged) = (0.0, 0.0);
         let mut cum_b = Vec::with_capacity(t.len());
         let mut cum_c = Vec::with_capacity(t.len());
         for (i, f) in force.iter().enumerate() {
-            braking += f * col_i(&r, "speed_kph", i) / 3.6 * dt / 1e3;
-            charged += (-col_i(&r, "pack_current_a", i)).max(0.0) * col_i(&r, "pack_voltage_v", i) * dt / 1e3;
+            braking += f * col_i(&r, Column::SpeedKph, i) / 3.6 * dt / 1e3;
+            charged += (-col_i(&r, Column::PackCurrentA, i)).max(0.0) * col_i(&r, Column::PackVoltageV, i) * dt / 1e3;
             cum_b.push(braking);
             cum_c.push(charged);
         }
@@ -726,7 +715,7 @@ fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> {
             "time (s)",
             "A",
             &t,
-            &[Series { label: "pack current", y: col(&r, "pack_current_a"), color: "#8c564b" }],
+            &[Series { label: "pack current", y: col(&r, Column::PackCurrentA), color: "#8c564b" }],
         ),
     });
     out.figures.push(Figure {
@@ -744,7 +733,7 @@ fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> {
     let mut socs = Vec::new();
     for s in [Strategy::Paper, Strategy::FrictionOnly] {
         let r = simulate(&scn, s, |x| x.plant.battery.initial_soc = 0.7)?;
-        socs.push(metric(&r, "soc.end"));
+        socs.push(metric(&r, Metric::SocEnd));
     }
     row(
         out,
@@ -792,7 +781,7 @@ fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> {
     for (cname, cycle) in cycles {
         let base = scenario(cname, p.clone(), Profile::Cycle(cycle), None, Strategy::Paper);
         let fo = simulate(&base, Strategy::FrictionOnly, |x| x.plant.battery.initial_soc = 0.7)?;
-        let used_fo = fo.metrics.get("soc.delta").copied().flatten().unwrap_or(f64::NAN).abs();
+        let used_fo = fo.metrics.or_nan(Metric::SocDelta).abs();
         let mut by = Vec::new();
         for s in Strategy::ALL {
             let r = if s == Strategy::FrictionOnly {
@@ -801,13 +790,13 @@ fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> {
                 Some(simulate(&base, s, |x| x.plant.battery.initial_soc = 0.7)?)
             };
             let r = r.as_ref().unwrap_or(&fo);
-            let used = metric(r, "soc.delta").abs();
+            let used = metric(r, Metric::SocDelta).abs();
             let gain = 100.0 * (used_fo / used.max(1e-9) - 1.0);
             by.push((
                 s,
-                metric(r, "energy.regen_j"),
-                metric(r, "energy.recovery_ratio"),
-                metric(r, "energy.friction_j"),
+                metric(r, Metric::EnergyRegenJ),
+                metric(r, Metric::EnergyRecoveryRatio),
+                metric(r, Metric::EnergyFrictionJ),
                 gain,
             ));
             row(
@@ -815,17 +804,17 @@ fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> {
                 &format!("compare.{}.{}.recovery", cname.to_lowercase(), s.name()),
                 &format!("{cname} from SOC 0.7, {}: recovered share of braking energy", s.name()),
                 "(paper: ≈ 50 % for its strategy)",
-                metric(r, "energy.recovery_ratio") * 100.0,
+                metric(r, Metric::EnergyRecoveryRatio) * 100.0,
                 "%",
                 "trend agrees",
                 &format!(
                     "regen {:.1} kJ, friction {:.1} kJ, SOC change {:+.4}, estimated range gain over friction-only {gain:.1} %",
-                    metric(r, "energy.regen_j") / 1e3,
-                    metric(r, "energy.friction_j") / 1e3,
-                    metric(r, "soc.delta")
+                    metric(r, Metric::EnergyRegenJ) / 1e3,
+                    metric(r, Metric::EnergyFrictionJ) / 1e3,
+                    metric(r, Metric::SocDelta)
                 ),
                 "within 0..100 %",
-                (0.0..=100.0).contains(&(metric(r, "energy.recovery_ratio") * 100.0)),
+                (0.0..=100.0).contains(&(metric(r, Metric::EnergyRecoveryRatio) * 100.0)),
             );
         }
         let paper = by.iter().find(|b| b.0 == Strategy::Paper).map_or(0.0, |b| b.4);
@@ -915,9 +904,9 @@ fn fig23(out: &mut Out) -> Result<(), BenchError> {
     let profile = Profile::Braking { initial_speed_mps: 70.0 / 3.6, deceleration_mps2: 1.5, cruise_s: 1.0 };
     let scn = scenario("fig23", p, profile, None, Strategy::Paper);
     let r = simulate(&scn, Strategy::Paper, |x| x.plant.battery.initial_soc = 0.6)?;
-    let t = col(&r, "t_s");
-    let speed = col(&r, "speed_kph");
-    let cur = col(&r, "armature_current_a");
+    let t = col(&r, Column::TS);
+    let speed = col(&r, Column::SpeedKph);
+    let cur = col(&r, Column::ArmatureCurrentA);
     let peak = cur.iter().map(|c| -c).fold(0.0, f64::max);
     let handover = t.iter().enumerate().rev().find(|(i, _)| -cur[*i] > 0.05 * peak).map_or(f64::NAN, |(i, _)| speed[i]);
     row(
@@ -940,7 +929,7 @@ fn fig23(out: &mut Out) -> Result<(), BenchError> {
             "V, A, km/h",
             &t,
             &[
-                Series { label: "bus voltage (V)", y: col(&r, "pack_voltage_v"), color: "#1f77b4" },
+                Series { label: "bus voltage (V)", y: col(&r, Column::PackVoltageV), color: "#1f77b4" },
                 Series { label: "regen current (A)", y: cur.iter().map(|c| -c).collect(), color: "#2ca02c" },
                 Series { label: "speed (km/h)", y: speed, color: "#d62728" },
             ],
@@ -1002,7 +991,7 @@ fn outcomes(out: &mut Out, quick: bool) -> Result<(), BenchError> {
             Strategy::Paper,
         );
         let r = simulate(&scn, Strategy::Paper, |x| x.plant.battery.initial_soc = 0.6)?;
-        frac_v.push(metric(&r, "energy.recovery_ratio"));
+        frac_v.push(metric(&r, Metric::EnergyRecoveryRatio));
     }
     let zs: &[f64] = if quick { &[0.1, 0.3, 0.5] } else { &[0.1, 0.2, 0.3, 0.4, 0.5, 0.6] };
     let mut frac_z = Vec::new();
@@ -1015,7 +1004,7 @@ fn outcomes(out: &mut Out, quick: bool) -> Result<(), BenchError> {
             Strategy::Paper,
         );
         let r = simulate(&scn, Strategy::Paper, |x| x.plant.battery.initial_soc = 0.6)?;
-        frac_z.push(metric(&r, "energy.recovery_ratio"));
+        frac_z.push(metric(&r, Metric::EnergyRecoveryRatio));
     }
     let last = frac_z.len() - 1;
     row(
@@ -1061,7 +1050,7 @@ fn outcomes(out: &mut Out, quick: bool) -> Result<(), BenchError> {
             x.plant.battery.initial_soc = 0.6;
             x.events.push(crate::scenario::EventSpec { at_s: Some(0.0), ..event });
         })?;
-        Ok(metric(&r, "energy.recovery_ratio"))
+        Ok(metric(&r, Metric::EnergyRecoveryRatio))
     };
     let mut by_r = [0.0; 2];
     for (slot, scale) in by_r.iter_mut().zip([1.0, 3.0]) {

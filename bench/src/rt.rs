@@ -41,22 +41,77 @@ pub fn setup() -> RtSetup {
     s
 }
 
+/// Wake-up lateness, µs: a histogram with 1 µs bins up to 100 ms and the exact maximum, so its
+/// memory is fixed (400 KB) however long the run, and percentiles are exact below 100 ms.
+#[derive(Clone, Debug)]
+pub struct Histogram {
+    bins: Vec<u32>,
+    count: u64,
+    max_us: u32,
+}
+
+/// Bins of [`Histogram`] (1 µs each).
+pub const HISTOGRAM_BINS: usize = 100_000;
+
+impl Default for Histogram {
+    fn default() -> Self {
+        Self { bins: vec![0; HISTOGRAM_BINS], count: 0, max_us: 0 }
+    }
+}
+
+impl Histogram {
+    /// Adds a sample.
+    pub fn add(&mut self, us: u32) {
+        let i = (us as usize).min(HISTOGRAM_BINS - 1);
+        self.bins[i] = self.bins[i].saturating_add(1);
+        self.count += 1;
+        self.max_us = self.max_us.max(us);
+    }
+
+    /// Samples taken.
+    pub fn count(&self) -> u64 {
+        self.count
+    }
+
+    /// The largest sample.
+    pub fn max_us(&self) -> Option<u32> {
+        (self.count > 0).then_some(self.max_us)
+    }
+
+    /// The `p`-quantile (nearest rank), or `None` with no samples; a quantile in the last bin
+    /// is the maximum.
+    pub fn quantile(&self, p: f64) -> Option<u32> {
+        if self.count == 0 {
+            return None;
+        }
+        let rank = ((self.count - 1) as f64 * p.clamp(0.0, 1.0)).round() as u64;
+        let mut seen = 0u64;
+        for (i, &n) in self.bins.iter().enumerate() {
+            seen += u64::from(n);
+            if seen > rank {
+                return Some(if i == HISTOGRAM_BINS - 1 { self.max_us } else { i as u32 });
+            }
+        }
+        Some(self.max_us)
+    }
+}
+
 /// Paces a loop at a fixed period.
 #[derive(Debug)]
 pub struct Pacer {
     start: Instant,
     period: Duration,
     next: u64,
-    /// Wake-up lateness per step, µs (preallocated: no allocation while pacing).
-    pub lateness_us: Vec<u32>,
+    /// Wake-up lateness (fixed memory: no allocation while pacing).
+    pub lateness: Histogram,
     /// Deadlines missed.
     pub overruns: u64,
 }
 
 impl Pacer {
-    /// A pacer for `steps` steps of `period`.
-    pub fn new(period: Duration, steps: usize) -> Self {
-        Self { start: Instant::now(), period, next: 0, lateness_us: Vec::with_capacity(steps), overruns: 0 }
+    /// A pacer of `period`, starting now.
+    pub fn new(period: Duration) -> Self {
+        Self { start: Instant::now(), period, next: 0, lateness: Histogram::default(), overruns: 0 }
     }
 
     /// Waits for the next deadline and records how late the wake-up was.
@@ -68,9 +123,7 @@ impl Pacer {
         }
         let woke = Instant::now();
         let late = woke.saturating_duration_since(due);
-        if self.lateness_us.len() < self.lateness_us.capacity() {
-            self.lateness_us.push(late.as_micros().min(u128::from(u32::MAX)) as u32);
-        }
+        self.lateness.add(late.as_micros().min(u128::from(u32::MAX)) as u32);
         let behind = (late.as_nanos() / self.period.as_nanos().max(1)) as u64;
         if behind >= 1 {
             self.overruns += behind;
@@ -113,29 +166,40 @@ fn sleep_until(due: Instant) {
     std::thread::sleep(due.saturating_duration_since(Instant::now()));
 }
 
-/// Percentile of sorted values.
-pub fn percentile(sorted: &[u32], p: f64) -> u32 {
-    if sorted.is_empty() {
-        return 0;
-    }
-    let i = ((sorted.len() - 1) as f64 * p).round() as usize;
-    sorted[i.min(sorted.len() - 1)]
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn a_stall_counts_overruns_and_does_not_burst() {
-        let mut p = Pacer::new(Duration::from_millis(2), 100);
+        let mut p = Pacer::new(Duration::from_millis(2));
         p.wait();
         std::thread::sleep(Duration::from_millis(9));
         p.wait();
         // Only lower bounds: a slow machine can only make the stall longer.
-        assert!(p.overruns >= 3, "a 9 ms stall at 2 ms misses at least 3 deadlines: {}", p.overruns);
-        assert_eq!(p.lateness_us.len(), 2);
-        assert_eq!(percentile(&[1, 2, 3, 4, 100], 0.5), 3);
-        assert_eq!(percentile(&[1, 2, 3, 4, 100], 1.0), 100);
+        let missed = p.overruns;
+        assert!(missed >= 3, "a 9 ms stall at 2 ms misses at least 3 deadlines: {missed}");
+        assert!(p.lateness.max_us().unwrap() >= 7_000, "the stall is in the lateness");
+        // No burst: the next wait sleeps to the next grid point instead of returning at once.
+        let before = Instant::now();
+        p.wait();
+        p.wait();
+        assert!(before.elapsed() >= Duration::from_millis(2), "two waits after a stall span a period");
+        assert_eq!(p.lateness.count(), 4);
+    }
+
+    #[test]
+    fn histogram_quantiles_are_nearest_rank() {
+        let mut h = Histogram::default();
+        assert_eq!(h.quantile(0.5), None);
+        for v in [1, 2, 3, 4, 100] {
+            h.add(v);
+        }
+        assert_eq!(h.quantile(0.5), Some(3));
+        assert_eq!(h.quantile(1.0), Some(100));
+        assert_eq!(h.quantile(0.0), Some(1));
+        h.add(5_000_000);
+        assert_eq!(h.max_us(), Some(5_000_000));
+        assert_eq!(h.quantile(1.0), Some(5_000_000), "past the last bin: the exact maximum");
     }
 }

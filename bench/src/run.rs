@@ -4,16 +4,25 @@
 //! plant's sensors (through any sensor fault) out as PLANT → ECU frames on their cycle times, plus
 //! the lockstep tick; bus faults on the way out; the controller acts (in lockstep the plant waits
 //! for its answer); ECU → PLANT frames through receive-side faults into the adapter; the adapter's
-//! actuation into the plant; metrics, expectations and the recording. Buffers are allocated
-//! before the loop; the loop itself does not allocate (the frame log and signal table are
-//! reserved for the whole run).
+//! actuation into the plant. The step ends in one [`StepRecord`], which the observers consume:
+//! the run's own [`Tracker`] (metrics, signal expectations, command age), and the caller's
+//! [`Observer`] (the evidence recorder, an in-memory table for `reproduce`). Every frame on the
+//! bus goes to the observer too.
+//!
+//! Nothing the loop keeps grows with the run's length: events are consumed through a cursor,
+//! expired sensor faults dropped, latency goes into a fixed histogram, and evidence is streamed
+//! by the observer. A run ends early, with its status saying why, when the link fails
+//! ([`Status::Aborted`]), when a stop is requested ([`Status::Interrupted`], SIGINT/SIGTERM) or
+//! when the evidence cannot be written ([`Status::OutputFailed`]).
 
-use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 use firmware_link::frame::{Envelope, Frame};
 use firmware_link::lockstep;
-use regen_dbc::candump;
+use firmware_link::supervision::{ErrorCounters, SupervisorConfig};
+use regen_dbc::messages::EcuFast;
 use regen_plant::Plant;
 use regen_plant::driver::{Driver, DriverParams, Profile};
 use regen_plant::tyre::Surface;
@@ -22,38 +31,12 @@ use crate::BenchError;
 use crate::adapter::{PlantAdapter, RunState};
 use crate::expect::{self, Outcome, SignalWatch};
 use crate::faults::{FaultCounts, Injector, Rng};
+use crate::metrics::{Metric, Metrics};
 use crate::port::EcuPort;
-use crate::rt::{self, Pacer, RtSetup};
-use crate::scenario::{EventSpec, Scenario, SensorFault};
-
-/// Columns of `signals.csv`, recorded every 10 ms.
-pub const COLUMNS: &[&str] = &[
-    "t_s",
-    "speed_kph",
-    "ref_speed_kph",
-    "brake_pedal_pct",
-    "accel_pedal_pct",
-    "front_slip",
-    "rear_slip",
-    "soc",
-    "pack_voltage_v",
-    "pack_current_a",
-    "max_charge_current_a",
-    "armature_current_a",
-    "regen_current_cmd_a",
-    "boost_duty",
-    "motor_torque_nm",
-    "regen_force_n",
-    "friction_force_front_n",
-    "friction_force_rear_n",
-    "demand_force_n",
-    "fuzzy_ratio",
-    "surface_mu",
-    "controller_state",
-    "fault_bits",
-    "plant_safe_state",
-    "fault_active",
-];
+use crate::record::StepRecord;
+use crate::rt::{self, Pacer};
+use crate::scenario::{EventSpec, Scenario, Sensor, SensorFault};
+use crate::timing::{self, ResolvedBudget, Timing};
 
 /// How to run.
 #[derive(Clone, Debug)]
@@ -64,71 +47,163 @@ pub struct RunOptions {
     pub seed: u64,
     /// Loop rate.
     pub rate_hz: f64,
-    /// Record frames.log.
-    pub record_frames: bool,
-    /// Interface name for the frame log.
-    pub iface: String,
     /// Show progress on stderr (a terminal).
     pub progress: bool,
 }
 
-/// Real-time figures.
-#[derive(Clone, Debug, Default, serde::Serialize)]
-pub struct Timing {
-    /// Wall time of the loop, s.
-    pub wall_s: f64,
-    /// Simulated time, s.
-    pub sim_s: f64,
-    /// sim_s / wall_s.
-    pub speedup: f64,
-    /// Mean plant+controller step compute time, µs.
-    pub step_mean_us: f64,
-    /// Wake-up lateness percentiles, µs (real time only).
-    pub latency_p50_us: Option<u32>,
-    /// 99th percentile.
-    pub latency_p99_us: Option<u32>,
-    /// Maximum.
-    pub latency_max_us: Option<u32>,
-    /// Missed deadlines (real time only).
-    pub overruns: Option<u64>,
-    /// Steps in which the controller's EcuFast did not arrive (real time only).
-    pub late_commands: Option<u64>,
-    /// The overrun policy, stated.
-    pub overrun_policy: Option<String>,
-    /// What the process got (real time only).
-    pub rt_setup: Option<RtSetup>,
+/// Why a run ended.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Status {
+    /// It ran to the end.
+    Completed,
+    /// The link failed or the controller did not answer.
+    Aborted(String),
+    /// A stop was requested (the signal's number).
+    Interrupted(i32),
+    /// The evidence could not be written.
+    OutputFailed(String),
+}
+
+impl Status {
+    /// The name in `summary.json`.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Status::Completed => "completed",
+            Status::Aborted(_) => "aborted",
+            Status::Interrupted(_) => "interrupted",
+            Status::OutputFailed(_) => "output_failed",
+        }
+    }
+
+    /// Why it did not complete.
+    pub fn reason(&self) -> Option<String> {
+        match self {
+            Status::Completed => None,
+            Status::Aborted(r) | Status::OutputFailed(r) => Some(r.clone()),
+            Status::Interrupted(sig) => Some(format!("interrupted by signal {sig}")),
+        }
+    }
+}
+
+/// A request to stop a run between two steps: 0 none, otherwise the signal number.
+#[derive(Clone, Debug, Default)]
+pub struct StopFlag(pub Arc<AtomicUsize>);
+
+impl StopFlag {
+    /// The signal that asked for the stop, if any.
+    pub fn requested(&self) -> Option<i32> {
+        match self.0.load(Ordering::Relaxed) {
+            0 => None,
+            s => Some(s as i32),
+        }
+    }
+}
+
+/// Consumes what a run produces.
+pub trait Observer {
+    /// A frame on the bus as the plant sees it (sent or received), at `now_us`.
+    fn on_frame(&mut self, _now_us: u64, _frame: &Frame) -> Result<(), BenchError> {
+        Ok(())
+    }
+    /// A step's record.
+    fn on_step(&mut self, _r: &StepRecord) -> Result<(), BenchError> {
+        Ok(())
+    }
+}
+
+/// An observer that keeps nothing.
+pub struct Discard;
+impl Observer for Discard {}
+
+/// Link counters of both sides, for `summary.json`.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct LinkCounters {
+    /// The plant's supervision of controller frames.
+    pub plant_rx: RxCounters,
+    /// The builtin controller's supervision of plant frames (`None`: external controller).
+    pub controller_rx: Option<RxCounters>,
+    /// The plant node's transmissions.
+    pub plant_tx: TxCounters,
+    /// Plant values saturated to fit the DBC on the way out.
+    pub plant_encode_saturated: u64,
+    /// Actuation fields the plant refused or clamped.
+    pub plant_actuation_faults: u64,
+    /// Commands the builtin controller saturated to fit the DBC (a controller bug if non-zero).
+    pub controller_encode_errors: Option<u64>,
+}
+
+/// Receive-supervision counts, AUTOSAR E2E Profile 1 classes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[allow(missing_docs)]
+pub struct RxCounters {
+    pub ok: u64,
+    pub ok_some_lost: u64,
+    pub lost_frames: u64,
+    pub repeated: u64,
+    pub wrong_sequence: u64,
+    pub wrong_crc: u64,
+    pub invalid_counter: u64,
+    pub wrong_length: u64,
+    pub unknown_id: u64,
+    pub timeouts: u64,
+    /// Every frame that was not OK, plus timeouts.
+    pub errors: u64,
+}
+
+impl From<ErrorCounters> for RxCounters {
+    fn from(c: ErrorCounters) -> Self {
+        Self {
+            ok: c.ok,
+            ok_some_lost: c.ok_some_lost,
+            lost_frames: c.lost_frames,
+            repeated: c.repeated,
+            wrong_sequence: c.wrong_sequence,
+            wrong_crc: c.wrong_crc,
+            invalid_counter: c.invalid_counter,
+            wrong_length: c.wrong_length,
+            unknown_id: c.unknown_id,
+            timeouts: c.timeouts,
+            errors: c.errors(),
+        }
+    }
+}
+
+/// Transmit counts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct TxCounters {
+    /// Frames sent.
+    pub frames: u64,
+    /// Retries after a full queue.
+    pub retries: u64,
+    /// Frames given up.
+    pub dropped: u64,
 }
 
 /// Everything a run leaves behind, before it is written out.
 #[derive(Debug)]
 pub struct RunResult {
-    /// Metrics by name (`None`: not measured in this run).
-    pub metrics: BTreeMap<String, Option<f64>>,
-    /// Expectation verdicts.
+    /// Metrics.
+    pub metrics: Metrics,
+    /// Verdicts: the scenario's expectations, the hardware limits, the timing budget.
     pub outcomes: Vec<Outcome>,
-    /// candump -L text.
-    pub frames_log: String,
-    /// Rows of [`COLUMNS`], flattened.
-    pub signals: Vec<f64>,
-    /// Fault windows (start, end) in s, for the report's timeline.
+    /// Fault windows (label, start, end) in s, for the report's timeline.
     pub fault_windows: Vec<(String, f64, f64)>,
     /// What the injector did.
     pub fault_counts: FaultCounts,
-    /// Link error counters by class: plant side (ECU frames) and, for the builtin controller,
-    /// its side (plant frames).
-    pub link: BTreeMap<String, u64>,
+    /// Link counters.
+    pub link: LinkCounters,
     /// Timing.
     pub timing: Timing,
-    /// Why the run stopped early, if it did.
-    pub aborted: Option<String>,
+    /// Why the run ended.
+    pub status: Status,
     /// Port description.
     pub port: String,
 }
 
 impl RunResult {
-    /// Every expectation held and the run completed.
+    /// The run completed and every verdict held.
     pub fn passed(&self) -> bool {
-        self.aborted.is_none() && self.outcomes.iter().all(|o| o.pass)
+        self.status == Status::Completed && self.outcomes.iter().all(|o| o.pass)
     }
 }
 
@@ -147,6 +222,42 @@ fn apply_sensor(a: &mut ActiveSensor, value: f64, rng: &mut Rng) -> f64 {
         v += sd * rng.normal();
     }
     v
+}
+
+/// Scenario events in trigger order, consumed through cursors: each is looked at once.
+struct Events<'a> {
+    by_time: Vec<&'a EventSpec>,
+    by_position: Vec<&'a EventSpec>,
+    next_time: usize,
+    next_position: usize,
+}
+
+impl<'a> Events<'a> {
+    fn new(events: &'a [EventSpec]) -> Self {
+        let mut by_time: Vec<&EventSpec> = events.iter().filter(|e| e.at_s.is_some()).collect();
+        by_time.sort_by(|a, b| a.at_s.unwrap_or(0.0).total_cmp(&b.at_s.unwrap_or(0.0)));
+        let mut by_position: Vec<&EventSpec> = events.iter().filter(|e| e.at_m.is_some()).collect();
+        by_position.sort_by(|a, b| a.at_m.unwrap_or(0.0).total_cmp(&b.at_m.unwrap_or(0.0)));
+        Self { by_time, by_position, next_time: 0, next_position: 0 }
+    }
+
+    /// Events due at `t` (s) or position `pos_m`, time-triggered first.
+    fn due(&mut self, t: f64, pos_m: f64, mut f: impl FnMut(&EventSpec)) {
+        while let Some(e) = self.by_time.get(self.next_time) {
+            if !e.at_s.is_some_and(|at| t + 1e-9 >= at) {
+                break;
+            }
+            f(e);
+            self.next_time += 1;
+        }
+        while let Some(e) = self.by_position.get(self.next_position) {
+            if !e.at_m.is_some_and(|at| pos_m >= at) {
+                break;
+            }
+            f(e);
+            self.next_position += 1;
+        }
+    }
 }
 
 fn apply_event(plant: &mut Plant, e: &EventSpec, now_us: u64, end_us: u64, sensors: &mut Vec<ActiveSensor>) {
@@ -181,8 +292,109 @@ fn apply_event(plant: &mut Plant, e: &EventSpec, now_us: u64, end_us: u64, senso
     }
 }
 
-/// Runs a scenario against a controller behind `port`.
-pub fn run(scn: &Scenario, opts: &RunOptions, port: &mut dyn EcuPort) -> Result<RunResult, BenchError> {
+/// What the run itself tracks from each step: metrics that need the whole run, the signal
+/// expectations, and the command-age figures of the timing verdict.
+struct Tracker {
+    watches: Vec<SignalWatch>,
+    braking_profile: bool,
+    max_front_slip: f64,
+    max_rear_slip: f64,
+    lock: (u64, u64),
+    max_lock: (u64, u64),
+    brake_start_m: Option<f64>,
+    stop_m: Option<f64>,
+    max_over_limit_a: f64,
+    max_armature_a: f64,
+    controller_safe: bool,
+    first_fault_us: Option<u64>,
+    detected_us: Option<u64>,
+    late_commands: u64,
+    judged_steps: u64,
+    max_command_age_us: Option<u64>,
+}
+
+impl Tracker {
+    fn new(scn: &Scenario, first_fault_us: Option<u64>) -> Self {
+        Self {
+            watches: scn.expects.iter().filter_map(SignalWatch::new).collect(),
+            braking_profile: !matches!(scn.profile, Profile::Cycle(_)),
+            max_front_slip: 0.0,
+            max_rear_slip: 0.0,
+            lock: (0, 0),
+            max_lock: (0, 0),
+            brake_start_m: None,
+            stop_m: None,
+            max_over_limit_a: 0.0,
+            max_armature_a: 0.0,
+            controller_safe: false,
+            first_fault_us,
+            detected_us: None,
+            late_commands: 0,
+            judged_steps: 0,
+            max_command_age_us: None,
+        }
+    }
+
+    fn observe(&mut self, r: &StepRecord, now_us: u64, link_sign: bool) {
+        let st = &r.state;
+        if st.speed_mps > 2.0 {
+            self.max_front_slip = self.max_front_slip.max(st.slip_front.abs());
+            self.max_rear_slip = self.max_rear_slip.max(st.slip_rear.abs());
+        }
+        self.lock.0 = if r.locked.0 { self.lock.0 + 1 } else { 0 };
+        self.lock.1 = if r.locked.1 { self.lock.1 + 1 } else { 0 };
+        self.max_lock = (self.max_lock.0.max(self.lock.0), self.max_lock.1.max(self.lock.1));
+        if r.pedals_true.brake_pct > 0.0 && self.brake_start_m.is_none() && self.braking_profile {
+            self.brake_start_m = Some(st.position_m);
+        }
+        if self.brake_start_m.is_some() && self.stop_m.is_none() && st.stopped {
+            self.stop_m = Some(st.position_m);
+        }
+        self.max_over_limit_a = self.max_over_limit_a.max(r.charge_over_limit_a());
+        self.max_armature_a = self.max_armature_a.max(r.sensors.armature_current_a.abs());
+        let ctl_safe = r.controller.safe_state();
+        self.controller_safe |= ctl_safe;
+        if let Some(f0) = self.first_fault_us
+            && self.detected_us.is_none()
+            && now_us >= f0
+            && (r.controller.faults.link() || ctl_safe || r.plant_safe || link_sign)
+        {
+            self.detected_us = Some(now_us - f0);
+        }
+        for w in &mut self.watches {
+            w.observe(r);
+        }
+    }
+
+    /// Command age at a step: judged once the first command arrived, outside fault windows.
+    fn command(&mut self, now_us: u64, got_fast: bool, last_fast_us: Option<u64>, fault_active: bool) {
+        let Some(last) = last_fast_us else { return };
+        if fault_active {
+            return;
+        }
+        self.judged_steps += 1;
+        if !got_fast {
+            self.late_commands += 1;
+        }
+        let age = now_us.saturating_sub(last);
+        self.max_command_age_us = Some(self.max_command_age_us.map_or(age, |m| m.max(age)));
+    }
+}
+
+/// The EcuFast timeout the plant's supervisor applies, ms.
+pub fn command_timeout_ms() -> f64 {
+    f64::from(EcuFast::CYCLE_TIME_MS * SupervisorConfig::default().timeout_cycles)
+}
+
+/// Runs a scenario against a controller behind `port`; `obs` sees every frame and step; `stop`
+/// ends the run between two steps.
+pub fn run(
+    scn: &Scenario,
+    opts: &RunOptions,
+    port: &mut dyn EcuPort,
+    obs: &mut dyn Observer,
+    stop: &StopFlag,
+) -> Result<RunResult, BenchError> {
     let dt = 1.0 / opts.rate_hz;
     let dt_us = (dt * 1e6).round() as u64;
     let duration = scn.duration_s();
@@ -194,21 +406,22 @@ pub fn run(scn: &Scenario, opts: &RunOptions, port: &mut dyn EcuPort) -> Result<
     let mut adapter = PlantAdapter::new(opts.lockstep);
     let mut injector = Injector::new(&scn.faults, opts.seed, end_us);
     let mut rng = Rng::new(opts.seed);
-    let mut events: Vec<&EventSpec> = scn.events.iter().collect();
-    let mut fired = vec![false; events.len()];
-    events.sort_by(|a, b| a.at_s.unwrap_or(f64::MAX).total_cmp(&b.at_s.unwrap_or(f64::MAX)));
-    let mut sensors: Vec<ActiveSensor> = Vec::with_capacity(scn.events.len());
-    let mut watches: Vec<SignalWatch> =
-        scn.expects.iter().filter(|x| x.signal.is_some()).cloned().map(SignalWatch::new).collect();
-    let record_every = ((0.01 / dt).round() as u64).max(1);
-    let mut signals = Vec::with_capacity((steps / record_every + 2) as usize * COLUMNS.len());
-    let mut log = String::with_capacity(if opts.record_frames { (steps as usize) * 5 * 36 } else { 0 });
+    let mut events = Events::new(&scn.events);
+    let mut sensors: Vec<ActiveSensor> = Vec::new();
+    let first_fault_us = injector
+        .first_fault_us()
+        .into_iter()
+        .chain(scn.events.iter().filter(|e| e.sensor.is_some()).filter_map(|e| e.at_s).map(|t| (t * 1e6) as u64))
+        .min();
+    let mut tracker = Tracker::new(scn, first_fault_us);
     let mut out_frames: Vec<Frame> = Vec::with_capacity(64);
     let mut bus_frames: Vec<Frame> = Vec::with_capacity(64);
     let mut received: Vec<Envelope> = Vec::with_capacity(64);
     let mut ecu_frames: Vec<Frame> = Vec::with_capacity(64);
     let mut adapter_frames: Vec<Frame> = Vec::with_capacity(64);
     let soc_start = plant.battery().soc;
+    let v = &scn.plant.vehicle;
+    let (radius_m, gear, mass_kg, g) = (v.wheel_radius_m, scn.plant.motor.gear_ratio, v.mass_kg, v.gravity_mps2);
 
     let realtime = !opts.lockstep;
     let rt_setup = realtime.then(rt::setup);
@@ -217,53 +430,39 @@ pub fn run(scn: &Scenario, opts: &RunOptions, port: &mut dyn EcuPort) -> Result<
             eprintln!("hilbench: {n}");
         }
     }
-    let mut pacer = realtime.then(|| Pacer::new(Duration::from_micros(dt_us), steps as usize));
+    let mut pacer = realtime.then(|| Pacer::new(Duration::from_micros(dt_us)));
     let wall = std::time::Instant::now();
     let mut compute_ns: u128 = 0;
-    let mut late_commands = 0u64;
-
-    // Metrics tracked during the run.
-    let (mut max_front_slip, mut max_rear_slip) = (0.0f64, 0.0f64);
-    let (mut lock_f, mut lock_r, mut max_lock_f, mut max_lock_r) = (0u64, 0u64, 0u64, 0u64);
-    let mut brake_start_m: Option<f64> = None;
-    let mut stop_m: Option<f64> = None;
-    let mut max_over_limit = 0.0f64;
-    let mut controller_safe = false;
-    let mut detected_us: Option<u64> = None;
-    let first_fault_us = injector.first_fault_us().or_else(|| {
-        scn.events.iter().filter(|e| e.sensor.is_some()).filter_map(|e| e.at_s).map(|t| (t * 1e6) as u64).min()
-    });
-    let mut aborted = None;
+    let mut status = Status::Completed;
     let mut tick_counter = 0u8;
     let mut progress_next = 0.0;
+    let mut steps_done = 0u64;
+    let mut link_errors_seen = 0u64;
 
     for k in 0..steps {
+        if let Some(sig) = stop.requested() {
+            status = Status::Interrupted(sig);
+            break;
+        }
         if let Some(p) = pacer.as_mut() {
             p.wait();
         }
         let t0 = std::time::Instant::now();
         let now_us = k * dt_us;
         let t = now_us as f64 * 1e-6;
-        // Events by time or position.
-        let pos = plant.state().position_m;
-        for (i, e) in events.iter().enumerate() {
-            let due = e.at_s.is_some_and(|at| t + 1e-9 >= at) || e.at_m.is_some_and(|at| pos >= at);
-            if due && !fired[i] {
-                fired[i] = true;
-                apply_event(&mut plant, e, now_us, end_us, &mut sensors);
-            }
-        }
+        events.due(t, plant.state().position_m, |e| apply_event(&mut plant, e, now_us, end_us, &mut sensors));
         let pedals_true = driver.step(t, plant.state().speed_mps, dt);
         let mut s = plant.sensors();
         let mut pedals = pedals_true;
-        for a in sensors.iter_mut().filter(|a| now_us < a.until_us) {
-            let slot = match a.fault.signal.as_str() {
-                "wheel_speed_front" => &mut s.wheel_speed_front_radps,
-                "wheel_speed_rear" => &mut s.wheel_speed_rear_radps,
-                "motor_speed" => &mut s.motor_speed_rpm,
-                "soc" => &mut s.soc,
-                "brake_pedal" => &mut pedals.brake_pct,
-                _ => &mut pedals.accel_pct,
+        sensors.retain(|a| now_us < a.until_us);
+        for a in &mut sensors {
+            let slot = match a.fault.signal {
+                Sensor::WheelSpeedFront => &mut s.wheel_speed_front_radps,
+                Sensor::WheelSpeedRear => &mut s.wheel_speed_rear_radps,
+                Sensor::MotorSpeed => &mut s.motor_speed_rpm,
+                Sensor::Soc => &mut s.soc,
+                Sensor::BrakePedal => &mut pedals.brake_pct,
+                Sensor::AccelPedal => &mut pedals.accel_pct,
             };
             *slot = apply_sensor(a, *slot, &mut rng);
         }
@@ -282,28 +481,35 @@ pub fn run(scn: &Scenario, opts: &RunOptions, port: &mut dyn EcuPort) -> Result<
         injector.outbound(now_us, &out_frames, &mut bus_frames);
         let plant_off_bus = injector.bus_off(now_us);
         for f in &bus_frames {
-            port.send(f)?;
-            if opts.record_frames {
-                candump::write_line(&mut log, now_us, &opts.iface, f.id, f.extended, f.data());
+            if let Err(e) = port.send(f) {
+                status = Status::Aborted(format!("step {k} (t = {t:.3} s): {e}"));
+                break;
             }
+            if let Err(e) = obs.on_frame(now_us, f) {
+                status = Status::OutputFailed(e.to_string());
+                break;
+            }
+        }
+        if status != Status::Completed {
+            break;
         }
         // The controller acts; what it sent comes back.
         received.clear();
         if let Err(e) = port.exchange(k as u32, now_us, opts.lockstep, &mut received) {
-            aborted = Some(format!("step {k} (t = {t:.3} s): {e}"));
+            status = Status::Aborted(format!("step {k} (t = {t:.3} s): {e}"));
             break;
         }
         ecu_frames.clear();
         let mut got_fast = false;
         for env in &received {
-            if opts.record_frames {
-                candump::write_line(&mut log, now_us, &opts.iface, env.frame.id, env.frame.extended, env.frame.data());
+            if let Err(e) = obs.on_frame(now_us, &env.frame) {
+                status = Status::OutputFailed(e.to_string());
             }
-            got_fast |= env.frame.id == regen_dbc::messages::EcuFast::ID;
+            got_fast |= env.frame.id == EcuFast::ID;
             ecu_frames.push(env.frame);
         }
-        if realtime && !got_fast {
-            late_commands += 1;
+        if status != Status::Completed {
+            break;
         }
         adapter_frames.clear();
         injector.inbound(now_us, &ecu_frames, &mut adapter_frames);
@@ -316,205 +522,143 @@ pub fn run(scn: &Scenario, opts: &RunOptions, port: &mut dyn EcuPort) -> Result<
         let act = adapter.actuation(now_us, &pedals_true, &scn.plant);
         plant.step(&act, dt);
         compute_ns += t0.elapsed().as_nanos();
+        if let Err(major) = adapter.message_set() {
+            status = Status::Aborted(format!(
+                "the controller speaks message set {major}.x (EcuStatus.MsgSetMajor), the bench {}.{}: refusing to judge a board built for another regen.dbc",
+                regen_dbc::messages::MESSAGE_SET_VERSION.0,
+                regen_dbc::messages::MESSAGE_SET_VERSION.1
+            ));
+            break;
+        }
 
-        // Metrics.
+        // The step's record.
         let st = *plant.state();
-        let speed_kph = st.speed_mps * 3.6;
-        if st.speed_mps > 2.0 {
-            max_front_slip = max_front_slip.max(st.slip_front.abs());
-            max_rear_slip = max_rear_slip.max(st.slip_rear.abs());
-        }
-        let (lf, lr) = plant.wheel_locked();
-        lock_f = if lf { lock_f + 1 } else { 0 };
-        lock_r = if lr { lock_r + 1 } else { 0 };
-        max_lock_f = max_lock_f.max(lock_f);
-        max_lock_r = max_lock_r.max(lock_r);
-        if pedals_true.brake_pct > 0.0 && brake_start_m.is_none() && !matches!(scn.profile, Profile::Cycle(_)) {
-            brake_start_m = Some(st.position_m);
-        }
-        if brake_start_m.is_some() && stop_m.is_none() && st.stopped {
-            stop_m = Some(st.position_m);
-        }
-        let sens = plant.sensors();
-        let over = (-sens.pack_current_a - sens.max_charge_current_a).max(0.0);
-        max_over_limit = max_over_limit.max(over);
-        let rep = *adapter.report();
-        let ctl_safe = rep.heard && rep.state == 5;
-        controller_safe |= ctl_safe;
-        if let Some(f0) = first_fault_us
-            && detected_us.is_none()
-            && now_us >= f0
-            && (rep.fault_bits & 0b11 != 0 || ctl_safe || adapter.safe_state())
-        {
-            detected_us = Some(now_us - f0);
-        }
-        for w in &mut watches {
-            let v = match w.signal() {
-                "speed_kph" => speed_kph,
-                "front_slip" => st.slip_front.abs(),
-                "rear_slip" => st.slip_rear.abs(),
-                "soc" => sens.soc,
-                "pack_current_a" => sens.pack_current_a,
-                "charge_over_limit_a" => over,
-                "dc_link_voltage_v" => sens.dc_link_voltage_v,
-                "armature_current_a" => sens.armature_current_a,
-                "boost_duty" => act.boost_duty,
-                "friction_front_nm" => st.brake_front_nm,
-                "friction_rear_nm" => st.brake_rear_nm,
-                "motor_torque_nm" => st.motor_torque_nm,
-                "plant_safe_state" => f64::from(u8::from(adapter.safe_state())),
-                _ => f64::from(u8::from(ctl_safe)),
-            };
-            w.sample(t + dt, v);
-        }
-        if k % record_every == 0 {
-            let r = scn.plant.vehicle.wheel_radius_m;
-            let (v_ref, _) = driver.reference(t);
-            let motor_force = -st.motor_torque_nm * scn.plant.motor.gear_ratio / r;
-            let row = [
-                t,
-                speed_kph,
-                v_ref * 3.6,
-                pedals.brake_pct,
-                pedals.accel_pct,
-                st.slip_front,
-                st.slip_rear,
-                sens.soc,
-                sens.pack_voltage_v,
-                sens.pack_current_a,
-                sens.max_charge_current_a,
-                sens.armature_current_a,
-                rep.regen_current_cmd_a,
-                act.boost_duty,
-                st.motor_torque_nm,
-                motor_force.max(0.0),
-                st.brake_front_nm / r,
-                st.brake_rear_nm / r,
-                pedals_true.brake_pct / 100.0 * scn.plant.vehicle.mass_kg * scn.plant.vehicle.gravity_mps2,
-                rep.fuzzy_ratio,
-                st.surface_mu,
-                f64::from(rep.state),
-                f64::from(rep.fault_bits),
-                f64::from(u8::from(adapter.safe_state())),
-                f64::from(u8::from(injector.any_active(now_us))),
-            ];
-            signals.extend_from_slice(&row);
+        let fault_active = injector.any_active(now_us);
+        let rec = StepRecord {
+            k,
+            t_s: t,
+            dt_s: dt,
+            state: st,
+            sensors: plant.sensors(),
+            pedals_sent: pedals,
+            pedals_true,
+            ref_speed_mps: driver.reference(t).0,
+            actuation: act,
+            controller: *adapter.report(),
+            plant_safe: adapter.safe_state(),
+            fault_active,
+            locked: plant.wheel_locked(),
+            regen_force_n: (-st.motor_torque_nm * gear / radius_m).max(0.0),
+            friction_force_front_n: st.brake_front_nm / radius_m,
+            friction_force_rear_n: st.brake_rear_nm / radius_m,
+            demand_force_n: pedals_true.brake_pct / 100.0 * mass_kg * g,
+        };
+        let link_errors = adapter.link_counters().errors() + port.controller_rx().map_or(0, |c| c.errors());
+        tracker.observe(&rec, now_us, link_errors > link_errors_seen);
+        link_errors_seen = link_errors;
+        tracker.command(now_us, got_fast, adapter.last_command_us(), fault_active);
+        steps_done = k + 1;
+        if let Err(e) = obs.on_step(&rec) {
+            status = Status::OutputFailed(e.to_string());
+            break;
         }
         if opts.progress && t >= progress_next {
-            eprint!("\rhilbench: {:5.1} / {:.1} s", t, duration);
+            eprint!("\rhilbench: {t:5.1} / {duration:.1} s");
             progress_next = t + duration / 50.0;
         }
     }
     if opts.progress {
-        eprintln!("\rhilbench: {duration:5.1} / {duration:.1} s");
+        eprintln!("\rhilbench: {:5.1} / {duration:.1} s", plant.state().time_s);
     }
     let wall_s = wall.elapsed().as_secs_f64();
-    let done_steps = (signals.len() / COLUMNS.len()) as u64 * record_every;
     let sim_s = plant.state().time_s;
 
+    let mut metrics = Metrics::default();
     let l = *plant.ledger();
     let st = *plant.state();
-    let mut metrics: BTreeMap<String, Option<f64>> = BTreeMap::new();
-    let mut put = |k: &str, v: Option<f64>| {
-        metrics.insert(k.to_string(), v.filter(|x| x.is_finite()));
-    };
-    put("distance_m", Some(st.position_m));
-    put("duration_s", Some(sim_s));
-    put("energy.braking_j", Some(l.braking_j()));
-    put("energy.regen_j", Some(l.regen_j));
-    put("energy.friction_j", Some(l.friction_j()));
-    put("energy.recovery_ratio", Some(l.recovery_ratio()));
-    put("energy.kinetic_drop_j", Some(l.kinetic_drop_j));
-    put("energy.ledger_residual_rel", Some(l.residual_j() / l.scale_j().max(1.0)));
-    put("soc.start", Some(soc_start));
-    put("soc.end", Some(plant.battery().soc));
-    put("soc.delta", Some(plant.battery().soc - soc_start));
-    put("max_front_slip", Some(max_front_slip));
-    put("max_rear_slip", Some(max_rear_slip));
-    put("max_front_lock_s", Some(max_lock_f as f64 * dt));
-    put("max_rear_lock_s", Some(max_lock_r as f64 * dt));
-    put("stopping_distance_m", brake_start_m.zip(stop_m).map(|(a, b)| b - a));
-    put("max_charge_over_limit_a", Some(max_over_limit));
-    put("charge_limit_exceeded_s", Some(plant.violations().charge_limit_s));
-    put("fault_detected_ms", detected_us.map(|u| u as f64 / 1000.0));
-    put("controller_safe_state", Some(f64::from(u8::from(controller_safe))));
-    put("plant_safe_state", Some(f64::from(u8::from(adapter.safe_since_us().is_some()))));
-    put("speed_end_kph", Some(st.speed_mps * 3.6));
-    let c = adapter.link_counters();
-    let mut link = BTreeMap::new();
-    for (k, v) in [
-        ("ok", c.ok),
-        ("ok_some_lost", c.ok_some_lost),
-        ("lost_frames", c.lost_frames),
-        ("repeated", c.repeated),
-        ("wrong_sequence", c.wrong_sequence),
-        ("wrong_crc", c.wrong_crc),
-        ("invalid_counter", c.invalid_counter),
-        ("wrong_length", c.wrong_length),
-        ("unknown_id", c.unknown_id),
-        ("timeouts", c.timeouts),
-    ] {
-        link.insert(format!("plant_rx.{k}"), v);
-    }
-    let ps = port.stats();
-    link.insert("plant_tx.frames".into(), ps.tx_frames);
-    link.insert("plant_tx.retries".into(), ps.tx_retries);
-    link.insert("plant_tx.dropped".into(), ps.tx_dropped);
-    link.insert("plant.encode_saturated".into(), adapter.encode_saturated());
-    link.insert("plant.actuation_faults".into(), plant.faults().total());
-    metrics.insert("link.errors".into(), Some(c.errors() as f64));
+    let viol = *plant.violations();
+    let put = |m: &mut Metrics, k: Metric, v: f64| m.set(k, Some(v));
+    put(&mut metrics, Metric::DistanceM, st.position_m);
+    put(&mut metrics, Metric::DurationS, sim_s);
+    put(&mut metrics, Metric::EnergyBrakingJ, l.braking_j());
+    put(&mut metrics, Metric::EnergyRegenJ, l.regen_j);
+    put(&mut metrics, Metric::EnergyFrictionJ, l.friction_j());
+    put(&mut metrics, Metric::EnergyRecoveryRatio, l.recovery_ratio());
+    put(&mut metrics, Metric::EnergyKineticDropJ, l.kinetic_drop_j);
+    put(&mut metrics, Metric::EnergyLedgerResidualRel, l.residual_j() / l.scale_j().max(1.0));
+    put(&mut metrics, Metric::SocStart, soc_start);
+    put(&mut metrics, Metric::SocEnd, plant.battery().soc);
+    put(&mut metrics, Metric::SocDelta, plant.battery().soc - soc_start);
+    put(&mut metrics, Metric::MaxFrontSlip, tracker.max_front_slip);
+    put(&mut metrics, Metric::MaxRearSlip, tracker.max_rear_slip);
+    put(&mut metrics, Metric::MaxFrontLockS, tracker.max_lock.0 as f64 * dt);
+    put(&mut metrics, Metric::MaxRearLockS, tracker.max_lock.1 as f64 * dt);
+    metrics.set(Metric::StoppingDistanceM, tracker.brake_start_m.zip(tracker.stop_m).map(|(a, b)| b - a));
+    put(&mut metrics, Metric::MaxChargeOverLimitA, tracker.max_over_limit_a);
+    put(&mut metrics, Metric::ChargeLimitExceededS, viol.charge_limit_s);
+    put(&mut metrics, Metric::DischargeLimitExceededS, viol.discharge_limit_s);
+    put(&mut metrics, Metric::OvercurrentS, viol.overcurrent_s);
+    put(&mut metrics, Metric::MaxArmatureCurrentA, tracker.max_armature_a);
+    put(&mut metrics, Metric::OvervoltageS, viol.overvoltage_s);
+    metrics.set(Metric::FaultDetectedMs, tracker.detected_us.map(|u| u as f64 / 1000.0));
+    put(&mut metrics, Metric::ControllerSafeState, f64::from(u8::from(tracker.controller_safe)));
+    put(&mut metrics, Metric::PlantSafeState, f64::from(u8::from(adapter.safe_since_us().is_some())));
+    put(&mut metrics, Metric::SpeedEndKph, st.speed_mps * 3.6);
+    let plant_rx = adapter.link_counters();
+    let controller_rx = port.controller_rx();
+    put(&mut metrics, Metric::LinkErrors, plant_rx.errors() as f64);
+    metrics.set(Metric::ControllerLinkErrors, controller_rx.map(|c| c.errors() as f64));
 
-    let mut outcomes: Vec<Outcome> = Vec::new();
-    let mut w = watches.iter();
-    for x in &scn.expects {
-        if x.signal.is_some() {
-            if let Some(watch) = w.next() {
-                outcomes.push(watch.outcome());
-            }
-        } else {
-            let m = x.metric.as_deref().unwrap_or("");
-            outcomes.push(expect::metric_outcome(x, metrics.get(m).copied().flatten()));
-        }
-    }
-    let fault_windows = scn
-        .faults
-        .iter()
-        .map(|f| (format!("{} {}", f.kind, f.message), f.from_s, f.until_s.unwrap_or(sim_s)))
-        .collect();
-    let steps_done = done_steps.max(1);
+    let ps = port.stats();
+    let link = LinkCounters {
+        plant_rx: plant_rx.into(),
+        controller_rx: controller_rx.map(Into::into),
+        plant_tx: TxCounters { frames: ps.tx_frames, retries: ps.tx_retries, dropped: ps.tx_dropped },
+        plant_encode_saturated: adapter.encode_saturated(),
+        plant_actuation_faults: plant.faults().total(),
+        controller_encode_errors: port.controller_encode_errors(),
+    };
+
     let mut timing = Timing {
         wall_s,
         sim_s,
         speedup: if wall_s > 0.0 { sim_s / wall_s } else { 0.0 },
-        step_mean_us: compute_ns as f64 / 1000.0 / steps_done as f64,
-        latency_p50_us: None,
-        latency_p99_us: None,
-        latency_max_us: None,
-        overruns: None,
-        late_commands: realtime.then_some(late_commands),
+        step_mean_us: compute_ns as f64 / 1000.0 / steps_done.max(1) as f64,
+        steps: steps_done,
+        late_commands: tracker.late_commands,
+        judged_steps: tracker.judged_steps,
+        max_command_age_ms: tracker.max_command_age_us.map(|u| u as f64 / 1000.0),
         overrun_policy: realtime.then(|| {
             "deadlines on the original grid; a late step runs at once; missed deadlines are counted and skipped, never caught up in a burst".to_string()
         }),
         rt_setup,
+        ..Timing::default()
     };
-    if let Some(p) = pacer {
-        let mut v = p.lateness_us.clone();
-        v.sort_unstable();
-        timing.latency_p50_us = Some(rt::percentile(&v, 0.5));
-        timing.latency_p99_us = Some(rt::percentile(&v, 0.99));
-        timing.latency_max_us = v.last().copied();
-        timing.overruns = Some(p.overruns);
+    if let Some(p) = &pacer {
+        timing::latency(&mut timing, &p.lateness, p.overruns);
+        timing.budget = Some(ResolvedBudget::resolve(&scn.run.timing, dt_us, command_timeout_ms()));
     }
+    metrics.set(Metric::TimingLatencyP50Us, timing.latency_p50_us.map(f64::from));
+    metrics.set(Metric::TimingLatencyP99Us, timing.latency_p99_us.map(f64::from));
+    metrics.set(Metric::TimingLatencyMaxUs, timing.latency_max_us.map(f64::from));
+    metrics.set(Metric::TimingOverruns, timing.overruns.map(|o| o as f64));
+    metrics.set(Metric::TimingOverrunRatio, timing.overruns.map(|o| o as f64 / steps_done.max(1) as f64));
+    put(&mut metrics, Metric::TimingLateCommands, timing.late_commands as f64);
+    metrics.set(Metric::TimingMaxCommandAgeMs, timing.max_command_age_ms);
+
+    let mut outcomes = expect::scenario_outcomes(&scn.expects, &tracker.watches, &metrics);
+    outcomes.extend(expect::hardware_outcomes(&scn.expects, &metrics));
+    outcomes.extend(timing::judge(&timing));
+    let fault_windows =
+        scn.faults.iter().map(|f| (f.label(), f.from_s, f.until_s.unwrap_or(sim_s).min(sim_s.max(f.from_s)))).collect();
     Ok(RunResult {
         metrics,
         outcomes,
-        frames_log: log,
-        signals,
         fault_windows,
         fault_counts: injector.counts(),
         link,
         timing,
-        aborted,
+        status,
         port: port.describe(),
     })
 }

@@ -54,19 +54,26 @@ fn a_braking_scenario_passes_and_leaves_all_its_evidence() {
     }
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    assert_eq!(s["passed"], true);
+    assert_eq!(s["schema"], "hilbench.summary/2");
+    assert_eq!((&s["status"], &s["verdict"], &s["passed"]), (&"completed".into(), &"pass".into(), &true.into()));
     assert_eq!(s["seed"], 1);
-    for k in ["distance_m", "max_front_slip", "timing"] {
-        assert!(!s[k].is_null(), "{k} in summary");
+    let m = &s["metrics"];
+    for k in
+        ["distance_m", "max_front_slip", "energy.braking_j", "energy.regen_j", "energy.recovery_ratio", "soc.start"]
+    {
+        assert!(m[k].is_number(), "metrics.{k}: {m}");
     }
-    for k in ["braking_j", "regen_j", "friction_j", "recovery_ratio"] {
-        assert!(s["energy"][k].is_number(), "energy.{k}");
-    }
-    assert!(s["soc"]["start"].is_number() && s["soc"]["end"].is_number());
-    assert!(s["link_counters"]["plant_rx.ok"].as_u64().unwrap() > 1000);
+    assert!(s["timing"].is_object());
+    // The link counters are their own object (a metric named link.* can no longer overwrite it).
+    assert!(s["link"]["plant_rx"]["ok"].as_u64().unwrap() > 1000, "{}", s["link"]);
+    assert!(s["link"]["controller_rx"]["ok"].as_u64().unwrap() > 1000, "the builtin controller's side too");
     assert_eq!(s["versions"]["message_set"], "1.0");
+    let verdicts = s["expectations"].as_array().unwrap();
+    assert!(verdicts.iter().any(|o| o["source"] == "hardware_limit"), "default hardware limits are judged");
     let junit = std::fs::read_to_string(out.join("junit.xml")).unwrap();
-    assert!(junit.contains("tests=\"5\" failures=\"0\""), "{junit}");
+    let tests = verdicts.len() + 1;
+    assert!(junit.contains(&format!("tests=\"{tests}\" failures=\"0\" errors=\"0\"")), "{junit}");
+    assert!(junit.contains("<property name=\"seed\" value=\"1\"/>") && junit.contains("hostname="), "{junit}");
     // Every frame of the log is candump -L and decodes with the project's DBC.
     let log = std::fs::read_to_string(out.join("frames.log")).unwrap();
     let n = log.lines().count();
@@ -107,7 +114,8 @@ fn a_failed_expectation_exits_1_and_says_which() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("FAIL distance_m within [-, 1]"), "{}", stderr(&o));
     let junit = std::fs::read_to_string(dir.join("o/junit.xml")).unwrap();
-    assert!(junit.contains("<failure message=\"distance_m = "), "{junit}");
+    assert!(junit.contains("<failure type=\"expectation\" message=\"distance_m = "), "{junit}");
+    assert!(junit.contains("(max 1)"), "the failure names its bound: {junit}");
 }
 
 #[test]
@@ -118,33 +126,46 @@ fn malformed_scenarios_name_file_line_and_what_was_expected() {
             "[driver]\ncycle = \"ece15\"\n[[event]]\nat_s = 1.0\nat_m = 2.0\nmu = 0.3\n",
             "s.toml:3: event[0]: set exactly one of at_s or at_m",
         ),
-        ("[driver]\ncycle = \"ece16\"\n", "s.toml:1: [driver] cycle: unknown cycle \"ece16\": expected one of ece15"),
+        ("[driver]\ncycle = \"ece16\"\n", "s.toml:2: unknown variant `ece16`, expected one of"),
         (
             "[driver]\ncycle = \"ece15\"\n\n[[fault]]\nkind = \"melt\"\n",
-            "s.toml:4: fault[0]: kind \"melt\": expected one of drop",
+            "s.toml:5: unknown variant `melt`, expected one of `drop`",
         ),
         (
             "[driver]\ncycle = \"ece15\"\n[[expect]]\nmetric = \"speed\"\nmax = 1\n",
-            "s.toml:3: expect[0]: metric \"speed\": expected one of",
+            "s.toml:4: unknown variant `speed`, expected one of `distance_m`",
         ),
-        ("[driver]\ncycle = \"ece15\"\nspeed = 3\n", "s.toml:3"),
-        ("[driver]\ncycle = \"ece15\"\n[plant.vehicle]\nmass_kg = -5.0\n", "vehicle.mass_kg: must be positive"),
+        ("[driver]\ncycle = \"ece15\"\nspeed = 3\n", "s.toml:3: unknown field `speed`"),
+        (
+            "[driver]\ncycle = \"ece15\"\n[plant.vehicle]\nmass_kg = -5.0\n",
+            "s.toml:4: plant.vehicle.mass_kg: must be within (0, 100000] (got -5)",
+        ),
         (
             "[driver]\ncycle = \"ece15\"\n[[fault]]\nkind = \"drop\"\nmessage = \"PlantFast\"\n",
             "s.toml:3: fault[0]: drop: set exactly one of probability or burst",
+        ),
+        (
+            "[driver]\ncycle = \"ece15\"\n[initial]\nsoc = 1.9\n[[expect]]\nmetric = \"soc.end\"\nmin = 2\nmax = 1\n",
+            "s.toml:7: expect[0].min: min (2) is above max (1): nothing could pass",
         ),
     ] {
         let s = write_scenario(&dir, text);
         let o = hilbench(&["run", &s, "--out", dir.join("o").to_str().unwrap()]);
         assert_eq!(o.status.code(), Some(2), "{text}");
         assert!(stderr(&o).contains(needle), "{text}\n→ {}", stderr(&o));
+        assert!(!dir.join("o/summary.json").exists(), "a scenario that does not load writes no evidence");
     }
     let o = hilbench(&["run", "scenarios/ece15.toml", "--bus", "can0"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("--bus \"can0\": expected virtual or socketcan:IFACE"));
+    assert!(stderr(&o).contains("\"can0\": expected virtual or socketcan:IFACE"), "{}", stderr(&o));
     let o = hilbench(&["run", "scenarios/ece15.toml", "--ecu", "external"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--ecu external needs a real bus"));
+    let o = hilbench(&["run", "--help"]);
+    let help = String::from_utf8_lossy(&o.stdout);
+    for v in ["lockstep", "realtime", "builtin", "external", "friction-only"] {
+        assert!(help.contains(v), "--help lists {v}:\n{help}");
+    }
 }
 
 #[test]
@@ -152,10 +173,13 @@ fn a_short_real_time_run_completes_and_reports_its_timing() {
     let dir = tmp("rt");
     let s = write_scenario(
         &dir,
-        "[driver]\nbraking = { initial_speed_kph = 20, z = 0.3, cruise_s = 0.2 }\n[run]\nduration_s = 1.0\n",
+        // A budget no loaded machine can break: this test pins the figures, not the machine.
+        "[driver]\nbraking = { initial_speed_kph = 20, z = 0.3, cruise_s = 0.2 }\n[run]\nduration_s = 1.0\n\
+         [run.timing]\nmax_latency_us = 1e8\nmax_overrun_ratio = 1.0\nmax_command_age_ms = 1e8\n",
     );
     let o = hilbench(&["run", &s, "--mode", "realtime", "--out", dir.join("o").to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(stderr(&o).contains("hilbench: timing pass: latency p50 "), "{}", stderr(&o));
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("o/summary.json")).unwrap()).unwrap();
     let t = &s["timing"];
@@ -167,6 +191,163 @@ fn a_short_real_time_run_completes_and_reports_its_timing() {
     let wall = t["wall_s"].as_f64().unwrap();
     assert!(wall >= 0.99, "real time cannot run faster than the clock: {wall} s");
     assert_eq!(s["mode"], "realtime");
+    assert_eq!(t["budget"]["max_overrun_ratio"], 1.0);
+    let timing: Vec<&serde_json::Value> =
+        s["expectations"].as_array().unwrap().iter().filter(|o| o["source"] == "timing").collect();
+    assert_eq!(timing.len(), 3, "latency, overruns, command age are judged");
+}
+
+/// Starts a run and returns once it says it is running (its stderr's "running" line).
+#[allow(clippy::zombie_processes)] // every caller waits for the child it is given
+fn start(args: &[&str]) -> (std::process::Child, std::io::BufReader<std::process::ChildStderr>) {
+    use std::io::BufRead as _;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hilbench"))
+        .args(args)
+        .current_dir(root())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = std::io::BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    loop {
+        line.clear();
+        if err.read_line(&mut line).unwrap() == 0 {
+            let code = child.wait().unwrap();
+            panic!("the run ended ({code}) before it said it was running");
+        }
+        if line.contains("hilbench: running;") {
+            return (child, err);
+        }
+    }
+}
+
+/// Waits until the stream has reached the disk (an event: the file holds a few buffers).
+fn grown(path: &Path, bytes: u64) {
+    let t0 = std::time::Instant::now();
+    while std::fs::metadata(path).map_or(0, |m| m.len()) < bytes {
+        assert!(t0.elapsed() < std::time::Duration::from_secs(300), "{} never grew", path.display());
+        std::thread::sleep(std::time::Duration::from_millis(5)); // polling an event, not deciding a verdict
+    }
+}
+
+fn signal(child: &std::process::Child, sig: &str) {
+    let ok = Command::new("kill").args([sig, &child.id().to_string()]).status().unwrap().success();
+    assert!(ok, "kill {sig}");
+}
+
+fn rest(mut err: std::io::BufReader<std::process::ChildStderr>) -> String {
+    use std::io::Read as _;
+    let mut s = String::new();
+    err.read_to_string(&mut s).unwrap();
+    s
+}
+
+#[test]
+fn a_real_time_run_that_stalls_fails_on_its_timing() {
+    // The regression: 3,314 of 5,832 deadlines missed in a 571 ms stall, and exit 0. Here the
+    // stall is forced: the process is stopped for at least 300 ms, however fast the machine.
+    let dir = tmp("stall");
+    let s = write_scenario(
+        &dir,
+        "[driver]\nbraking = { initial_speed_kph = 20, z = 0.3, cruise_s = 1.0 }\n[run]\nduration_s = 4.0\n",
+    );
+    let (mut child, err) = start(&["run", &s, "--mode", "realtime", "--out", dir.join("o").to_str().unwrap()]);
+    // The loop is running once its first 64 KB of frames.log reach the disk.
+    grown(&dir.join("o/frames.log"), 1);
+    signal(&child, "-STOP");
+    std::thread::sleep(std::time::Duration::from_millis(300)); // the fault injected, not a wait for an event
+    signal(&child, "-CONT");
+    let code = child.wait().unwrap().code();
+    let text = rest(err);
+    assert_eq!(code, Some(1), "{text}");
+    assert!(text.contains("FAIL timing: no step woke more than 1000 µs late"), "{text}");
+    assert!(text.contains("hilbench: timing FAIL"), "{text}");
+    let junit = std::fs::read_to_string(dir.join("o/junit.xml")).unwrap();
+    assert!(junit.contains("<failure type=\"timing\""), "{junit}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("o/summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["verdict"], "fail");
+    assert!(summary["timing"]["latency_max_us"].as_u64().unwrap() >= 250_000);
+}
+
+#[test]
+fn sigint_ends_a_run_cleanly_with_its_evidence_and_no_verdict() {
+    let dir = tmp("sigint");
+    // A day of simulated time: it is certainly still running when the signal comes.
+    let s = write_scenario(&dir, "[driver]\ncycle = \"ece15\"\n[run]\nduration_s = 86400\n");
+    let out = dir.join("o");
+    let (mut child, err) = start(&["run", &s, "--out", out.to_str().unwrap()]);
+    grown(&out.join("frames.log"), 200_000);
+    signal(&child, "-INT");
+    let code = child.wait().unwrap().code();
+    let text = rest(err);
+    assert_eq!(code, Some(130), "{text}");
+    assert!(text.contains("NO VERDICT: the run did not complete (interrupted)"), "{text}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(
+        (&summary["status"], &summary["verdict"], &summary["passed"]),
+        (&"interrupted".into(), &"none".into(), &false.into())
+    );
+    assert!(summary["sim_time_s"].as_f64().unwrap() > 0.0);
+    let junit = std::fs::read_to_string(out.join("junit.xml")).unwrap();
+    assert!(junit.contains("<error type=\"interrupted\""), "{junit}");
+    // The evidence so far: whole candump lines, every one decodable.
+    let log = std::fs::read_to_string(out.join("frames.log")).unwrap();
+    assert!(log.ends_with('\n') && log.lines().count() > 0);
+    for line in log.lines() {
+        regen_dbc::candump::parse_line(line).unwrap();
+    }
+}
+
+#[test]
+fn a_killed_run_leaves_a_valid_log_prefix_and_no_verdict() {
+    let dir = tmp("sigkill");
+    let s = write_scenario(&dir, "[driver]\ncycle = \"ece15\"\n[run]\nduration_s = 86400\n");
+    let out = dir.join("o");
+    let (mut child, _err) = start(&["run", &s, "--out", out.to_str().unwrap()]);
+    grown(&out.join("frames.log"), 200_000);
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!((&summary["status"], &summary["verdict"]), (&"running".into(), &"none".into()));
+    let log = std::fs::read_to_string(out.join("frames.log")).unwrap();
+    assert!(log.ends_with('\n'), "whole lines only");
+    for line in log.lines() {
+        regen_dbc::candump::parse_line(line).unwrap();
+    }
+    assert!(!out.join("junit.xml").exists() && !out.join("report.html").exists());
+}
+
+#[test]
+fn a_folder_holds_one_runs_evidence() {
+    let dir = tmp("reuse");
+    let out = dir.join("o");
+    let pass = write_scenario(&dir, "[driver]\nbraking = { initial_speed_kph = 20, z = 0.3, cruise_s = 0.2 }\n");
+    assert_eq!(hilbench(&["run", &pass, "--out", out.to_str().unwrap()]).status.code(), Some(0));
+    assert!(out.join("frames.log").exists());
+    // A second run into the same folder that cannot start removes nothing it has not replaced…
+    let o = hilbench(&["run", &pass, "--out", out.to_str().unwrap(), "--no-frames"]);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(stderr(&o).contains("removed the previous run's summary.json, frames.log"), "{}", stderr(&o));
+    assert!(!out.join("frames.log").exists(), "no frames.log of another run beside this run's summary");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert!(!s["files"].as_array().unwrap().iter().any(|f| f == "frames.log"));
+}
+
+#[test]
+fn an_unwritable_output_folder_is_an_error_before_the_run() {
+    let dir = tmp("unwritable");
+    let file = dir.join("plain-file");
+    std::fs::write(&file, "x").unwrap();
+    let s = write_scenario(&dir, "[driver]\nbraking = { initial_speed_kph = 20, z = 0.3 }\n");
+    for out in [file.join("sub"), PathBuf::from("/proc/hilbench-cannot-exist")] {
+        let o = hilbench(&["run", &s, "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains("cannot create the output folder"), "{}", stderr(&o));
+    }
 }
 
 #[test]

@@ -509,6 +509,7 @@ impl Controller {
         let k1 = p.k1_a_per_n();
         let regen_n = if safe || self.holdoff_s > 0.0 || !braking { 0.0 } else { self.regen_target_n };
         let i_target = (regen_n * k1).min(p.motor.max_current_a);
+        let i_target = if i_target < p.regen.min_current_a { 0.0 } else { i_target };
         // Slew-limited on the way up (comfort, and no torque step for the slip detector to
         // mistake for low adhesion); cut at once on the way down (slip, safe state, release).
         let i_cmd = if i_target > self.i_cmd_a {

@@ -88,6 +88,10 @@ pub struct RegenCal {
     pub bms_margin: f32,
     /// Rise rate of the regen current command, A/s.
     pub current_slew_a_per_s: f32,
+    /// Smallest regen current worth asking for, A: below it regen is off. Five steps of
+    /// RegenCurrentCmd's 0.2 A resolution; a smaller request cannot be regulated (a frozen pack's
+    /// 0.14 A limit was overshot by the PID's first steps) and recovers nothing measurable.
+    pub min_current_a: f32,
     /// The `constant-current` baseline's regen current, A.
     pub constant_current_a: f32,
     /// The `limits-only` baseline's FASTSim-style fade: max_regen / (1 + 500·exp(−0.99·(mph + 1))).
@@ -127,7 +131,8 @@ impl Default for Params {
             },
             motor: MotorCal {
                 gear_ratio: 1.0,
-                ke_vs_per_rad: 520.88 / 600.0,
+                // Rounded once from the plant default (f64), as `calibration()` derives it from the plant.
+                ke_vs_per_rad: (520.88f64 / 600.0) as f32,
                 loop_resistance_ohm: 0.02,
                 max_regen_torque_nm: 322.7,
                 max_drive_torque_nm: 520.88,
@@ -149,6 +154,7 @@ impl Default for Params {
                 fade_full_kph: 10.0,
                 fade_zero_kph: 5.0,
                 current_slew_a_per_s: 3000.0,
+                min_current_a: 1.0,
                 bms_margin: 0.95,
                 constant_current_a: 100.0,
                 fastsim_max_regen: 0.98,

@@ -168,6 +168,14 @@ impl VirtualBus {
         g.advance(t_ns);
     }
 
+    /// Transmits every waiting frame now, in arbitration order, whatever the clock says: a
+    /// lockstep step is one logical instant, and everything sent in it is delivered within it.
+    /// The wire time is still accounted ([`Self::load`], the frames' receive stamps), so a step
+    /// whose frames need more than the period shows as a wait, not as a lost frame.
+    pub fn flush(&self) {
+        lock(&self.inner).advance(u64::MAX);
+    }
+
     /// The bus clock, µs.
     pub fn time_us(&self) -> u64 {
         lock(&self.inner).time_ns / 1000

@@ -38,22 +38,6 @@ fn invalid(field: &str, problem: impl Into<String>) -> ParamError {
     ParamError::Invalid { field: field.to_string(), problem: problem.into() }
 }
 
-fn positive(field: &str, v: f64) -> Result<(), ParamError> {
-    if v.is_finite() && v > 0.0 {
-        Ok(())
-    } else {
-        Err(invalid(field, format!("must be positive and finite (got {v})")))
-    }
-}
-
-fn non_negative(field: &str, v: f64) -> Result<(), ParamError> {
-    if v.is_finite() && v >= 0.0 {
-        Ok(())
-    } else {
-        Err(invalid(field, format!("must be zero or positive and finite (got {v})")))
-    }
-}
-
 /// Body and wheels. Defaults: the paper's vehicle (Sec. V-A) and the report's I-curve geometry.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -343,86 +327,129 @@ impl PlantParams {
 
     /// Checks every parameter; the first problem found is returned with its field path.
     pub fn validate(&self) -> Result<(), ParamError> {
+        match self.problems().into_iter().next() {
+            Some(e) => Err(e),
+            None => Ok(()),
+        }
+    }
+
+    /// Every problem of the parameter set, each with its field path, in declaration order.
+    ///
+    /// Besides sign and finiteness, every quantity has an upper bound well beyond any road
+    /// vehicle (a 100 t truck, a 10 V·s/rad machine, a 1000-cell pack): a value past it is a typo
+    /// or a unit mistake, and a plant built from it would either overflow its floating point or
+    /// need more sub-steps than any run can afford. The bounds are documented in
+    /// `docs/parameters.md`.
+    pub fn problems(&self) -> Vec<ParamError> {
+        let mut c = Checker::default();
         let v = &self.vehicle;
-        positive("vehicle.mass_kg", v.mass_kg)?;
-        non_negative("vehicle.frontal_area_m2", v.frontal_area_m2)?;
-        non_negative("vehicle.drag_coefficient", v.drag_coefficient)?;
-        non_negative("vehicle.air_density_kgpm3", v.air_density_kgpm3)?;
-        non_negative("vehicle.rolling_coefficient", v.rolling_coefficient)?;
-        positive("vehicle.wheel_radius_m", v.wheel_radius_m)?;
-        positive("vehicle.cg_height_m", v.cg_height_m)?;
-        positive("vehicle.wheelbase_m", v.wheelbase_m)?;
-        positive("vehicle.cg_to_rear_axle_m", v.cg_to_rear_axle_m)?;
+        c.range("vehicle.mass_kg", v.mass_kg, Open(0.0), 100_000.0);
+        c.range("vehicle.frontal_area_m2", v.frontal_area_m2, Closed(0.0), 50.0);
+        c.range("vehicle.drag_coefficient", v.drag_coefficient, Closed(0.0), 5.0);
+        c.range("vehicle.air_density_kgpm3", v.air_density_kgpm3, Closed(0.0), 5.0);
+        c.range("vehicle.rolling_coefficient", v.rolling_coefficient, Closed(0.0), 0.5);
+        c.range("vehicle.wheel_radius_m", v.wheel_radius_m, Open(0.0), 2.0);
+        c.range("vehicle.cg_height_m", v.cg_height_m, Open(0.0), 5.0);
+        c.range("vehicle.wheelbase_m", v.wheelbase_m, Open(0.0), 20.0);
+        c.range("vehicle.cg_to_rear_axle_m", v.cg_to_rear_axle_m, Open(0.0), 20.0);
         if v.cg_to_rear_axle_m >= v.wheelbase_m {
-            return Err(invalid("vehicle.cg_to_rear_axle_m", "must be less than vehicle.wheelbase_m"));
+            c.push("vehicle.cg_to_rear_axle_m", "must be less than vehicle.wheelbase_m");
         }
-        positive("vehicle.wheel_inertia_front_kgm2", v.wheel_inertia_front_kgm2)?;
-        positive("vehicle.wheel_inertia_rear_kgm2", v.wheel_inertia_rear_kgm2)?;
-        positive("vehicle.gravity_mps2", v.gravity_mps2)?;
-        self.tyre.surface.validate("tyre.surface")?;
-        positive("tyre.low_speed_mps", self.tyre.low_speed_mps)?;
-        positive("brakes.time_constant_s", self.brakes.time_constant_s)?;
-        non_negative("brakes.max_torque_front_nm", self.brakes.max_torque_front_nm)?;
-        non_negative("brakes.max_torque_rear_nm", self.brakes.max_torque_rear_nm)?;
+        c.range("vehicle.wheel_inertia_front_kgm2", v.wheel_inertia_front_kgm2, Open(0.0), 1000.0);
+        c.range("vehicle.wheel_inertia_rear_kgm2", v.wheel_inertia_rear_kgm2, Open(0.0), 1000.0);
+        c.range("vehicle.gravity_mps2", v.gravity_mps2, Open(0.0), 30.0);
+        if let Err(e) = self.tyre.surface.validate("tyre.surface") {
+            c.errors.push(e);
+        }
+        c.range("tyre.low_speed_mps", self.tyre.low_speed_mps, Open(0.0), 10.0);
+        c.range("brakes.time_constant_s", self.brakes.time_constant_s, Open(0.0), 10.0);
+        c.range("brakes.max_torque_front_nm", self.brakes.max_torque_front_nm, Closed(0.0), 1e6);
+        c.range("brakes.max_torque_rear_nm", self.brakes.max_torque_rear_nm, Closed(0.0), 1e6);
         let m = &self.motor;
-        positive("motor.gear_ratio", m.gear_ratio)?;
-        positive("motor.ke_vs_per_rad", m.ke_vs_per_rad)?;
-        positive("motor.phase_resistance_ohm", m.phase_resistance_ohm)?;
-        positive("motor.phase_inductance_h", m.phase_inductance_h)?;
-        non_negative("motor.converter_resistance_ohm", m.converter_resistance_ohm)?;
-        non_negative("motor.rotor_inertia_kgm2", m.rotor_inertia_kgm2)?;
-        if m.pole_pairs == 0 {
-            return Err(invalid("motor.pole_pairs", "must be at least 1"));
+        c.range("motor.gear_ratio", m.gear_ratio, Open(0.0), 50.0);
+        c.range("motor.ke_vs_per_rad", m.ke_vs_per_rad, Open(0.0), 10.0);
+        c.range("motor.phase_resistance_ohm", m.phase_resistance_ohm, Open(0.0), 10.0);
+        c.range("motor.phase_inductance_h", m.phase_inductance_h, Open(0.0), 1.0);
+        c.range("motor.converter_resistance_ohm", m.converter_resistance_ohm, Closed(0.0), 10.0);
+        c.range("motor.rotor_inertia_kgm2", m.rotor_inertia_kgm2, Closed(0.0), 100.0);
+        if !(1..=64).contains(&m.pole_pairs) {
+            c.push("motor.pole_pairs", format!("must be within 1..64 (got {})", m.pole_pairs));
         }
-        positive("motor.max_torque_nm", m.max_torque_nm)?;
-        non_negative("motor.max_regen_torque_nm", m.max_regen_torque_nm)?;
-        positive("motor.max_power_w", m.max_power_w)?;
-        positive("motor.max_current_a", m.max_current_a)?;
-        non_negative("motor.min_voltage_v", m.min_voltage_v)?;
-        non_negative("motor.iron_loss_w_s2", m.iron_loss_w_s2)?;
-        positive("motor.drive_current_time_constant_s", m.drive_current_time_constant_s)?;
+        c.range("motor.max_torque_nm", m.max_torque_nm, Open(0.0), 1e5);
+        c.range("motor.max_regen_torque_nm", m.max_regen_torque_nm, Closed(0.0), 1e5);
+        c.range("motor.max_power_w", m.max_power_w, Open(0.0), 1e7);
+        c.range("motor.max_current_a", m.max_current_a, Open(0.0), 1e5);
+        c.range("motor.min_voltage_v", m.min_voltage_v, Closed(0.0), 1e4);
+        c.range("motor.iron_loss_w_s2", m.iron_loss_w_s2, Closed(0.0), 1e3);
+        c.range("motor.drive_current_time_constant_s", m.drive_current_time_constant_s, Open(0.0), 10.0);
         let b = &self.battery;
-        if b.cells_series == 0 {
-            return Err(invalid("battery.cells_series", "must be at least 1"));
+        if !(1..=1000).contains(&b.cells_series) {
+            c.push("battery.cells_series", format!("must be within 1..1000 (got {})", b.cells_series));
         }
-        positive("battery.capacity_scale", b.capacity_scale)?;
-        b.cell.validate("battery.cell")?;
-        if !(0.0..=1.0).contains(&b.initial_soc) {
-            return Err(invalid("battery.initial_soc", format!("must be within 0..1 (got {})", b.initial_soc)));
+        c.range("battery.capacity_scale", b.capacity_scale, Open(0.0), 1e4);
+        if let Err(e) = b.cell.validate("battery.cell") {
+            c.errors.push(e);
         }
-        for (f, t) in [
-            ("battery.initial_temperature_degc", b.initial_temperature_degc),
-            ("battery.ambient_temperature_degc", b.ambient_temperature_degc),
-        ] {
-            if !(-60.0..=100.0).contains(&t) {
-                return Err(invalid(f, format!("must be within -60..100 °C (got {t})")));
-            }
-        }
-        positive("battery.heat_capacity_j_per_k", b.heat_capacity_j_per_k)?;
-        non_negative("battery.heat_transfer_w_per_k", b.heat_transfer_w_per_k)?;
-        positive("battery.cell_voltage_min_v", b.cell_voltage_min_v)?;
+        c.range("battery.initial_soc", b.initial_soc, Closed(0.0), 1.0);
+        c.range("battery.initial_temperature_degc", b.initial_temperature_degc, Closed(-60.0), 100.0);
+        c.range("battery.ambient_temperature_degc", b.ambient_temperature_degc, Closed(-60.0), 100.0);
+        c.range("battery.heat_capacity_j_per_k", b.heat_capacity_j_per_k, Open(0.0), 1e9);
+        c.range("battery.heat_transfer_w_per_k", b.heat_transfer_w_per_k, Closed(0.0), 1e6);
+        c.range("battery.cell_voltage_min_v", b.cell_voltage_min_v, Open(0.0), 10.0);
+        c.range("battery.cell_voltage_max_v", b.cell_voltage_max_v, Open(0.0), 10.0);
         if b.cell_voltage_max_v <= b.cell_voltage_min_v {
-            return Err(invalid("battery.cell_voltage_max_v", "must be above battery.cell_voltage_min_v"));
+            c.push("battery.cell_voltage_max_v", "must be above battery.cell_voltage_min_v");
         }
-        non_negative("battery.max_charge_c_rate", b.max_charge_c_rate)?;
-        non_negative("battery.max_discharge_c_rate", b.max_discharge_c_rate)?;
+        c.range("battery.max_charge_c_rate", b.max_charge_c_rate, Closed(0.0), 1000.0);
+        c.range("battery.max_discharge_c_rate", b.max_discharge_c_rate, Closed(0.0), 1000.0);
+        for (f, t) in [
+            ("battery.charge_derate_zero_degc", b.charge_derate_zero_degc),
+            ("battery.charge_derate_full_degc", b.charge_derate_full_degc),
+            ("battery.discharge_derate_cold_degc", b.discharge_derate_cold_degc),
+            ("battery.discharge_derate_full_degc", b.discharge_derate_full_degc),
+        ] {
+            c.range(f, t, Closed(-100.0), 150.0);
+        }
         if b.charge_derate_full_degc <= b.charge_derate_zero_degc {
-            return Err(invalid("battery.charge_derate_full_degc", "must be above battery.charge_derate_zero_degc"));
+            c.push("battery.charge_derate_full_degc", "must be above battery.charge_derate_zero_degc");
         }
         if b.discharge_derate_full_degc <= b.discharge_derate_cold_degc {
-            return Err(invalid(
-                "battery.discharge_derate_full_degc",
-                "must be above battery.discharge_derate_cold_degc",
-            ));
+            c.push("battery.discharge_derate_full_degc", "must be above battery.discharge_derate_cold_degc");
         }
-        if !(0.0..=1.0).contains(&b.discharge_derate_floor) {
-            return Err(invalid("battery.discharge_derate_floor", "must be within 0..1"));
+        c.range("battery.discharge_derate_floor", b.discharge_derate_floor, Closed(0.0), 1.0);
+        // Below 10 µs a 1 ms step needs more than 100 sub-steps: a day-long run would take hours.
+        c.range("integration.max_substep_s", self.integration.max_substep_s, Closed(1e-5), 0.01);
+        c.errors
+    }
+}
+
+/// A lower bound, open or closed.
+#[derive(Clone, Copy)]
+enum Lower {
+    Open(f64),
+    Closed(f64),
+}
+use Lower::{Closed, Open};
+
+#[derive(Default)]
+struct Checker {
+    errors: Vec<ParamError>,
+}
+
+impl Checker {
+    fn push(&mut self, field: &str, problem: impl Into<String>) {
+        self.errors.push(invalid(field, problem));
+    }
+
+    /// `v` within (lo, hi] or [lo, hi], finite.
+    fn range(&mut self, field: &str, v: f64, lo: Lower, hi: f64) {
+        let (ok_lo, shown) = match lo {
+            Open(l) => (v > l, format!("({l}, {hi}]")),
+            Closed(l) => (v >= l, format!("[{l}, {hi}]")),
+        };
+        if !(v.is_finite() && ok_lo && v <= hi) {
+            self.push(field, format!("must be within {shown} (got {v})"));
         }
-        let h = self.integration.max_substep_s;
-        if !(h.is_finite() && h > 0.0 && h <= 0.01) {
-            return Err(invalid("integration.max_substep_s", format!("must be within (0, 0.01] s (got {h})")));
-        }
-        Ok(())
     }
 }
 
@@ -450,12 +477,36 @@ mod tests {
     #[test]
     fn bad_values_name_their_field() {
         let e = PlantParams::from_toml_str("[vehicle]\nmass_kg = -3.0\n", "t.toml").unwrap_err();
-        assert_eq!(e.to_string(), "vehicle.mass_kg: must be positive and finite (got -3)");
+        assert_eq!(e.to_string(), "vehicle.mass_kg: must be within (0, 100000] (got -3)");
         let e = PlantParams::from_toml_str("[vehicle]\nwheel_radius_m = 0.0\n", "t.toml").unwrap_err();
         assert!(e.to_string().starts_with("vehicle.wheel_radius_m"), "{e}");
         let mut p = PlantParams::default();
         p.battery.cell.soc[3] = 0.1;
         assert!(p.validate().unwrap_err().to_string().contains("battery.cell.soc: must increase strictly"));
+    }
+
+    #[test]
+    fn every_problem_is_reported_and_absurd_magnitudes_are_rejected() {
+        let mut p = PlantParams::default();
+        p.vehicle.mass_kg = 1e300;
+        p.motor.ke_vs_per_rad = 60.0;
+        p.battery.cells_series = 0;
+        p.integration.max_substep_s = 1e-12;
+        let fields: Vec<String> = p
+            .problems()
+            .into_iter()
+            .map(|e| match e {
+                ParamError::Invalid { field, .. } => field,
+                other => panic!("{other}"),
+            })
+            .collect();
+        assert_eq!(
+            fields,
+            ["vehicle.mass_kg", "motor.ke_vs_per_rad", "battery.cells_series", "integration.max_substep_s"]
+        );
+        p = PlantParams::default();
+        p.battery.max_charge_c_rate = f64::NAN;
+        assert!(p.validate().unwrap_err().to_string().contains("battery.max_charge_c_rate"));
     }
 
     #[test]

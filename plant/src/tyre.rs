@@ -58,8 +58,9 @@ impl MagicFormula {
     }
 }
 
-/// A road surface.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+/// A road surface: `"dry"`, `"wet"`, `"snow"`, `"ice"`, or `{ mu = 0.45 }` (and nothing else in
+/// that table: a misspelt key is an error, not a silent default).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Surface {
     /// Dry asphalt: B 10, C 1.9, D 1.0, E 0.97.
@@ -76,6 +77,41 @@ pub enum Surface {
         /// Peak adhesion coefficient.
         mu: f64,
     },
+}
+
+impl<'de> Deserialize<'de> for Surface {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Surface;
+            fn expecting(&self, f: &mut core::fmt::Formatter) -> core::fmt::Result {
+                f.write_str("\"dry\", \"wet\", \"snow\", \"ice\" or { mu = … }")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<Surface, E> {
+                match v {
+                    "dry" => Ok(Surface::Dry),
+                    "wet" => Ok(Surface::Wet),
+                    "snow" => Ok(Surface::Snow),
+                    "ice" => Ok(Surface::Ice),
+                    other => Err(E::unknown_variant(other, &["dry", "wet", "snow", "ice", "{ mu = … }"])),
+                }
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, mut map: A) -> Result<Surface, A::Error> {
+                let mut mu = None;
+                while let Some(key) = map.next_key::<String>()? {
+                    if key == "mu" && mu.is_none() {
+                        mu = Some(map.next_value::<f64>()?);
+                    } else if key == "mu" {
+                        return Err(serde::de::Error::duplicate_field("mu"));
+                    } else {
+                        return Err(serde::de::Error::unknown_field(&key, &["mu"]));
+                    }
+                }
+                mu.map(|mu| Surface::Custom { mu }).ok_or_else(|| serde::de::Error::missing_field("mu"))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 impl Surface {
@@ -141,5 +177,20 @@ mod tests {
         assert!((m - 0.45).abs() < 1e-3);
         assert!(Surface::Custom { mu: -1.0 }.validate("s").is_err());
         assert!(Surface::Custom { mu: f64::NAN }.validate("s").is_err());
+    }
+
+    #[test]
+    fn a_surface_table_accepts_mu_and_nothing_else() {
+        #[derive(Deserialize)]
+        struct T {
+            s: Surface,
+        }
+        let t: T = toml::from_str("s = { mu = 0.45 }").unwrap();
+        assert_eq!(t.s, Surface::Custom { mu: 0.45 });
+        assert_eq!(toml::from_str::<T>("s = \"ice\"").unwrap().s, Surface::Ice);
+        let e = toml::from_str::<T>("s = { mu = 0.45, typo = 1 }").err().unwrap().to_string();
+        assert!(e.contains("unknown field `typo`"), "{e}");
+        assert!(toml::from_str::<T>("s = \"mud\"").is_err());
+        assert!(toml::from_str::<T>("s = {}").is_err());
     }
 }

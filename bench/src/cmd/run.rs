@@ -1,14 +1,80 @@
-//! `hilbench run`: one scenario against a controller, with its evidence.
+//! `hilbench run`: one scenario against a controller, with its evidence and an honest exit code.
+//!
+//! Exit codes: 0 the run completed and every verdict held (the scenario's expectations, the
+//! hardware limits, and for real time the timing budget); 1 it completed and a verdict failed;
+//! 2 it could not start or could not complete (bad input, the link failed, the evidence could not
+//! be written, SIGTERM); 130 it was interrupted by SIGINT. A run that did not complete never
+//! leaves a summary that claims a verdict.
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use hilbench::port::{BuiltinVirtual, EcuPort};
-use hilbench::run::{RunOptions, run};
-use hilbench::scenario::Scenario;
-use hilbench::{BenchError, evidence};
-use regen_controller::Strategy;
+use hilbench::BenchError;
+use hilbench::evidence::{Evidence, RunHeader, Summary, write_atomic};
+use hilbench::expect::{Source, fmt_value};
+use hilbench::metrics::{Metric, Metrics};
+use hilbench::port::{BuiltinVirtual, DEFAULT_BITRATE_BPS, EcuPort, calibration};
+use hilbench::run::{RunOptions, Status, StopFlag, run};
+use hilbench::scenario::{Scenario, StrategyName};
+
+/// lockstep or realtime.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Mode {
+    /// The plant waits for the controller every step: deterministic, as fast as it computes.
+    Lockstep,
+    /// Paced by the wall clock, judged on its timing.
+    Realtime,
+}
+
+impl Mode {
+    fn name(self) -> &'static str {
+        match self {
+            Mode::Lockstep => "lockstep",
+            Mode::Realtime => "realtime",
+        }
+    }
+}
+
+/// Where the controller runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Ecu {
+    /// The reference controller, in this process.
+    Builtin,
+    /// A board or `regen-ecu` on the bus.
+    External,
+}
+
+/// The bus: `virtual` or `socketcan:IFACE`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Bus {
+    /// The in-process virtual bus.
+    Virtual,
+    /// A SocketCAN interface.
+    SocketCan(String),
+}
+
+impl std::str::FromStr for Bus {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "virtual" => Ok(Bus::Virtual),
+            _ => match s.strip_prefix("socketcan:") {
+                Some(i) if !i.is_empty() => Ok(Bus::SocketCan(i.to_string())),
+                _ => Err(format!("{s:?}: expected virtual or socketcan:IFACE")),
+            },
+        }
+    }
+}
+
+impl std::fmt::Display for Bus {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Bus::Virtual => f.write_str("virtual"),
+            Bus::SocketCan(i) => write!(f, "socketcan:{i}"),
+        }
+    }
+}
 
 /// Arguments.
 #[derive(clap::Args, Clone)]
@@ -17,13 +83,16 @@ pub struct Args {
     pub scenario: PathBuf,
     /// virtual, or socketcan:IFACE.
     #[arg(long, default_value = "virtual")]
-    pub bus: String,
-    /// lockstep or realtime.
-    #[arg(long, default_value = "lockstep")]
-    pub mode: String,
-    /// builtin, builtin:STRATEGY, or external (a board or regen-ecu on the bus).
-    #[arg(long, default_value = "builtin")]
-    pub ecu: String,
+    pub bus: Bus,
+    /// How the plant keeps time.
+    #[arg(long, value_enum, default_value_t = Mode::Lockstep)]
+    pub mode: Mode,
+    /// Where the controller runs.
+    #[arg(long, value_enum, default_value_t = Ecu::Builtin)]
+    pub ecu: Ecu,
+    /// Strategy of the builtin controller (default: the scenario's).
+    #[arg(long, value_enum)]
+    pub strategy: Option<StrategyName>,
     /// Loop rate (default: the scenario's, 1000 Hz unless it says otherwise).
     #[arg(long)]
     pub rate: Option<f64>,
@@ -36,129 +105,253 @@ pub struct Args {
     /// Skip frames.log (faster sweeps).
     #[arg(long)]
     pub no_frames: bool,
+    /// Bitrate the virtual bus models (arbitration, frame times), bit/s; 0 delivers at once.
+    #[arg(long, default_value_t = DEFAULT_BITRATE_BPS)]
+    pub bitrate: u32,
 }
 
 /// The outcome of a run, for `run` and `sweep`.
 pub struct Done {
     /// The summary written.
-    pub summary: serde_json::Value,
-    /// All expectations held.
-    pub passed: bool,
+    pub summary: Summary,
+    /// The metrics.
+    pub metrics: Metrics,
+    /// Exit code it means.
+    pub code: u8,
 }
 
-/// Runs with already-parsed arguments, writing evidence; `quiet` suppresses the report lines.
-pub fn execute(args: &Args, scn: &Scenario, quiet: bool) -> Result<Done, BenchError> {
-    let lockstep = match args.mode.as_str() {
-        "lockstep" => true,
-        "realtime" => false,
-        m => return Err(BenchError::Input(format!("--mode {m:?}: expected lockstep or realtime"))),
-    };
-    let strategy_name = match args.ecu.as_str() {
-        "builtin" | "external" => scn.run.strategy.as_str(),
-        e => e
-            .strip_prefix("builtin:")
-            .ok_or_else(|| BenchError::Input(format!("--ecu {e:?}: expected builtin, builtin:STRATEGY or external")))?,
-    };
-    let strategy = Strategy::from_name(strategy_name).ok_or_else(|| {
-        let names: Vec<&str> = Strategy::ALL.iter().map(|s| s.name()).collect();
-        BenchError::Input(format!("--ecu: unknown strategy {strategy_name:?}: expected one of {}", names.join(", ")))
-    })?;
-    let external = args.ecu == "external";
-    let rate_hz = args.rate.unwrap_or(scn.run.rate_hz);
-    let ms_per_step = 1000.0 / rate_hz;
-    if !(1.0..=10.0).contains(&ms_per_step) || ms_per_step.fract() != 0.0 {
-        return Err(BenchError::Input(format!("--rate {rate_hz}: expected 1000, 500, 250, 200, 125 or 100 Hz")));
+impl Done {
+    /// Completed with every verdict held.
+    pub fn passed(&self) -> bool {
+        self.code == 0
     }
-    let seed = args.seed.unwrap_or(scn.seed);
-    let (mut port, iface): (Box<dyn EcuPort>, String) = match args.bus.as_str() {
-        "virtual" => {
-            if external {
-                return Err(BenchError::Input("--ecu external needs a real bus: --bus socketcan:IFACE".into()));
-            }
-            (Box::new(BuiltinVirtual::new(strategy)), "vbus0".into())
-        }
-        b => match b.strip_prefix("socketcan:") {
-            Some(iface) if !iface.is_empty() => {
-                (open_socketcan(iface, (!external).then_some(strategy), lockstep)?, iface.to_string())
-            }
-            _ => return Err(BenchError::Input(format!("--bus {b:?}: expected virtual or socketcan:IFACE"))),
-        },
-    };
-    let opts = RunOptions {
-        lockstep,
-        seed,
-        rate_hz,
-        record_frames: !args.no_frames,
-        iface,
-        progress: !quiet && std::io::stderr().is_terminal(),
-    };
-    if !quiet {
-        eprintln!(
-            "hilbench: {} ({}), seed {seed}, {} at {rate_hz} Hz, {}",
-            scn.name,
-            scn.file,
-            args.mode,
-            port.describe()
-        );
+}
+
+/// Two significant digits: 0.18, 5.6, 560.
+pub fn sig2(x: f64) -> String {
+    if !(x.is_finite() && x > 0.0) {
+        return format!("{x}");
     }
-    let result = run(scn, &opts, port.as_mut())?;
-    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&scn.name));
-    let summary = evidence::write_all(&out, scn, seed, &args.mode, &result)?;
-    if !quiet {
-        for o in &result.outcomes {
-            eprintln!("  {} {}: {}", if o.pass { "pass" } else { "FAIL" }, o.name, o.detail);
+    let mag = x.log10().floor() as i32;
+    let step = 10f64.powi(mag - 1);
+    let r = (x / step).round() * step;
+    let decimals = (1 - mag).max(0) as usize;
+    format!("{r:.decimals$}")
+}
+
+fn open_port(args: &Args, scn: &Scenario, lockstep: bool) -> Result<(Box<dyn EcuPort>, String), BenchError> {
+    let strategy = args.strategy.unwrap_or(scn.run.strategy).strategy();
+    let cal = calibration(&scn.plant);
+    match (&args.bus, args.ecu) {
+        (Bus::Virtual, Ecu::External) => {
+            Err(BenchError::Input("--ecu external needs a real bus: --bus socketcan:IFACE".into()))
         }
-        let m = |k: &str| result.metrics.get(k).copied().flatten().unwrap_or(f64::NAN);
-        eprintln!(
-            "hilbench: {:.1} m, regen {:.1} kJ of {:.1} kJ braking (recovery {:.3}), SOC {:.4} → {:.4}; {:.0}× real time; evidence in {}",
-            m("distance_m"),
-            m("energy.regen_j") / 1e3,
-            m("energy.braking_j") / 1e3,
-            m("energy.recovery_ratio"),
-            m("soc.start"),
-            m("soc.end"),
-            result.timing.speedup,
-            out.display()
-        );
-        if let Some(a) = &result.aborted {
-            eprintln!("hilbench: run aborted: {a}");
+        (Bus::Virtual, Ecu::Builtin) => {
+            let bitrate = (args.bitrate > 0).then_some(args.bitrate);
+            Ok((Box::new(BuiltinVirtual::new(cal, strategy, bitrate)), "vbus0".into()))
+        }
+        (Bus::SocketCan(iface), ecu) => {
+            open_socketcan(iface, (ecu == Ecu::Builtin).then_some((cal, strategy)), lockstep)
+                .map(|p| (p, iface.clone()))
         }
     }
-    if let Some(a) = &result.aborted {
-        return Err(BenchError::Link(format!("{}: run could not complete: {a}", scn.name)));
-    }
-    Ok(Done { passed: result.passed(), summary })
 }
 
 #[cfg(target_os = "linux")]
-fn open_socketcan(iface: &str, builtin: Option<Strategy>, lockstep: bool) -> Result<Box<dyn EcuPort>, BenchError> {
+fn open_socketcan(
+    iface: &str,
+    builtin: Option<(regen_controller::Params, regen_controller::Strategy)>,
+    lockstep: bool,
+) -> Result<Box<dyn EcuPort>, BenchError> {
+    let external = builtin.is_none();
     let mut p = hilbench::port::SocketCanPort::open(iface, builtin)?;
-    if builtin.is_none() && !lockstep {
+    if external && !lockstep {
         p.wait_heartbeat(hilbench::port::HEARTBEAT_TIMEOUT)?;
     }
     Ok(Box::new(p))
 }
 
 #[cfg(not(target_os = "linux"))]
-fn open_socketcan(_: &str, _: Option<Strategy>, _: bool) -> Result<Box<dyn EcuPort>, BenchError> {
+fn open_socketcan(
+    _: &str,
+    _: Option<(regen_controller::Params, regen_controller::Strategy)>,
+    _: bool,
+) -> Result<Box<dyn EcuPort>, BenchError> {
     Err(BenchError::Input("SocketCAN needs Linux".into()))
 }
 
-/// `hilbench run`: exit 0 every expectation held, 1 one failed, 2 bad input or no completion.
+/// Runs with already-parsed arguments, writing evidence; `quiet` suppresses the report lines.
+pub fn execute(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag) -> Result<Done, BenchError> {
+    let lockstep = args.mode == Mode::Lockstep;
+    let rate_hz = args.rate.unwrap_or(scn.run.rate_hz);
+    let ms_per_step = 1000.0 / rate_hz;
+    if !(rate_hz.is_finite() && (1.0..=10.0).contains(&ms_per_step) && ms_per_step.fract() == 0.0) {
+        return Err(BenchError::Input(format!("--rate {rate_hz}: expected 1000, 500, 250, 200, 125 or 100 Hz")));
+    }
+    let seed = args.seed.unwrap_or(scn.seed);
+    let strategy = args.strategy.unwrap_or(scn.run.strategy);
+    let (mut port, iface) = open_port(args, scn, lockstep)?;
+    let header = RunHeader {
+        mode: args.mode.name().into(),
+        bus: args.bus.to_string(),
+        controller: match args.ecu {
+            Ecu::Builtin => format!("builtin {}", strategy.name()),
+            Ecu::External => "external".into(),
+        },
+        strategy: strategy.name().into(),
+        seed,
+        iface,
+        rate_hz,
+    };
+    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&scn.name));
+    let record_every = ((0.01 * rate_hz).round() as u64).max(1);
+    let (mut evidence, cleared) = Evidence::create(&out, scn, &header, !args.no_frames, record_every)?;
+    if !quiet {
+        eprintln!(
+            "hilbench: {} ({}), seed {seed}, {} at {rate_hz} Hz, {}",
+            scn.name,
+            scn.file,
+            args.mode.name(),
+            port.describe()
+        );
+        if !cleared.is_empty() {
+            eprintln!("hilbench: removed the previous run's {} from {}", cleared.join(", "), out.display());
+        }
+        eprintln!("hilbench: running; evidence streams to {}", out.display());
+    }
+    let opts = RunOptions { lockstep, seed, rate_hz, progress: !quiet && std::io::stderr().is_terminal() };
+    let result = match run(scn, &opts, port.as_mut(), &mut evidence, stop) {
+        Ok(r) => r,
+        Err(e) => {
+            // The run could not start: say so in the folder, with no verdict.
+            let mut s = serde_json::json!({
+                "schema": hilbench::evidence::SUMMARY_SCHEMA, "status": "error", "verdict": "none", "passed": false,
+                "reason": e.to_string(), "scenario": {"name": scn.name, "file": scn.file},
+            })
+            .to_string();
+            s.push('\n');
+            let _ = write_atomic(&out, "summary.json", s.as_bytes());
+            return Err(e);
+        }
+    };
+    let summary = evidence.finish(scn, &header, &result)?;
+    let code = match &result.status {
+        Status::Completed if result.passed() => 0,
+        Status::Completed => 1,
+        Status::Interrupted(sig) if *sig == SIGINT => 130,
+        _ => 2,
+    };
+    if !quiet {
+        for o in &result.outcomes {
+            eprintln!("  {} {}: {}", if o.pass { "pass" } else { "FAIL" }, o.name, o.detail);
+        }
+        let m = |k: Metric| result.metrics.or_nan(k);
+        eprintln!(
+            "hilbench: {:.1} m, regen {:.1} kJ of {:.1} kJ braking (recovery {:.3}), SOC {:.4} → {:.4}; {}× real time",
+            m(Metric::DistanceM),
+            m(Metric::EnergyRegenJ) / 1e3,
+            m(Metric::EnergyBrakingJ) / 1e3,
+            m(Metric::EnergyRecoveryRatio),
+            m(Metric::SocStart),
+            m(Metric::SocEnd),
+            sig2(result.timing.speedup),
+        );
+        let t = &result.timing;
+        let timing_failed = result.outcomes.iter().any(|o| o.source == Source::Timing && !o.pass);
+        match t.budget {
+            None => eprintln!(
+                "hilbench: timing not judged (lockstep: simulated time); {} late commands in {} steps",
+                t.late_commands, t.steps
+            ),
+            Some(_) => eprintln!(
+                "hilbench: timing {}: latency p50 {} µs, p99 {} µs, max {} µs; {} overruns in {} steps; {} late commands, oldest command {} ms",
+                if timing_failed { "FAIL" } else { "pass" },
+                t.latency_p50_us.map_or("-".into(), |v| v.to_string()),
+                t.latency_p99_us.map_or("-".into(), |v| v.to_string()),
+                t.latency_max_us.map_or("-".into(), |v| v.to_string()),
+                t.overruns.unwrap_or(0),
+                t.steps,
+                t.late_commands,
+                t.max_command_age_ms.map_or("-".into(), fmt_value),
+            ),
+        }
+        let failed = result.outcomes.iter().filter(|o| !o.pass).count();
+        match &result.status {
+            Status::Completed if failed == 0 => {
+                eprintln!("hilbench: PASS: {} verdicts held; evidence in {}", result.outcomes.len(), out.display())
+            }
+            Status::Completed => eprintln!(
+                "hilbench: FAIL: {failed} of {} verdicts failed; evidence in {}",
+                result.outcomes.len(),
+                out.display()
+            ),
+            s => eprintln!(
+                "hilbench: NO VERDICT: the run did not complete ({}) at {:.3} s simulated: {}; evidence so far in {}",
+                s.name(),
+                t.sim_s,
+                s.reason().unwrap_or_default(),
+                out.display()
+            ),
+        }
+    }
+    Ok(Done { summary, metrics: result.metrics, code })
+}
+
+/// SIGINT's number.
+pub const SIGINT: i32 = 2;
+/// SIGTERM's number.
+pub const SIGTERM: i32 = 15;
+
+/// A stop flag that SIGINT and SIGTERM raise (the run then ends cleanly between two steps).
+pub fn stop_on_signals() -> StopFlag {
+    let stop = StopFlag::default();
+    for sig in [SIGINT, SIGTERM] {
+        if let Err(e) = signal_hook::flag::register_usize(sig, std::sync::Arc::clone(&stop.0), sig as usize) {
+            eprintln!("hilbench: cannot handle signal {sig}: {e}");
+        }
+    }
+    stop
+}
+
+/// `hilbench run`: see the module's exit codes.
 pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
     let scn = match Scenario::load(&args.scenario) {
         Ok(s) => s,
         Err(e) => {
-            eprintln!("hilbench: {e}");
+            eprintln!("{e}");
+            eprintln!("hilbench: {}: {} problem(s); nothing was run", e.file, e.problems.len());
             return Ok(ExitCode::from(2));
         }
     };
-    match execute(args, &scn, false) {
-        Ok(d) if d.passed => Ok(ExitCode::SUCCESS),
-        Ok(_) => Ok(ExitCode::from(1)),
+    let stop = stop_on_signals();
+    match execute(args, &scn, false, &stop) {
+        Ok(d) => Ok(ExitCode::from(d.code)),
         Err(e) => {
             eprintln!("hilbench: {e}");
             Ok(ExitCode::from(2))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn speeds_print_with_two_significant_digits() {
+        assert_eq!(sig2(0.18), "0.18");
+        assert_eq!(sig2(0.1849), "0.18");
+        assert_eq!(sig2(5.64), "5.6");
+        assert_eq!(sig2(562.0), "560");
+        assert_eq!(sig2(2046.0), "2000");
+        assert_eq!(sig2(0.0), "0");
+    }
+
+    #[test]
+    fn buses_parse() {
+        assert_eq!("virtual".parse::<Bus>(), Ok(Bus::Virtual));
+        assert_eq!("socketcan:vcan0".parse::<Bus>(), Ok(Bus::SocketCan("vcan0".into())));
+        assert!("socketcan:".parse::<Bus>().is_err());
+        assert!("can0".parse::<Bus>().is_err());
     }
 }

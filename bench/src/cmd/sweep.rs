@@ -15,7 +15,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 use anyhow::{Context, anyhow, bail};
-use hilbench::scenario::Scenario;
+use hilbench::metrics::Metric;
+use hilbench::scenario::{Scenario, StrategyName};
 use serde_json::{Value, json};
 
 use super::run as run_cmd;
@@ -41,8 +42,8 @@ pub struct Args {
     #[arg(long, default_value = "out/sweep")]
     out: PathBuf,
     /// Builtin controller strategy (default: the scenario's).
-    #[arg(long)]
-    strategy: Option<String>,
+    #[arg(long, value_enum)]
+    strategy: Option<StrategyName>,
 }
 
 #[derive(clap::Subcommand)]
@@ -58,7 +59,7 @@ enum MergeCmd {
 }
 
 struct Param {
-    path: Vec<String>,
+    path: String,
     values: Vec<f64>,
 }
 
@@ -73,7 +74,7 @@ fn parse_param(s: &str) -> anyhow::Result<Param> {
         return Err(err());
     }
     let values = (0..n).map(|i| if n == 1 { from } else { from + (to - from) * i as f64 / (n - 1) as f64 }).collect();
-    Ok(Param { path: name.split('.').map(str::to_string).collect(), values })
+    Ok(Param { path: name.to_string(), values })
 }
 
 fn parse_shard(s: &str) -> anyhow::Result<(usize, usize)> {
@@ -86,36 +87,18 @@ fn parse_shard(s: &str) -> anyhow::Result<(usize, usize)> {
     Ok((i, n))
 }
 
-fn set_path(table: &mut toml::Table, path: &[String], value: f64) -> anyhow::Result<()> {
-    let (last, parents) = path.split_last().ok_or_else(|| anyhow!("empty parameter name"))?;
-    let mut t = table;
-    for p in parents {
-        t = t
-            .entry(p.clone())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()))
-            .as_table_mut()
-            .ok_or_else(|| anyhow!("{}: {p} is not a table in the scenario", path.join(".")))?;
-    }
-    t.insert(last.clone(), toml::Value::Float(value));
-    Ok(())
-}
-
-const COLUMNS: &[&str] = &[
-    "distance_m",
-    "energy.braking_j",
-    "energy.regen_j",
-    "energy.friction_j",
-    "energy.recovery_ratio",
-    "soc.end",
-    "max_front_slip",
-    "max_front_lock_s",
-    "charge_limit_exceeded_s",
-    "stopping_distance_m",
+const COLUMNS: &[Metric] = &[
+    Metric::DistanceM,
+    Metric::EnergyBrakingJ,
+    Metric::EnergyRegenJ,
+    Metric::EnergyFrictionJ,
+    Metric::EnergyRecoveryRatio,
+    Metric::SocEnd,
+    Metric::MaxFrontSlip,
+    Metric::MaxFrontLockS,
+    Metric::ChargeLimitExceededS,
+    Metric::StoppingDistanceM,
 ];
-
-fn lookup(summary: &Value, dotted: &str) -> Value {
-    dotted.split('.').fold(summary.clone(), |v, k| v.get(k).cloned().unwrap_or(Value::Null))
-}
 
 fn write_table(out: &Path, names: &[String], rows: &[Value]) -> anyhow::Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("{}", out.display()))?;
@@ -126,13 +109,13 @@ fn write_table(out: &Path, names: &[String], rows: &[Value]) -> anyhow::Result<(
     let mut csv = String::from("index,");
     csv.push_str(&names.join(","));
     csv.push_str(",passed,");
-    csv.push_str(&COLUMNS.join(","));
+    csv.push_str(&COLUMNS.iter().map(|m| m.name()).collect::<Vec<_>>().join(","));
     csv.push('\n');
     for r in rows {
         let mut cells = vec![r["index"].to_string()];
         cells.extend(names.iter().map(|n| r["params"][n].to_string()));
         cells.push(r["passed"].to_string());
-        cells.extend(COLUMNS.iter().map(|c| match &r["metrics"][*c] {
+        cells.extend(COLUMNS.iter().map(|c| match &r["metrics"][c.name()] {
             Value::Null => String::new(),
             v => v.to_string(),
         }));
@@ -181,6 +164,10 @@ fn merge(dirs: &[PathBuf], out: &Path) -> anyhow::Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
+fn fmt_point(overrides: &[(String, f64)]) -> String {
+    overrides.iter().map(|(p, v)| format!("{p} = {v}")).collect::<Vec<_>>().join(", ")
+}
+
 /// Runs the sweep: exit 0 all points passed, 1 some failed, 2 bad input.
 pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
     if let Some(MergeCmd::Merge { dirs, out }) = &args.merge {
@@ -193,25 +180,25 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
     }
     let (shard, shards) = args.shard.as_deref().map(parse_shard).transpose()?.unwrap_or((0, 1));
     let text = std::fs::read_to_string(file).with_context(|| format!("{}", file.display()))?;
-    let base: toml::Table = toml::from_str(&text).with_context(|| format!("{}", file.display()))?;
+    // The file itself must be valid before any grid point is built from it.
+    Scenario::parse(&text, &file.display().to_string(), file.parent().unwrap_or(Path::new(".")))?;
     let dir = file.parent().unwrap_or(Path::new(".")).to_path_buf();
     let grid: usize = params.iter().map(|p| p.values.len()).product();
-    let names: Vec<String> = params.iter().map(|p| p.path.join(".")).collect();
+    let names: Vec<String> = params.iter().map(|p| p.path.clone()).collect();
     // Build and validate every point of this shard before running any.
     let mut points = Vec::new();
     for index in (shard..grid).step_by(shards) {
         let mut rest = index;
-        let mut table = base.clone();
         let mut values = serde_json::Map::new();
+        let mut overrides = Vec::new();
         for p in params.iter().rev() {
             let v = p.values[rest % p.values.len()];
             rest /= p.values.len();
-            set_path(&mut table, &p.path, v)?;
-            values.insert(p.path.join("."), json!(v));
+            overrides.push((p.path.clone(), v));
+            values.insert(p.path.clone(), json!(v));
         }
-        let name = format!("{}#{index}", file.display());
-        let scn =
-            Scenario::parse(&toml::to_string(&table)?, &name, &dir).map_err(|e| anyhow!("grid point {index}: {e}"))?;
+        let scn = Scenario::parse_with(&text, &file.display().to_string(), &dir, &overrides)
+            .map_err(|e| anyhow!("grid point {index} ({}):\n{e}", fmt_point(&overrides)))?;
         points.push((index, values, scn));
     }
     let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
@@ -227,6 +214,7 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
     let errors: Mutex<Vec<String>> = Mutex::new(Vec::new());
     let points = Arc::new(points);
     let tty = std::io::stderr().is_terminal();
+    let stop = run_cmd::stop_on_signals();
     std::thread::scope(|s| {
         for _ in 0..jobs.min(points.len().max(1)) {
             s.spawn(|| {
@@ -235,23 +223,26 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
                     let Some((index, values, scn)) = points.get(i) else { break };
                     let run_args = run_cmd::Args {
                         scenario: PathBuf::from(&scn.file),
-                        bus: "virtual".into(),
-                        mode: "lockstep".into(),
-                        ecu: args.strategy.as_ref().map_or("builtin".into(), |s| format!("builtin:{s}")),
+                        bus: run_cmd::Bus::Virtual,
+                        mode: run_cmd::Mode::Lockstep,
+                        ecu: run_cmd::Ecu::Builtin,
+                        strategy: args.strategy,
                         rate: None,
                         seed: None,
                         out: Some(args.out.join(format!("point-{index:05}"))),
                         no_frames: true,
+                        bitrate: hilbench::port::DEFAULT_BITRATE_BPS,
                     };
-                    match run_cmd::execute(&run_args, scn, true) {
-                        Ok(d) => {
-                            if !d.passed {
+                    match run_cmd::execute(&run_args, scn, true, &stop) {
+                        Ok(d) if d.code <= 1 => {
+                            if !d.passed() {
                                 failed.fetch_add(1, Ordering::Relaxed);
                             }
-                            let metrics: serde_json::Map<String, Value> = COLUMNS.iter().map(|c| (c.to_string(), lookup(&d.summary, c))).collect();
-                            let row = json!({"index": index, "grid_size": grid, "params": values, "passed": d.passed, "metrics": metrics});
+                            let metrics: serde_json::Map<String, Value> = COLUMNS.iter().map(|c| (c.name().to_string(), json!(d.metrics.get(*c)))).collect();
+                            let row = json!({"index": index, "grid_size": grid, "params": values, "passed": d.passed(), "metrics": metrics});
                             rows.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push(row);
                         }
+                        Ok(d) => errors.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push(format!("point {index}: did not complete: {}", d.summary.reason.unwrap_or_default())),
                         Err(e) => errors.lock().unwrap_or_else(std::sync::PoisonError::into_inner).push(format!("point {index}: {e}")),
                     }
                     let n = done.fetch_add(1, Ordering::Relaxed) + 1;

@@ -1,0 +1,497 @@
+//! The evidence a run leaves in its output folder, for people and for CI, and the guarantees it
+//! keeps: one run's evidence per folder, streamed as it happens, never a verdict that was not
+//! reached.
+//!
+//! Lifecycle of a folder:
+//! 1. [`Evidence::create`] makes the folder (or fails with exit 2 before the run starts: a
+//!    missing parent, a read-only or full disk), removes the files a previous run left under the
+//!    bench's own names (and says which), and writes a `summary.json` whose status is `running`
+//!    and which claims no verdict.
+//! 2. During the run `frames.log` (candump -L) and `signals.csv` (every 10 ms) are streamed
+//!    through fixed buffers that are written out in whole lines, so however the process ends the
+//!    files hold a valid prefix, and memory does not grow with the run.
+//! 3. [`Evidence::finish`] flushes the streams and writes `junit.xml`, `report.html`, the SVG
+//!    plots and last `summary.json`, each to a temporary name renamed into place: a reader never
+//!    sees half a file, and a summary with a verdict exists only once everything else does.
+//!
+//! The schema of `summary.json` is [`Summary`], documented in `docs/summary.md`.
+
+pub mod report;
+
+use std::fmt::Write as _;
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use firmware_link::frame::Frame;
+use regen_dbc::candump;
+
+use crate::BenchError;
+use crate::expect::{Outcome, Source};
+use crate::faults::FaultCounts;
+use crate::metrics::Metrics;
+use crate::record::{Column, SignalTable, StepRecord};
+use crate::run::{LinkCounters, Observer, RunResult, Status};
+use crate::scenario::Scenario;
+use crate::timing::Timing;
+
+/// The files the bench writes into an output folder (besides the plots' SVGs).
+pub const FILES: &[&str] = &["summary.json", "frames.log", "signals.csv", "junit.xml", "report.html"];
+
+/// The plots' file stems.
+pub const PLOTS: &[&str] = &["speed", "braking_force", "soc", "current", "duty", "slip", "faults"];
+
+/// The version of the `summary.json` schema.
+pub const SUMMARY_SCHEMA: &str = "hilbench.summary/2";
+
+/// Rows of the plot buffer: every recorded row is kept until it is full, then every other one,
+/// so a day-long run plots in the same memory as a minute.
+pub const PLOT_ROWS: usize = 4096;
+
+/// Escapes text for XML and HTML.
+pub fn xml(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
+}
+
+/// What identifies a run, known before it starts.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RunHeader {
+    /// lockstep or realtime.
+    pub mode: String,
+    /// The bus, as given (`virtual`, `socketcan:vcan0`).
+    pub bus: String,
+    /// The controller (`builtin paper`, `external`).
+    pub controller: String,
+    /// The builtin controller's strategy (for an external one: the scenario's).
+    pub strategy: String,
+    /// Seed of every random choice.
+    pub seed: u64,
+    /// The candump interface name in frames.log.
+    pub iface: String,
+    /// Loop rate, Hz.
+    pub rate_hz: f64,
+}
+
+/// The scenario in the summary.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ScenarioInfo {
+    /// Name.
+    pub name: String,
+    /// File.
+    pub file: String,
+    /// Description.
+    pub description: String,
+}
+
+/// Versions that produced the evidence.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Versions {
+    /// The bench.
+    pub bench: &'static str,
+    /// regen.dbc's message set, major.minor.
+    pub message_set: String,
+    /// FNV-1a 64 of regen.dbc.
+    pub dbc_fnv1a64: String,
+}
+
+/// `summary.json`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Summary {
+    /// [`SUMMARY_SCHEMA`].
+    pub schema: &'static str,
+    /// running, completed, aborted, interrupted, output_failed.
+    pub status: String,
+    /// pass, fail, or none (the run did not complete, or has not yet).
+    pub verdict: &'static str,
+    /// Completed and every verdict held (false for a run that did not complete; null while
+    /// running).
+    pub passed: Option<bool>,
+    /// Why the run did not complete.
+    pub reason: Option<String>,
+    /// Simulated time reached, s.
+    pub sim_time_s: Option<f64>,
+    /// The scenario.
+    pub scenario: ScenarioInfo,
+    /// The seed.
+    pub seed: u64,
+    /// The mode.
+    pub mode: String,
+    /// The bus.
+    pub bus: String,
+    /// The controller.
+    pub controller: String,
+    /// The strategy.
+    pub strategy: String,
+    /// Loop rate, Hz.
+    pub rate_hz: f64,
+    /// Bus and controller as the port describes them.
+    pub port: Option<String>,
+    /// Versions.
+    pub versions: Versions,
+    /// Every verdict: the scenario's, the hardware limits', the timing budget's.
+    pub expectations: Vec<Outcome>,
+    /// Metrics by name.
+    pub metrics: Option<Metrics>,
+    /// Link counters.
+    pub link: Option<LinkCounters>,
+    /// What the fault injector did.
+    pub faults_injected: Option<FaultCounts>,
+    /// Timing.
+    pub timing: Option<Timing>,
+    /// The files of this folder.
+    pub files: Vec<String>,
+}
+
+impl Summary {
+    fn running(scn: &Scenario, h: &RunHeader) -> Self {
+        Self {
+            schema: SUMMARY_SCHEMA,
+            status: "running".into(),
+            verdict: "none",
+            passed: None,
+            reason: Some("the run has not finished: if no hilbench process is running, it was killed".into()),
+            sim_time_s: None,
+            scenario: ScenarioInfo {
+                name: scn.name.clone(),
+                file: scn.file.clone(),
+                description: scn.description.clone(),
+            },
+            seed: h.seed,
+            mode: h.mode.clone(),
+            bus: h.bus.clone(),
+            controller: h.controller.clone(),
+            strategy: h.strategy.clone(),
+            rate_hz: h.rate_hz,
+            port: None,
+            versions: Versions {
+                bench: env!("CARGO_PKG_VERSION"),
+                message_set: format!(
+                    "{}.{}",
+                    regen_dbc::messages::MESSAGE_SET_VERSION.0,
+                    regen_dbc::messages::MESSAGE_SET_VERSION.1
+                ),
+                dbc_fnv1a64: format!("{:016x}", regen_dbc::messages::DBC_FNV1A64),
+            },
+            expectations: Vec::new(),
+            metrics: None,
+            link: None,
+            faults_injected: None,
+            timing: None,
+            files: Vec::new(),
+        }
+    }
+
+    /// The summary of a finished run.
+    pub fn of(scn: &Scenario, h: &RunHeader, r: &RunResult) -> Self {
+        let mut s = Self::running(scn, h);
+        s.status = r.status.name().into();
+        s.verdict = match (&r.status, r.passed()) {
+            (Status::Completed, true) => "pass",
+            (Status::Completed, false) => "fail",
+            _ => "none",
+        };
+        s.passed = Some(r.passed());
+        s.reason = r.status.reason();
+        s.sim_time_s = Some(r.timing.sim_s);
+        s.port = Some(r.port.clone());
+        s.expectations = r.outcomes.clone();
+        s.metrics = Some(r.metrics.clone());
+        s.link = Some(r.link.clone());
+        s.faults_injected = Some(r.fault_counts);
+        s.timing = Some(r.timing.clone());
+        s
+    }
+}
+
+/// An output folder being written.
+pub struct Evidence {
+    dir: PathBuf,
+    frames: Option<BufWriter<Box<dyn Write>>>,
+    signals: BufWriter<Box<dyn Write>>,
+    line: String,
+    row: String,
+    iface: String,
+    record_every: u64,
+    plot: SignalTable,
+    plot_stride: u64,
+    recorded: u64,
+}
+
+/// Buffer of the streams: written out in whole lines once this full.
+const STREAM_BUFFER: usize = 64 * 1024;
+
+fn io_err(dir: &Path, what: &str, e: std::io::Error) -> BenchError {
+    BenchError::Output(format!("{}: {what}: {e}", dir.display()))
+}
+
+/// Writes `text` to `dir/name` through a temporary file renamed into place.
+pub fn write_atomic(dir: &Path, name: &str, text: &[u8]) -> Result<(), BenchError> {
+    let tmp = dir.join(format!(".{name}.tmp"));
+    let mut f = File::create(&tmp).map_err(|e| io_err(dir, name, e))?;
+    f.write_all(text).and_then(|()| f.flush()).map_err(|e| {
+        let _ = std::fs::remove_file(&tmp);
+        io_err(dir, name, e)
+    })?;
+    drop(f);
+    std::fs::rename(&tmp, dir.join(name)).map_err(|e| io_err(dir, name, e))
+}
+
+impl Evidence {
+    /// Prepares `dir` for one run; returns the recorder and the names of the previous run's
+    /// files it removed.
+    pub fn create(
+        dir: &Path,
+        scn: &Scenario,
+        header: &RunHeader,
+        record_frames: bool,
+        record_every: u64,
+    ) -> Result<(Self, Vec<String>), BenchError> {
+        std::fs::create_dir_all(dir).map_err(|e| io_err(dir, "cannot create the output folder", e))?;
+        let mut cleared = Vec::new();
+        let ours = FILES.iter().map(|f| f.to_string()).chain(PLOTS.iter().map(|p| format!("{p}.svg")));
+        for name in ours {
+            let p = dir.join(&name);
+            if p.exists() {
+                std::fs::remove_file(&p).map_err(|e| io_err(dir, &format!("cannot remove the previous {name}"), e))?;
+                cleared.push(name);
+            }
+        }
+        let summary = Summary::running(scn, header);
+        write_atomic(dir, "summary.json", &summary_bytes(&summary))?;
+        let open = |name: &str| -> Result<Box<dyn Write>, BenchError> {
+            Ok(Box::new(File::create(dir.join(name)).map_err(|e| io_err(dir, name, e))?))
+        };
+        let frames = if record_frames { Some(open("frames.log")?) } else { None };
+        let signals = open("signals.csv")?;
+        Ok((Self::with_writers(dir, frames, signals, &header.iface, record_every)?, cleared))
+    }
+
+    /// A recorder over any writers (tests use failing ones).
+    pub fn with_writers(
+        dir: &Path,
+        frames: Option<Box<dyn Write>>,
+        signals: Box<dyn Write>,
+        iface: &str,
+        record_every: u64,
+    ) -> Result<Self, BenchError> {
+        let mut e = Self {
+            dir: dir.to_path_buf(),
+            frames: frames.map(|w| BufWriter::with_capacity(STREAM_BUFFER, w)),
+            signals: BufWriter::with_capacity(STREAM_BUFFER, signals),
+            line: String::with_capacity(STREAM_BUFFER + 128),
+            row: String::with_capacity(STREAM_BUFFER + 1024),
+            iface: iface.to_string(),
+            record_every: record_every.max(1),
+            plot: SignalTable::default(),
+            plot_stride: 1,
+            recorded: 0,
+        };
+        let header: Vec<&str> = Column::ALL.iter().map(|c| c.name()).collect();
+        e.row.push_str(&header.join(","));
+        e.row.push('\n');
+        Ok(e)
+    }
+
+    fn drain_line(&mut self, force: bool) -> Result<(), BenchError> {
+        if let Some(w) = self.frames.as_mut()
+            && (force || self.line.len() >= STREAM_BUFFER)
+        {
+            w.write_all(self.line.as_bytes()).map_err(|e| io_err(&self.dir, "frames.log", e))?;
+            self.line.clear();
+        }
+        Ok(())
+    }
+
+    fn drain_row(&mut self, force: bool) -> Result<(), BenchError> {
+        if force || self.row.len() >= STREAM_BUFFER {
+            self.signals.write_all(self.row.as_bytes()).map_err(|e| io_err(&self.dir, "signals.csv", e))?;
+            self.row.clear();
+        }
+        Ok(())
+    }
+
+    /// The plot buffer (bounded: at most [`PLOT_ROWS`] rows).
+    pub fn plot_table(&self) -> &SignalTable {
+        &self.plot
+    }
+
+    /// Flushes the streams and writes the final files; returns the summary written.
+    pub fn finish(mut self, scn: &Scenario, header: &RunHeader, r: &RunResult) -> Result<Summary, BenchError> {
+        self.drain_line(true)?;
+        self.drain_row(true)?;
+        if let Some(w) = self.frames.as_mut() {
+            w.flush().map_err(|e| io_err(&self.dir, "frames.log", e))?;
+        }
+        self.signals.flush().map_err(|e| io_err(&self.dir, "signals.csv", e))?;
+        let dir = self.dir.clone();
+        let mut summary = Summary::of(scn, header, r);
+        let plots = report::plots(&self.plot);
+        write_atomic(&dir, "junit.xml", junit(scn, header, &summary, r).as_bytes())?;
+        for (name, svg) in &plots {
+            write_atomic(&dir, &format!("{name}.svg"), svg.as_bytes())?;
+        }
+        write_atomic(&dir, "report.html", report::report_html(scn, &summary, r, &plots).as_bytes())?;
+        summary.files = FILES
+            .iter()
+            .filter(|f| **f != "frames.log" || self.frames.is_some())
+            .map(|f| f.to_string())
+            .chain(plots.iter().map(|(n, _)| format!("{n}.svg")))
+            .collect();
+        write_atomic(&dir, "summary.json", &summary_bytes(&summary))?;
+        Ok(summary)
+    }
+}
+
+fn summary_bytes(s: &Summary) -> Vec<u8> {
+    let mut v = serde_json::to_vec_pretty(s).unwrap_or_default();
+    v.push(b'\n');
+    v
+}
+
+impl Observer for Evidence {
+    fn on_frame(&mut self, now_us: u64, f: &Frame) -> Result<(), BenchError> {
+        if self.frames.is_some() {
+            candump::write_line(&mut self.line, now_us, &self.iface, f.id, f.extended, f.data());
+            self.drain_line(false)?;
+        }
+        Ok(())
+    }
+
+    fn on_step(&mut self, r: &StepRecord) -> Result<(), BenchError> {
+        if !r.k.is_multiple_of(self.record_every) {
+            return Ok(());
+        }
+        for (i, c) in Column::ALL.iter().enumerate() {
+            if i > 0 {
+                self.row.push(',');
+            }
+            let _ = write!(self.row, "{}", c.value(r));
+        }
+        self.row.push('\n');
+        self.drain_row(false)?;
+        if self.recorded.is_multiple_of(self.plot_stride) {
+            self.plot.push(r);
+            if self.plot.len() >= PLOT_ROWS {
+                // The rows kept are the recorded ones at multiples of twice the stride.
+                self.plot.halve();
+                self.plot_stride *= 2;
+            }
+        }
+        self.recorded += 1;
+        Ok(())
+    }
+}
+
+/// Keeps every recorded row in memory (for `reproduce` and tests; a long run should stream).
+#[derive(Default)]
+pub struct TableRecorder {
+    /// Rows every `every` steps.
+    pub table: SignalTable,
+    every: u64,
+}
+
+impl TableRecorder {
+    /// Records every `every` steps.
+    pub fn new(every: u64) -> Self {
+        Self { table: SignalTable::default(), every: every.max(1) }
+    }
+}
+
+impl Observer for TableRecorder {
+    fn on_step(&mut self, r: &StepRecord) -> Result<(), BenchError> {
+        if r.k.is_multiple_of(self.every) {
+            self.table.push(r);
+        }
+        Ok(())
+    }
+}
+
+fn hostname() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .map(|s| s.trim().to_string())
+        .filter(|s| !s.is_empty())
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .unwrap_or_else(|| "localhost".into())
+}
+
+fn utc_timestamp() -> String {
+    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_secs());
+    let (days, rem) = (secs / 86_400, secs % 86_400);
+    // Civil date from days since 1970-01-01 (Howard Hinnant's algorithm).
+    let z = days as i64 + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}", rem / 3600, rem % 3600 / 60, rem % 60)
+}
+
+/// JUnit XML: one test case for the run completing, one per verdict; a run that did not
+/// complete is an `<error>`. Suite names carry scenario, strategy and seed so CI history of
+/// different runs does not collide.
+pub fn junit(scn: &Scenario, h: &RunHeader, summary: &Summary, r: &RunResult) -> String {
+    let mut s = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
+    let failures = r.outcomes.iter().filter(|o| !o.pass).count();
+    let errors = usize::from(r.status != Status::Completed);
+    let suite = format!("{}.{}.seed{}", scn.name, h.strategy, h.seed);
+    let per_case = r.timing.wall_s / (r.outcomes.len() + 1) as f64;
+    let _ = writeln!(
+        s,
+        "<testsuite name=\"{}\" tests=\"{}\" failures=\"{failures}\" errors=\"{errors}\" skipped=\"0\" time=\"{:.3}\" timestamp=\"{}\" hostname=\"{}\">",
+        xml(&suite),
+        r.outcomes.len() + 1,
+        r.timing.wall_s,
+        utc_timestamp(),
+        xml(&hostname()),
+    );
+    s.push_str("  <properties>\n");
+    for (k, v) in [
+        ("scenario", scn.name.as_str()),
+        ("file", scn.file.as_str()),
+        ("strategy", h.strategy.as_str()),
+        ("seed", &h.seed.to_string()),
+        ("bus", h.bus.as_str()),
+        ("mode", h.mode.as_str()),
+        ("controller", h.controller.as_str()),
+        ("version", env!("CARGO_PKG_VERSION")),
+        ("status", summary.status.as_str()),
+    ] {
+        let _ = writeln!(s, "    <property name=\"{}\" value=\"{}\"/>", xml(k), xml(v));
+    }
+    s.push_str("  </properties>\n");
+    let _ = write!(s, "  <testcase classname=\"{}\" name=\"run completes\" time=\"{per_case:.3}\">", xml(&suite));
+    if let Some(reason) = r.status.reason() {
+        let _ = write!(
+            s,
+            "<error type=\"{}\" message=\"{}\">{} at {:.3} s simulated</error>",
+            r.status.name(),
+            xml(&reason),
+            xml(&reason),
+            r.timing.sim_s
+        );
+    }
+    s.push_str("</testcase>\n");
+    for o in &r.outcomes {
+        let _ =
+            write!(s, "  <testcase classname=\"{}\" name=\"{}\" time=\"{per_case:.3}\">", xml(&suite), xml(&o.name));
+        if !o.pass {
+            let kind = match o.source {
+                Source::Scenario => "expectation",
+                Source::HardwareLimit => "hardware_limit",
+                Source::Timing => "timing",
+            };
+            let _ = write!(s, "<failure type=\"{kind}\" message=\"{}\">{}</failure>", xml(&o.detail), xml(&o.detail));
+        }
+        s.push_str("</testcase>\n");
+    }
+    s.push_str("</testsuite>\n");
+    s
+}
+
+#[cfg(test)]
+mod tests;
