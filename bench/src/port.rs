@@ -85,10 +85,21 @@ impl BuiltinVirtual {
     /// A fresh bus with the plant and the builtin controller on it, calibrated with `params`;
     /// `bitrate_bps` models the wire (arbitration, frame times), `None` delivers at once.
     pub fn new(params: regen_controller::Params, strategy: Strategy, bitrate_bps: Option<u32>) -> Self {
+        Self::with_step(params, strategy, bitrate_bps, firmware_link::ecu::STEP_US)
+    }
+
+    /// As [`Self::new`] for a plant stepping every `step_us`.
+    pub fn with_step(
+        params: regen_controller::Params,
+        strategy: Strategy,
+        bitrate_bps: Option<u32>,
+        step_us: u64,
+    ) -> Self {
         let bus = bitrate_bps.map_or_else(VirtualBus::new, VirtualBus::with_bitrate);
         let (plant_tx, plant_rx) = bus.node().split();
         let (ecu_tx, ecu_rx) = bus.node().split();
-        let node = EcuNode::with_params(params, strategy, firmware_link::supervision::SupervisorConfig::default());
+        let node = EcuNode::with_params(params, strategy, firmware_link::supervision::SupervisorConfig::default())
+            .with_step_us(step_us);
         Self { plant_tx, plant_rx, ecu_tx, ecu_rx, bus, node, strategy, bitrate_bps }
     }
 }
@@ -179,7 +190,11 @@ mod socketcan_port {
 
     impl SocketCanPort {
         /// Opens `iface`; with `builtin`, the reference controller gets its own socket on it.
-        pub fn open(iface: &str, builtin: Option<(regen_controller::Params, Strategy)>) -> Result<Self, BenchError> {
+        pub fn open(
+            iface: &str,
+            builtin: Option<(regen_controller::Params, Strategy)>,
+            step_us: u64,
+        ) -> Result<Self, BenchError> {
             let rt = tokio::runtime::Builder::new_current_thread()
                 .enable_all()
                 .build()
@@ -191,7 +206,8 @@ mod socketcan_port {
                     let (etx, erx) = rt
                         .block_on(async { socketcan::open(iface, &[]) })
                         .map_err(|e| BenchError::Input(e.to_string()))?;
-                    let node = EcuNode::with_params(params, s, firmware_link::supervision::SupervisorConfig::default());
+                    let node = EcuNode::with_params(params, s, firmware_link::supervision::SupervisorConfig::default())
+                        .with_step_us(step_us);
                     Some((etx, erx, node, s))
                 }
                 None => None,

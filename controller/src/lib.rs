@@ -196,7 +196,17 @@ pub mod fault {
     pub const CURRENT_TRACKING: u8 = 1 << 5;
     /// The plant's message-set version differs from ours (set by the link, not here).
     pub const VERSION_MISMATCH: u8 = 1 << 6;
+    /// A wheel speed failed its plausibility check (faster than any drive could spin the wheel
+    /// up, or backwards): it was not used, and the step ran in the safe state.
+    pub const IMPLAUSIBLE_INPUT: u8 = 1 << 7;
 }
+
+/// The fastest a wheel can run ahead of the vehicle's speed estimate, m/s per second: more than
+/// the motor can accelerate a wheel (≈ 1.5 g at the tyre), so a value beyond it is not a
+/// measurement. A CRC-8 lets one random frame in 256 through; this is what stops it.
+const PLAUSIBLE_WHEEL_ACCEL_MPS2: f32 = 15.0;
+/// Slack on the plausibility bound, m/s (quantisation, a wheel's working slip).
+const PLAUSIBLE_WHEEL_MARGIN_MPS: f32 = 2.0;
 
 /// What the ECU → PLANT messages carry.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -279,6 +289,8 @@ pub struct Controller {
     pedal_accel: f32,
     tracking_s: f32,
     i_cmd_a: f32,
+    /// Time since the wheel speeds were last plausible.
+    implausible_s: f32,
 }
 
 impl Controller {
@@ -303,7 +315,20 @@ impl Controller {
             pedal_accel: 0.0,
             tracking_s: 0.0,
             i_cmd_a: 0.0,
+            implausible_s: 0.0,
         }
+    }
+
+    /// Whether a wheel speed (m/s) can be a measurement given the speed estimate: not backwards
+    /// beyond the margin, and not further ahead than the wheel could have been spun up since the
+    /// last plausible reading.
+    fn plausible_wheel(&self, v_mps: f32) -> bool {
+        let ceiling = if self.started {
+            self.speed_mps + PLAUSIBLE_WHEEL_ACCEL_MPS2 * (self.implausible_s + 0.01) + PLAUSIBLE_WHEEL_MARGIN_MPS
+        } else {
+            f32::INFINITY
+        };
+        v_mps.is_finite() && v_mps >= -PLAUSIBLE_WHEEL_MARGIN_MPS && v_mps <= ceiling
     }
 
     /// The calibration.
@@ -453,29 +478,44 @@ impl Controller {
         let dt = if dt_s.is_finite() && dt_s > 0.0 { dt_s } else { 0.0 };
         let p = self.p;
         let r = p.vehicle.wheel_radius_m;
-        let worst = i.health.worst();
+        let mut health = i.health;
+        // Plausibility: a frame that passed its CRC by chance (or a sensor gone wild) must not
+        // become a wheel speed.
+        let plausible = health.chassis != Health::Ok
+            || (self.plausible_wheel(i.wheel_speed_front_radps * r)
+                && self.plausible_wheel(i.wheel_speed_rear_radps * r));
+        if plausible {
+            self.implausible_s = 0.0;
+        } else {
+            self.implausible_s += dt;
+            health.chassis = Health::Invalid;
+        }
+        let worst = health.worst();
         let safe = worst != Health::Ok;
         let mut faults = match worst {
             Health::Ok => 0,
             Health::Stale => fault::INPUTS_STALE,
             Health::Invalid => fault::INPUTS_INVALID,
         };
+        if !plausible {
+            faults |= fault::IMPLAUSIBLE_INPUT;
+        }
 
         // Pedals: the last valid values when the driver message is lost.
-        if i.health.driver == Health::Ok {
+        if health.driver == Health::Ok {
             self.pedal_brake = finite_or(i.brake_pedal_pct, 0.0).clamp(0.0, 100.0);
             self.pedal_accel = finite_or(i.accel_pedal_pct, 0.0).clamp(0.0, 100.0);
         }
         let braking = self.pedal_brake > p.pedal.brake_deadband_pct;
 
         // Speed estimate.
-        let (v_front, v_rear) = if i.health.chassis == Health::Ok {
+        let (v_front, v_rear) = if health.chassis == Health::Ok {
             (finite_or(i.wheel_speed_front_radps, 0.0) * r, finite_or(i.wheel_speed_rear_radps, 0.0) * r)
         } else {
             let v = finite_or(i.motor_speed_rpm, 0.0) * core::f32::consts::PI / 30.0 / p.motor.gear_ratio * r;
             (v, v)
         };
-        let accel = if i.health.chassis == Health::Ok { finite_or(i.long_accel_mps2, 0.0) } else { 0.0 };
+        let accel = if health.chassis == Health::Ok { finite_or(i.long_accel_mps2, 0.0) } else { 0.0 };
         let measured = if braking { v_front.max(v_rear) } else { v_rear };
         let floor = self.speed_mps - (accel.abs() + 2.0) * dt;
         self.speed_mps = if self.started { measured.max(floor) } else { measured }.max(0.0);
@@ -489,10 +529,15 @@ impl Controller {
         }
         self.started = true;
 
-        // Slip protection.
+        // Slip protection, only on inputs it can trust: in the safe state the friction brakes
+        // follow the pedal on the I-curve split, as a hydraulic backup does. Modulating them on
+        // wheel speeds that are stale, invalid or forged could release them (regression: random
+        // frames on PlantChassis read as wheel slip, and friction went to 0 with the pedal at
+        // 100 %).
         let body_decel = -accel;
-        let slip_f = Self::slip(&p.slip, &mut self.front, v_front, self.speed_mps, body_decel, braking, dt);
-        Self::slip(&p.slip, &mut self.rear, v_rear, self.speed_mps, body_decel, braking, dt);
+        let slip_ok = braking && !safe;
+        let slip_f = Self::slip(&p.slip, &mut self.front, v_front, self.speed_mps, body_decel, slip_ok, dt);
+        Self::slip(&p.slip, &mut self.rear, v_rear, self.speed_mps, body_decel, slip_ok, dt);
         if slip_f {
             self.holdoff_s = p.slip.regen_holdoff_s;
         } else {

@@ -225,3 +225,61 @@ fn strategies_have_stable_names() {
     }
     assert_eq!(Strategy::from_name("fuzzy"), None);
 }
+
+#[test]
+fn a_forged_wheel_speed_is_rejected_and_the_safe_state_keeps_the_friction_on() {
+    let mut c = Controller::new(Params::default(), Strategy::Paper);
+    let mut i = braking_at(40.0, 60.0, 0.0);
+    let normal = settle(&mut c, &i);
+    assert!(normal.friction_torque_front_nm > 100.0, "{normal:?}");
+    // A frame that passed its CRC by chance: the front wheel at 290 rad/s (87 m/s) at 11 m/s.
+    i.wheel_speed_front_radps = 290.0;
+    let out = c.step(&i, 1e-3);
+    assert_ne!(out.fault_bits & fault::IMPLAUSIBLE_INPUT, 0, "{out:?}");
+    assert_eq!(out.state, State::SafeState);
+    assert!(c.speed_estimate_mps() < 12.0, "the estimate ignores it: {}", c.speed_estimate_mps());
+    // Garbage keeps arriving (and forged slip): friction follows the pedal, never released.
+    for k in 0..200 {
+        i.wheel_speed_front_radps = if k % 2 == 0 { 290.0 } else { 36.0 };
+        i.wheel_speed_rear_radps = if k % 2 == 0 { 36.0 } else { -290.0 };
+        let o = c.step(&i, 1e-3);
+        assert_eq!(o.state, State::SafeState);
+        let (front_n, rear_n) = c.distribution_n(0.6);
+        assert!((o.friction_torque_front_nm - front_n * 0.3).abs() < 1.0, "step {k}: {o:?}");
+        assert!((o.friction_torque_rear_nm - rear_n * 0.3).abs() < 1.0, "step {k}: {o:?}");
+        assert_eq!(o.regen_current_cmd_a, 0.0);
+    }
+    // Plausible again: normal control resumes.
+    i.wheel_speed_front_radps = 40.0 / 3.6 / 0.3;
+    i.wheel_speed_rear_radps = 40.0 / 3.6 / 0.3;
+    let o = c.step(&i, 1e-3);
+    assert_eq!(o.fault_bits & fault::IMPLAUSIBLE_INPUT, 0);
+    assert_ne!(o.state, State::SafeState);
+    // The chassis message invalid, and the fallback speed (the motor's) falling like a slipping
+    // wheel: the safe state does no slip control on it, friction stays on the pedal.
+    i.health.chassis = Health::Invalid;
+    let rpm0 = i.motor_speed_rpm;
+    for k in 0..40 {
+        i.motor_speed_rpm = rpm0 * (1.0 - 0.015 * (k + 1) as f32).max(0.2);
+        let o = c.step(&i, 1e-3);
+        let (front_n, _) = c.distribution_n(0.6);
+        assert!(!o.slip_control_front, "step {k}: {o:?}");
+        assert!((o.friction_torque_front_nm - front_n * 0.3).abs() < 1.0, "step {k}: {o:?}");
+    }
+}
+
+#[test]
+fn the_step_length_is_the_plants_not_an_assumed_millisecond() {
+    // Braking at 4 ms steps: a wheel decelerating with the car must not read as slip.
+    let mut c = Controller::new(Params::default(), Strategy::Paper);
+    let mut v = 30.0 / 3.6;
+    let mut slipped = false;
+    while v > 2.0 {
+        let mut i = braking_at(v * 3.6, 30.0, 0.0);
+        i.long_accel_mps2 = -0.3 * 9.81;
+        let o = c.step(&i, 4e-3);
+        slipped |= o.slip_control_front;
+        v -= 0.3 * 9.81 * 4e-3;
+    }
+    assert!(!slipped, "no slip control while the wheels follow the car");
+}

@@ -84,6 +84,7 @@ pub struct EcuNode {
     last_outputs: Outputs,
     encode_errors: u64,
     next_step_us: u64,
+    step_us: u64,
 }
 
 impl EcuNode {
@@ -107,7 +108,23 @@ impl EcuNode {
             last_outputs: Outputs::default(),
             encode_errors: 0,
             next_step_us: 0,
+            step_us: STEP_US,
         }
+    }
+
+    /// Sets the control period (the plant's step below 1 kHz: 2, 4, 5, 8 or 10 ms). Every
+    /// integrator, filter and rate of the controller runs on it, so a node that assumed 1 ms
+    /// while the plant stepped 4 ms would see every deceleration four times too large (the bench
+    /// found exactly that: friction released at 250 Hz). Frames keep their DBC cycle times in
+    /// whole steps (EcuBrake every ⌊10 ms / step⌋ steps).
+    pub fn with_step_us(mut self, step_us: u64) -> Self {
+        self.step_us = step_us.max(1);
+        self
+    }
+
+    /// The control period, µs.
+    pub fn step_us(&self) -> u64 {
+        self.step_us
     }
 
     /// Receive-supervision counters.
@@ -272,8 +289,8 @@ impl EcuNode {
     }
 
     fn emit(&mut self, out: &Outputs, step: u64, echo: u8, frames: &mut StepFrames) {
-        let brake_every = u64::from(EcuBrake::CYCLE_TIME_MS) * 1000 / STEP_US;
-        let status_every = u64::from(EcuStatus::CYCLE_TIME_MS) * 1000 / STEP_US;
+        let brake_every = u64::from(EcuBrake::CYCLE_TIME_MS) * 1000 / self.step_us;
+        let status_every = u64::from(EcuStatus::CYCLE_TIME_MS) * 1000 / self.step_us;
         if step.is_multiple_of(brake_every.max(1)) {
             frames.push(self.brake_frame(out));
         }
@@ -283,10 +300,10 @@ impl EcuNode {
         frames.push(self.fast_frame(out, echo));
     }
 
-    /// Free-running: one 1 ms step at `now_us` on the node's own clock.
+    /// Free-running: one step at `now_us` on the node's own clock.
     pub fn tick(&mut self, now_us: u64) -> StepFrames {
         let step = self.steps;
-        let out = self.run(now_us, STEP_US as f32 * 1e-6);
+        let out = self.run(now_us, self.step_us as f32 * 1e-6);
         let mut frames = StepFrames::default();
         self.emit(&out, step, 0, &mut frames);
         frames
@@ -299,10 +316,10 @@ impl EcuNode {
         self.next_step_us
     }
 
-    /// Lockstep: the controller's step `k` (simulated time k × 1 ms), with EcuFast last.
+    /// Lockstep: the controller's step `k` (simulated time k × the step), with EcuFast last.
     pub fn lockstep_step(&mut self, k: u32) -> StepFrames {
-        self.next_step_us = (u64::from(k) + 1) * STEP_US;
-        let out = self.run(u64::from(k) * STEP_US, STEP_US as f32 * 1e-6);
+        self.next_step_us = (u64::from(k) + 1) * self.step_us;
+        let out = self.run(u64::from(k) * self.step_us, self.step_us as f32 * 1e-6);
         let mut frames = StepFrames::default();
         self.emit(&out, u64::from(k), (k & 0xFF) as u8, &mut frames);
         frames

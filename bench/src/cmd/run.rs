@@ -139,7 +139,12 @@ pub fn sig2(x: f64) -> String {
     format!("{r:.decimals$}")
 }
 
-fn open_port(args: &Args, scn: &Scenario, lockstep: bool) -> Result<(Box<dyn EcuPort>, String), BenchError> {
+fn open_port(
+    args: &Args,
+    scn: &Scenario,
+    lockstep: bool,
+    step_us: u64,
+) -> Result<(Box<dyn EcuPort>, String), BenchError> {
     let strategy = args.strategy.unwrap_or(scn.run.strategy).strategy();
     let cal = calibration(&scn.plant);
     match (&args.bus, args.ecu) {
@@ -148,10 +153,10 @@ fn open_port(args: &Args, scn: &Scenario, lockstep: bool) -> Result<(Box<dyn Ecu
         }
         (Bus::Virtual, Ecu::Builtin) => {
             let bitrate = (args.bitrate > 0).then_some(args.bitrate);
-            Ok((Box::new(BuiltinVirtual::new(cal, strategy, bitrate)), "vbus0".into()))
+            Ok((Box::new(BuiltinVirtual::with_step(cal, strategy, bitrate, step_us)), "vbus0".into()))
         }
         (Bus::SocketCan(iface), ecu) => {
-            open_socketcan(iface, (ecu == Ecu::Builtin).then_some((cal, strategy)), lockstep)
+            open_socketcan(iface, (ecu == Ecu::Builtin).then_some((cal, strategy)), lockstep, step_us)
                 .map(|p| (p, iface.clone()))
         }
     }
@@ -162,9 +167,10 @@ fn open_socketcan(
     iface: &str,
     builtin: Option<(regen_controller::Params, regen_controller::Strategy)>,
     lockstep: bool,
+    step_us: u64,
 ) -> Result<Box<dyn EcuPort>, BenchError> {
     let external = builtin.is_none();
-    let mut p = hilbench::port::SocketCanPort::open(iface, builtin)?;
+    let mut p = hilbench::port::SocketCanPort::open(iface, builtin, step_us)?;
     if external && !lockstep {
         p.wait_heartbeat(hilbench::port::HEARTBEAT_TIMEOUT)?;
     }
@@ -176,6 +182,7 @@ fn open_socketcan(
     _: &str,
     _: Option<(regen_controller::Params, regen_controller::Strategy)>,
     _: bool,
+    _: u64,
 ) -> Result<Box<dyn EcuPort>, BenchError> {
     Err(BenchError::Input("SocketCAN needs Linux".into()))
 }
@@ -190,7 +197,8 @@ pub fn execute(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag) -> Res
     }
     let seed = args.seed.unwrap_or(scn.seed);
     let strategy = args.strategy.unwrap_or(scn.run.strategy);
-    let (mut port, iface) = open_port(args, scn, lockstep)?;
+    let step_us = (1e6 / rate_hz).round() as u64;
+    let (mut port, iface) = open_port(args, scn, lockstep, step_us)?;
     let header = RunHeader {
         mode: args.mode.name().into(),
         bus: args.bus.to_string(),

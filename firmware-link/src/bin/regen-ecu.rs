@@ -26,9 +26,14 @@ struct Args {
     /// Control strategy.
     #[arg(long, default_value = "paper", value_parser = parse_strategy)]
     strategy: Strategy,
-    /// Run once per PlantStep tick instead of on the node's own 1 ms clock.
+    /// Run once per PlantStep tick instead of on the node's own clock.
     #[arg(long)]
     lockstep: bool,
+    /// Control period, ms: the plant's step (hilbench run --rate 1000 / 500 / 250 / 200 / 125 / 100
+    /// is 1 / 2 / 4 / 5 / 8 / 10 ms). A controller that assumes another step than the plant's
+    /// integrates every rate wrongly.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=10))]
+    step_ms: u64,
 }
 
 fn parse_strategy(s: &str) -> Result<Strategy, String> {
@@ -72,7 +77,7 @@ async fn run(args: Args) -> ExitCode {
         eprintln!("regen-ecu: cannot install signal handlers");
         return ExitCode::from(2);
     };
-    let mut node = EcuNode::new(args.strategy);
+    let mut node = EcuNode::new(args.strategy).with_step_us(args.step_ms * 1000);
     let start = Instant::now();
     let now_us = |start: &Instant| start.elapsed().as_micros() as u64;
     eprintln!(
@@ -81,7 +86,7 @@ async fn run(args: Args) -> ExitCode {
         args.iface,
         if args.lockstep { "lockstep" } else { "free-running at 1 kHz" }
     );
-    let mut interval = tokio::time::interval(std::time::Duration::from_micros(firmware_link::ecu::STEP_US));
+    let mut interval = tokio::time::interval(std::time::Duration::from_micros(node.step_us()));
     interval.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
     let outcome: Result<(), firmware_link::LinkError> = loop {
         let frames = if args.lockstep {
