@@ -114,8 +114,8 @@ pub struct Injector {
     rng: Rng,
     held_out: Vec<(u64, Frame)>,
     held_in: Vec<(u64, Frame)>,
-    reorder_out: Option<Frame>,
-    reorder_in: Option<Frame>,
+    reorder_out: Vec<Frame>,
+    reorder_in: Vec<Frame>,
     last_seen: Vec<(u32, Frame)>,
     counts: FaultCounts,
 }
@@ -147,8 +147,8 @@ impl Injector {
             rng: Rng::new(seed ^ 0xFA17_5EED),
             held_out: Vec::new(),
             held_in: Vec::new(),
-            reorder_out: None,
-            reorder_in: None,
+            reorder_out: Vec::new(),
+            reorder_in: Vec::new(),
             last_seen: Vec::new(),
             counts: FaultCounts::default(),
         }
@@ -257,16 +257,19 @@ impl Injector {
             }
             return;
         }
-        let slot = if inbound { &mut self.reorder_in } else { &mut self.reorder_out };
-        if reorder && slot.is_none() {
-            *slot = Some(f);
+        // Reorder swaps two frames of the same message (the receiver's sequence is per message):
+        // one is held until the next of its id has gone out.
+        let held = if inbound { &mut self.reorder_in } else { &mut self.reorder_out };
+        let prev = held.iter().position(|h| h.id == f.id).map(|i| held.swap_remove(i));
+        if reorder && prev.is_none() {
+            held.push(f);
             self.counts.reordered += 1;
             return;
         }
         for _ in 0..copies {
             out.push(f);
         }
-        if let Some(prev) = slot.take() {
+        if let Some(prev) = prev {
             out.push(prev);
         }
     }

@@ -553,7 +553,9 @@ pub fn run(
             friction_force_rear_n: st.brake_rear_nm / radius_m,
             demand_force_n: pedals_true.brake_pct / 100.0 * mass_kg * g,
         };
-        let link_errors = adapter.link_counters().errors() + port.controller_rx().map_or(0, |c| c.errors());
+        // A sign of a fault on the link: any supervision error, or frames found lost, either side.
+        let sign = |c: ErrorCounters| c.errors() + c.lost_frames;
+        let link_errors = sign(adapter.link_counters()) + port.controller_rx().map_or(0, sign);
         tracker.observe(&rec, now_us, link_errors > link_errors_seen);
         link_errors_seen = link_errors;
         tracker.command(now_us, got_fast, adapter.last_command_us(), fault_active);
