@@ -30,6 +30,7 @@ pub mod adapter;
 pub mod evidence;
 pub mod expect;
 pub mod faults;
+pub mod fuzzing;
 pub mod metrics;
 pub mod plot;
 pub mod port;

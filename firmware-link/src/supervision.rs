@@ -95,7 +95,7 @@ pub struct ErrorCounters {
     pub wrong_length: u64,
     /// Unknown id.
     pub unknown_id: u64,
-    /// Timeouts (transitions into timeout).
+    /// Timeouts (transitions from valid into timeout).
     pub timeouts: u64,
 }
 
@@ -234,10 +234,11 @@ impl Supervisor {
     pub fn poll(&mut self, now_us: u64) {
         for s in &mut self.slots {
             let last = s.last_rx_us.unwrap_or(0);
-            // A message never received counts from t = 0; only a message that was seen and then
-            // went missing counts as a timeout event.
+            // A message never received counts from t = 0; only a message that was valid and then
+            // went missing counts as a timeout event: a fault that keeps a message invalid and then
+            // silent is one fault, counted once (as its bad frames), not again as a timeout.
             if s.validity != Validity::Timeout && now_us.saturating_sub(last) > s.timeout_us {
-                s.counters.timeouts += u64::from(s.validity != Validity::NeverReceived);
+                s.counters.timeouts += u64::from(s.validity == Validity::Valid);
                 s.validity = Validity::Timeout;
                 s.invalid_since_us = Some(now_us);
                 s.good_run = 0;
@@ -339,6 +340,22 @@ mod tests {
         s.on_frame(12_000, PlantFast::ID, false, &fast(2));
         assert_eq!(s.validity(PlantFast::ID), Validity::Valid);
         assert_eq!(s.counters(PlantFast::ID).timeouts, 1);
+    }
+
+    #[test]
+    fn a_fault_that_goes_from_invalid_to_silent_counts_once() {
+        let mut s = Supervisor::new(&plant_specs(), SupervisorConfig::default());
+        s.on_frame(0, PlantFast::ID, false, &fast(0));
+        let mut bad = fast(1);
+        bad[3] ^= 1;
+        for t in 1..=3 {
+            s.on_frame(t * 1000, PlantFast::ID, false, &bad);
+        }
+        assert_eq!(s.validity(PlantFast::ID), Validity::Invalid);
+        s.poll(50_000);
+        assert_eq!(s.validity(PlantFast::ID), Validity::Timeout);
+        let c = s.counters(PlantFast::ID);
+        assert_eq!((c.wrong_crc, c.timeouts), (3, 0), "the corrupt frames, not a second fault");
     }
 
     #[test]

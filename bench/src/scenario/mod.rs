@@ -32,6 +32,8 @@ use spans::Lines;
 
 /// Largest scenario file read.
 pub const MAX_FILE_BYTES: u64 = 1 << 20;
+/// Largest CSV drive cycle read (a day at 0.5 s resolution is about 3 MB).
+pub const MAX_CYCLE_BYTES: u64 = 16 << 20;
 /// Most events in one scenario.
 pub const MAX_EVENTS: usize = 10_000;
 /// Most faults in one scenario.
@@ -676,7 +678,7 @@ impl Scenario {
     /// Reads and validates a scenario file (at most [`MAX_FILE_BYTES`]).
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
-        let text = read_limited(path).map_err(|e| ScenarioError::whole(&file, e))?;
+        let text = read_limited(path, MAX_FILE_BYTES).map_err(|e| ScenarioError::whole(&file, e))?;
         Self::parse(&text, &file, path.parent().unwrap_or(Path::new(".")))
     }
 
@@ -749,7 +751,7 @@ impl Scenario {
             DriverSpec::Cycle(b) => Some(Profile::Cycle(b.cycle())),
             DriverSpec::Csv(csv) => {
                 let p = dir.join(csv);
-                match read_limited(&p) {
+                match read_limited(&p, MAX_CYCLE_BYTES) {
                     Err(e) => {
                         c.bad("driver.csv", e);
                         None
@@ -1142,13 +1144,13 @@ fn check_expect(c: &mut Check<'_>, i: usize, x: ExpectSpec) -> Option<Expect> {
     ok.then_some(Expect { name: x.name, target, min: x.min, max: x.max })
 }
 
-/// Reads a file of at most [`MAX_FILE_BYTES`] as UTF-8.
-fn read_limited(path: &Path) -> Result<String, String> {
+/// Reads a file of at most `limit` bytes as UTF-8.
+fn read_limited(path: &Path, limit: u64) -> Result<String, String> {
     let f = std::fs::File::open(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let mut buf = Vec::new();
-    f.take(MAX_FILE_BYTES + 1).read_to_end(&mut buf).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    if buf.len() as u64 > MAX_FILE_BYTES {
-        return Err(format!("{}: larger than {MAX_FILE_BYTES} bytes: not a scenario", path.display()));
+    f.take(limit + 1).read_to_end(&mut buf).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    if buf.len() as u64 > limit {
+        return Err(format!("{}: larger than {limit} bytes", path.display()));
     }
     String::from_utf8(buf)
         .map_err(|e| format!("{}: not UTF-8 text (byte {})", path.display(), e.utf8_error().valid_up_to()))

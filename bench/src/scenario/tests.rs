@@ -172,7 +172,7 @@ fn oversized_files_and_lists_are_refused_before_parsing() {
     let big = dir.join("big.toml");
     std::fs::write(&big, vec![b'#'; (MAX_FILE_BYTES + 10) as usize]).unwrap();
     let e = Scenario::load(&big).unwrap_err().to_string();
-    assert!(e.contains("larger than"), "{e}");
+    assert!(e.contains("larger than 1048576 bytes"), "{e}");
     let e = Scenario::load(Path::new("/dev/zero")).unwrap_err().to_string();
     assert!(e.contains("larger than"), "{e}");
     let mut text = String::from(ECE);
@@ -194,4 +194,30 @@ fn sweep_overrides_are_validated_and_keep_the_files_lines() {
     assert_eq!(e.problems[0].line, Some(4), "{e}");
     let e = Scenario::parse_with(&text, "s.toml", Path::new("."), &[("plant.vehicle.mas_kg".into(), 1.0)]).unwrap_err();
     assert!(e.to_string().contains("unknown field `mas_kg`"), "{e}");
+}
+
+#[test]
+fn mutations_of_every_shipped_scenario_never_panic() {
+    // The stable half of the fuzz campaign (bench/fuzz runs libFuzzer on the same body): 200
+    // mutations of each file through the validator, one in 40 of the accepted ones run.
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenarios");
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    let (mut rejected, mut ran) = (0, 0);
+    for (f, path) in files.iter().enumerate() {
+        let text = std::fs::read_to_string(path).unwrap();
+        for i in 0..200u64 {
+            let m = crate::fuzzing::mutate(&text, f as u64 * 1000 + i);
+            match crate::fuzzing::scenario_case(m.as_bytes(), i % 40 == 0) {
+                crate::fuzzing::Case::Rejected => rejected += 1,
+                crate::fuzzing::Case::Ran => ran += 1,
+                _ => {}
+            }
+        }
+    }
+    assert!(rejected > 1000 && ran > 20, "the mutations exercise both paths: {rejected} rejected, {ran} run");
 }
