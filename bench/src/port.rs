@@ -159,10 +159,13 @@ impl EcuPort for BuiltinVirtual {
     }
 }
 
-/// How long to wait for an external controller to show itself.
+/// How long to wait for an external controller to show itself (its first EcuStatus), in both
+/// modes: in lockstep the heartbeat is the start-up handshake before step 0.
 pub const HEARTBEAT_TIMEOUT: Duration = Duration::from_secs(10);
-/// How long a lockstep step may wait for its answer once the controller is running.
-pub const STEP_TIMEOUT: Duration = Duration::from_secs(2);
+/// How long a lockstep step may wait for its answer by default (`--step-timeout`): generous,
+/// because a loaded host or an emulator can take seconds (2.58 s was seen under TCG), and a slow
+/// answer is not a broken controller.
+pub const STEP_TIMEOUT: Duration = Duration::from_secs(10);
 
 #[cfg(target_os = "linux")]
 pub use socketcan_port::SocketCanPort;
@@ -181,7 +184,10 @@ mod socketcan_port {
         tx: SocketCanTx,
         rx: SocketCanRx,
         builtin: Option<(SocketCanTx, SocketCanRx, EcuNode, Strategy)>,
-        steps_answered: u64,
+        step_timeout: Duration,
+        /// Frames received while waiting for the heartbeat, handed over with step 0's so that
+        /// frames.log holds every frame the plant's socket received.
+        early: Vec<Envelope>,
     }
 
     fn link(e: firmware_link::LinkError) -> BenchError {
@@ -212,13 +218,19 @@ mod socketcan_port {
                 }
                 None => None,
             };
-            Ok(Self { rt, iface: iface.to_string(), tx, rx, builtin, steps_answered: 0 })
+            Ok(Self { rt, iface: iface.to_string(), tx, rx, builtin, step_timeout: STEP_TIMEOUT, early: Vec::new() })
         }
 
-        /// Waits for an external controller's heartbeat (EcuStatus) in free-running mode.
+        /// How long a lockstep step may wait for its answer.
+        pub fn set_step_timeout(&mut self, t: Duration) {
+            self.step_timeout = t;
+        }
+
+        /// Waits for an external controller's heartbeat (EcuStatus), in either mode.
         pub fn wait_heartbeat(&mut self, timeout: Duration) -> Result<(), BenchError> {
             let iface = self.iface.clone();
             let rx = &mut self.rx;
+            let early = &mut self.early;
             self.rt.block_on(async move {
                 let deadline = tokio::time::Instant::now() + timeout;
                 loop {
@@ -231,8 +243,12 @@ mod socketcan_port {
                             )));
                         }
                         Ok(Err(e)) => return Err(link(e)),
-                        Ok(Ok(env)) if env.frame.id == EcuStatus::ID => return Ok(()),
-                        Ok(Ok(_)) => {}
+                        Ok(Ok(env)) => {
+                            early.push(env);
+                            if env.frame.id == EcuStatus::ID {
+                                return Ok(());
+                            }
+                        }
                     }
                 }
             })
@@ -253,7 +269,7 @@ mod socketcan_port {
                 self.rt.block_on(async {
                     loop {
                         let env = if lockstep {
-                            match tokio::time::timeout(STEP_TIMEOUT, erx.recv()).await {
+                            match tokio::time::timeout(self.step_timeout, erx.recv()).await {
                                 Ok(r) => r.map_err(link)?,
                                 Err(_) => {
                                     return Err(BenchError::Link(format!(
@@ -282,14 +298,12 @@ mod socketcan_port {
                     Ok::<(), BenchError>(())
                 })?;
             }
+            out.append(&mut self.early);
             let rx = &mut self.rx;
             if lockstep {
-                let timeout =
-                    if self.steps_answered == 0 && self.builtin.is_none() { HEARTBEAT_TIMEOUT } else { STEP_TIMEOUT };
                 self.rt
-                    .block_on(firmware_link::lockstep::wait_answer(rx, k, timeout, |env| out.push(*env)))
+                    .block_on(firmware_link::lockstep::wait_answer(rx, k, self.step_timeout, |env| out.push(*env)))
                     .map_err(|e| BenchError::Link(e.to_string()))?;
-                self.steps_answered += 1;
             } else {
                 while let Some(env) = rx.try_recv().map_err(link)? {
                     out.push(env);

@@ -413,3 +413,27 @@ fn a_sweep_in_shards_merges_into_the_same_table_as_one_run() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("expected NAME=FROM..TO:N"));
 }
+
+#[test]
+fn on_the_modelled_1_mbit_bus_babble_starves_lower_priority_frames() {
+    // Real time on the virtual bus: the bus clock follows the step grid, so this is deterministic
+    // on a loaded machine too; the budget is one no machine can break (this test is about the bus).
+    let dir = tmp("babble-bus");
+    let s = write_scenario(
+        &dir,
+        "[driver]\nbraking = { initial_speed_kph = 30, z = 0.3, cruise_s = 0.5 }\n[run]\nduration_s = 1.5\n\
+         [run.timing]\nmax_latency_us = 1e8\nmax_overrun_ratio = 1.0\nmax_command_age_ms = 1e8\n\
+         [[fault]]\nkind = \"babble\"\nmessage = \"PlantFast\"\nrate_per_ms = 8\nfrom_s = 0.5\nuntil_s = 1.0\n\
+         [[expect]]\nmetric = \"plant_safe_state\"\nmin = 1\n",
+    );
+    let out = dir.join("o");
+    let o = hilbench(&["run", &s, "--mode", "realtime", "--out", out.to_str().unwrap()]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "8 frames/ms of the highest plant id leave no room for EcuFast:\n{}",
+        stderr(&o)
+    );
+    let o = hilbench(&["run", &s, "--mode", "realtime", "--bitrate", "0", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "without a bitrate nothing is blocked:\n{}", stderr(&o));
+}

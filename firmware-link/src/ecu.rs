@@ -300,6 +300,14 @@ impl EcuNode {
         frames.push(self.fast_frame(out, echo));
     }
 
+    /// A heartbeat before the first lockstep step: EcuStatus in its Init state, so that the
+    /// plant knows the node is on the bus before it sends step 0 (the lockstep start-up
+    /// handshake). Counts as the node's status frame (its counter advances).
+    pub fn heartbeat(&mut self) -> Frame {
+        let out = Outputs { strategy: self.controller.strategy(), ..Outputs::default() };
+        self.status_frame(&out)
+    }
+
     /// Free-running: one step at `now_us` on the node's own clock.
     pub fn tick(&mut self, now_us: u64) -> StepFrames {
         let step = self.steps;

@@ -1,51 +1,81 @@
 #!/bin/bash
 # The SocketCAN tests, run by tools/test as `tests/vcan/run tests/vcan/suite.sh` (vcan0 and vcan1
 # exist; the release binaries are built beforehand; results go to $VCAN_OUT). Exit 0 if all pass.
+#
+# No fixed sleep decides a verdict: every step waits on an event (a line a process prints, a
+# sentinel frame seen by candump, a capture's frame count reaching the log's, a file growing) with
+# a generous timeout that fails saying what it waited for. The machine may be loaded and the VM is
+# an emulator.
 set -u
 B=target/release
 O=${VCAN_OUT:?run me through tests/vcan/run}
 failures=0
 # candump must keep up with 3 600 frames/s under emulation: give its socket a large buffer.
 sysctl -qw net.core.rmem_max=33554432 net.core.rmem_default=8388608 2>/dev/null || true
-pass() { echo "pass  $1"; }
-fail() { echo "FAIL  $1"; shift; for f in "$@"; do [ -f "$f" ] && tail -n 25 "$f" | sed 's/^/      /'; done; failures=$((failures + 1)); }
+t_check=$(date +%s)
+pass() { echo "pass  $1  ($(( $(date +%s) - t_check )) s)"; t_check=$(date +%s); }
+fail() {
+    echo "FAIL  $1  ($(( $(date +%s) - t_check )) s)"; shift
+    for f in "$@"; do [ -f "$f" ] && tail -n 25 "$f" | sed 's/^/      /'; done
+    failures=$((failures + 1)); t_check=$(date +%s)
+}
 stop() { kill -INT "$1" 2>/dev/null; wait "$1" 2>/dev/null; }
+
+# wait_for WHAT TIMEOUT_S CMD...: polls CMD until it succeeds (the poll interval decides nothing).
+wait_for() {
+    local what=$1 t=$2; shift 2
+    local end=$(( $(date +%s) + t ))
+    until "$@" 2>/dev/null; do
+        if [ "$(date +%s)" -ge "$end" ]; then echo "timed out after ${t} s waiting for $what" >&2; return 1; fi
+        sleep 0.05
+    done
+}
+has_line() { grep -q -- "$2" "$1"; }
+grown() { [ "$(stat -c %s "$1" 2>/dev/null || echo 0)" -gt "$2" ]; }
+# A candump capture is live once it shows a sentinel sent after it started.
+capture() { # capture IFACE LOG: starts candump (line-buffered), waits until it captures; sets $dump
+    stdbuf -oL candump -d -r 33554432 -L "$1" > "$2" 2> "$2.err" & dump=$!
+    wait_for "candump on $1 to capture its start sentinel" 60 sentinel_seen "$1" "$2"
+}
+sentinel_seen() { cansend "$1" 7FE#5E 2>/dev/null; grep -q ' 7FE#5E' "$2"; }
+# Frames of LOG that are not sentinels or drop reports.
+frames_of() { grep -v -e ' 7FE#5E' -e DROPCOUNT "$1" | grep -c '#'; }
+drops_of() { grep -o 'total drops [0-9]*' "$1" | tail -1 | grep -o '[0-9]*$' || echo 0; }
+caught_up() { [ $(( $(frames_of "$1") + $(drops_of "$1") )) -ge "$2" ]; }
 
 # 1. The transport conformance body over vcan0.
 if $B/examples/link_conformance --iface vcan0 > "$O/conformance.log" 2>&1; then pass "transport conformance over vcan0"; else fail "transport conformance over vcan0" "$O/conformance.log"; fi
 
 # 2. hilbench and regen-ecu as two processes: ECE-15 in lockstep, the same metrics as on the
-#    virtual bus; candump captures the traffic meanwhile.
+#    virtual bus; candump captures the traffic meanwhile. The bench waits for regen-ecu's
+#    heartbeat before step 0 (the lockstep start-up handshake), so no start-up sleep is needed.
 $B/hilbench run scenarios/ece15.toml --out "$O/ece15_virtual" > "$O/ece15_virtual.log" 2>&1
-candump -d -r 33554432 -L vcan0 > "$O/candump.log" 2> "$O/candump.err" & dump=$!
+capture vcan0 "$O/candump.log"
 $B/regen-ecu --iface vcan0 --lockstep > "$O/ecu_lockstep.log" 2>&1 & ecu=$!
-sleep 0.5
 if $B/hilbench run scenarios/ece15.toml --bus socketcan:vcan0 --ecu external --out "$O/ece15_vcan" > "$O/ece15_vcan.log" 2>&1; then rc=0; else rc=$?; fi
 stop $ecu
-sleep 0.3; kill $dump 2>/dev/null; wait $dump 2>/dev/null
+logged=$(grep -c '#' "$O/ece15_vcan/frames.log" 2>/dev/null || echo 0)
+wait_for "candump to capture the ${logged} frames of frames.log" 120 caught_up "$O/candump.log" "$logged"
+kill $dump 2>/dev/null; wait $dump 2>/dev/null
 if [ $rc = 0 ] && python3 - "$O/ece15_virtual/summary.json" "$O/ece15_vcan/summary.json" > "$O/compare.log" 2>&1 <<'PY'
 import json, sys
 a, b = (json.load(open(p)) for p in sys.argv[1:3])
-keys = [("distance_m",), ("energy", "braking_j"), ("energy", "regen_j"), ("energy", "friction_j"), ("energy", "recovery_ratio"),
-        ("soc", "end"), ("max_front_slip",), ("max_front_lock_s",), ("charge_limit_exceeded_s",)]
-bad = []
+keys = ["distance_m", "energy.braking_j", "energy.regen_j", "energy.friction_j", "energy.recovery_ratio",
+        "soc.end", "max_front_slip", "max_front_lock_s", "charge_limit_exceeded_s"]
+bad = [k for k in keys if a["metrics"][k] != b["metrics"][k]]
 for k in keys:
-    va, vb = a, b
-    for p in k:
-        va, vb = va[p], vb[p]
-    print(".".join(k), va, vb)
-    if va != vb:
-        bad.append(k)
-sys.exit(1 if bad or not b["passed"] else 0)
+    print(k, a["metrics"][k], b["metrics"][k])
+sys.exit(1 if bad or b["verdict"] != "pass" else 0)
 PY
-then pass "ECE-15 lockstep, hilbench + regen-ecu over vcan0: metrics identical to the virtual bus ($(grep -o '[0-9]*× real time' "$O/ece15_vcan.log"))"; else fail "ECE-15 lockstep over vcan0" "$O/ece15_vcan.log" "$O/compare.log" "$O/ecu_lockstep.log"; fi
+then pass "ECE-15 lockstep, hilbench + regen-ecu over vcan0: metrics identical to the virtual bus ($(grep -o '[0-9.]*× real time' "$O/ece15_vcan.log"))"; else fail "ECE-15 lockstep over vcan0 (exit $rc)" "$O/ece15_vcan.log" "$O/compare.log" "$O/ecu_lockstep.log"; fi
 
 # 3. candump's capture is the bench's frames.log, frame for frame, and decodes with the DBC. A third
 #    socket on vcan sees each sender's frames in order, but no global order between two senders on
 #    an SMP guest (each frame is delivered on its sender's CPU), so the capture is compared as a
 #    multiset: no captured frame absent from frames.log, and nothing missing but the frames candump
 #    itself reports dropped (-d: the kernel's overflow counter for its socket). Every frame carries
-#    its own alive counter and CRC, so equal multisets mean the same traffic.
+#    its own alive counter and CRC, so equal multisets mean the same traffic. The bench logs the
+#    heartbeats it received before step 0 too, so the handshake is in both.
 if python3 - "$O/candump.log" "$O/ece15_vcan/frames.log" > "$O/capture.log" 2>&1 <<'PY'
 import re, sys
 from collections import Counter
@@ -54,7 +84,7 @@ for line in open(sys.argv[1]):
     m = re.search(r"total drops (\d+)", line)
     if m:
         drops = max(drops, int(m.group(1)))
-    elif line.strip():
+    elif line.strip() and " 7FE#5E" not in line:
         cap.append(line.split()[2])
 log = [l.split()[2] for l in open(sys.argv[2]) if l.strip()]
 extra = Counter(cap) - Counter(log)
@@ -66,21 +96,23 @@ if extra:
 sys.exit(0 if not extra and missing == drops else 1)
 PY
 then
-    grep -v DROPCOUNT "$O/candump.log" > "$O/candump_frames.log"
+    grep -v -e DROPCOUNT -e ' 7FE#5E' "$O/candump.log" > "$O/candump_frames.log"
     $B/hilbench decode "$O/candump_frames.log" > "$O/capture.jsonl" 2> "$O/capture_decode.err"
     if [ ! -s "$O/capture_decode.err" ] && ! grep -q '"message":null' "$O/capture.jsonl"; then
         pass "candump capture matches frames.log ($(head -1 "$O/capture.log")) and every frame decodes"
     else fail "every captured frame decodes" "$O/capture_decode.err"; fi
-else fail "candump capture matches frames.log" "$O/capture.log" "$O/candump.err"; fi
+else fail "candump capture matches frames.log" "$O/capture.log" "$O/candump.log.err"; fi
 
 # 4. A log replayed by canplayer is read back by the bench's decoder.
 $B/hilbench run scenarios/brake_30kph_z03.toml --out "$O/replay_src" > /dev/null 2>&1
-candump -d -r 33554432 -L vcan1 > "$O/replayed.log" 2>/dev/null & dump=$!
-sleep 0.3
+capture vcan1 "$O/replayed.log"
 canplayer -I "$O/replay_src/frames.log" vcan1=vbus0
-sleep 0.5; kill $dump 2>/dev/null; wait $dump 2>/dev/null
+logged=$(grep -c '#' "$O/replay_src/frames.log")
+wait_for "candump to capture the ${logged} replayed frames" 120 caught_up "$O/replayed.log" "$logged"
+kill $dump 2>/dev/null; wait $dump 2>/dev/null
+grep -v -e DROPCOUNT -e ' 7FE#5E' "$O/replayed.log" > "$O/replayed_frames.log"
 $B/hilbench decode "$O/replay_src/frames.log" > "$O/replay_src.jsonl" 2>/dev/null
-$B/hilbench decode "$O/replayed.log" > "$O/replayed.jsonl" 2>/dev/null
+$B/hilbench decode "$O/replayed_frames.log" > "$O/replayed.jsonl" 2>/dev/null
 if python3 - "$O/replay_src.jsonl" "$O/replayed.jsonl" > "$O/replay.log" 2>&1 <<'PY'
 import json, sys
 a, b = ([ (o["message"], o.get("signals")) for o in map(json.loads, open(p))] for p in sys.argv[1:3])
@@ -89,27 +121,30 @@ sys.exit(0 if a == b and a else 1)
 PY
 then pass "canplayer replay read back by hilbench decode ($(head -1 "$O/replay.log"))"; else fail "canplayer replay" "$O/replay.log"; fi
 
-# 5. A short real-time run with regen-ecu free-running completes and reports its timing.
+# 5. A short real-time run with regen-ecu free-running completes and reports its timing (the bench
+#    waits for regen-ecu's heartbeat before it starts; the scenario's budget is the emulator's).
 $B/regen-ecu --iface vcan0 > "$O/ecu_rt.log" 2>&1 & ecu=$!
-if $B/hilbench run scenarios/brake_30kph_z03.toml --mode realtime --bus socketcan:vcan0 --ecu external --out "$O/rt" > "$O/rt.log" 2>&1 \
+if $B/hilbench run tests/vcan/realtime_emulated.toml --mode realtime --bus socketcan:vcan0 --ecu external --out "$O/rt" > "$O/rt.log" 2>&1 \
     && python3 -c "import json,sys; t=json.load(open('$O/rt/summary.json'))['timing']; print('p50', t['latency_p50_us'], 'us, p99', t['latency_p99_us'], 'us, max', t['latency_max_us'], 'us, overruns', t['overruns'], ', late commands', t['late_commands']); sys.exit(0 if t['latency_p99_us'] is not None else 1)" > "$O/rt_timing.log" 2>&1
 then pass "real-time run over vcan0 with regen-ecu: $(cat "$O/rt_timing.log")"; else fail "real-time run over vcan0" "$O/rt.log" "$O/rt_timing.log"; fi
 stop $ecu
 
-# 6a. regen-ecu killed mid-run in lockstep: the run ends with exit 2 and says why.
+# 6a. regen-ecu killed mid-run in lockstep: the run ends with exit 2 and says why. The kill comes
+#     once the run is under way (its frames.log has reached the disk).
 $B/regen-ecu --iface vcan0 --lockstep > "$O/ecu_kill.log" 2>&1 & ecu=$!
-sleep 0.3
-$B/hilbench run scenarios/ece15.toml --bus socketcan:vcan0 --ecu external --out "$O/killed" > "$O/killed.log" 2>&1 & bench=$!
-sleep 3; kill -9 $ecu; wait $ecu 2>/dev/null
+$B/hilbench run scenarios/ece15.toml --bus socketcan:vcan0 --ecu external --out "$O/killed" --step-timeout 5 > "$O/killed.log" 2>&1 & bench=$!
+wait_for "the lockstep run to be under way" 120 grown "$O/killed/frames.log" 0
+kill -9 $ecu; wait $ecu 2>/dev/null
 wait $bench; rc=$?
-if [ $rc = 2 ] && grep -q "no EcuFast answering step" "$O/killed.log" && python3 -c "import json,sys; s=json.load(open('$O/killed/summary.json')); sys.exit(0 if s['aborted'] and not s['passed'] else 1)"; then
+if [ $rc = 2 ] && grep -q "no EcuFast answering step" "$O/killed.log" && python3 -c "import json,sys; s=json.load(open('$O/killed/summary.json')); sys.exit(0 if s['status'] == 'aborted' and s['verdict'] == 'none' and not s['passed'] else 1)"; then
     pass "regen-ecu killed in lockstep: exit 2, $(grep -o 'no EcuFast answering step [0-9]*' "$O/killed.log")"
 else fail "regen-ecu killed in lockstep (exit $rc)" "$O/killed.log"; fi
 
 # 6b. Killed in real time: the plant detects the silence, reaches its safe state, stops the car.
 $B/regen-ecu --iface vcan0 > "$O/ecu_kill_rt.log" 2>&1 & ecu=$!
 $B/hilbench run tests/vcan/kill_realtime.toml --mode realtime --bus socketcan:vcan0 --ecu external --out "$O/killed_rt" > "$O/killed_rt.log" 2>&1 & bench=$!
-sleep 1.5; kill -9 $ecu; wait $ecu 2>/dev/null
+wait_for "the real-time run to be under way" 120 grown "$O/killed_rt/frames.log" 0
+kill -9 $ecu; wait $ecu 2>/dev/null
 if wait $bench; then pass "regen-ecu killed in real time: plant safe state reached, car stopped"; else fail "regen-ecu killed in real time" "$O/killed_rt.log"; fi
 
 echo "$failures SocketCAN check(s) failed"

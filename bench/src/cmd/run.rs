@@ -108,6 +108,9 @@ pub struct Args {
     /// Bitrate the virtual bus models (arbitration, frame times), bit/s; 0 delivers at once.
     #[arg(long, default_value_t = DEFAULT_BITRATE_BPS)]
     pub bitrate: u32,
+    /// Lockstep over SocketCAN: how long a step may wait for the controller's answer, s.
+    #[arg(long, default_value_t = hilbench::port::STEP_TIMEOUT.as_secs_f64())]
+    pub step_timeout: f64,
 }
 
 /// The outcome of a run, for `run` and `sweep`.
@@ -139,12 +142,7 @@ pub fn sig2(x: f64) -> String {
     format!("{r:.decimals$}")
 }
 
-fn open_port(
-    args: &Args,
-    scn: &Scenario,
-    lockstep: bool,
-    step_us: u64,
-) -> Result<(Box<dyn EcuPort>, String), BenchError> {
+fn open_port(args: &Args, scn: &Scenario, step_us: u64) -> Result<(Box<dyn EcuPort>, String), BenchError> {
     let strategy = args.strategy.unwrap_or(scn.run.strategy).strategy();
     let cal = calibration(&scn.plant);
     match (&args.bus, args.ecu) {
@@ -156,7 +154,7 @@ fn open_port(
             Ok((Box::new(BuiltinVirtual::with_step(cal, strategy, bitrate, step_us)), "vbus0".into()))
         }
         (Bus::SocketCan(iface), ecu) => {
-            open_socketcan(iface, (ecu == Ecu::Builtin).then_some((cal, strategy)), lockstep, step_us)
+            open_socketcan(iface, (ecu == Ecu::Builtin).then_some((cal, strategy)), step_us, args.step_timeout)
                 .map(|p| (p, iface.clone()))
         }
     }
@@ -166,12 +164,17 @@ fn open_port(
 fn open_socketcan(
     iface: &str,
     builtin: Option<(regen_controller::Params, regen_controller::Strategy)>,
-    lockstep: bool,
     step_us: u64,
+    step_timeout_s: f64,
 ) -> Result<Box<dyn EcuPort>, BenchError> {
+    if !(step_timeout_s.is_finite() && step_timeout_s > 0.0 && step_timeout_s <= 3600.0) {
+        return Err(BenchError::Input(format!("--step-timeout {step_timeout_s}: expected (0, 3600] s")));
+    }
     let external = builtin.is_none();
     let mut p = hilbench::port::SocketCanPort::open(iface, builtin, step_us)?;
-    if external && !lockstep {
+    p.set_step_timeout(std::time::Duration::from_secs_f64(step_timeout_s));
+    if external {
+        // Both modes: in lockstep the heartbeat is the start-up handshake before step 0.
         p.wait_heartbeat(hilbench::port::HEARTBEAT_TIMEOUT)?;
     }
     Ok(Box::new(p))
@@ -181,8 +184,8 @@ fn open_socketcan(
 fn open_socketcan(
     _: &str,
     _: Option<(regen_controller::Params, regen_controller::Strategy)>,
-    _: bool,
     _: u64,
+    _: f64,
 ) -> Result<Box<dyn EcuPort>, BenchError> {
     Err(BenchError::Input("SocketCAN needs Linux".into()))
 }
@@ -198,7 +201,7 @@ pub fn execute(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag) -> Res
     let seed = args.seed.unwrap_or(scn.seed);
     let strategy = args.strategy.unwrap_or(scn.run.strategy);
     let step_us = (1e6 / rate_hz).round() as u64;
-    let (mut port, iface) = open_port(args, scn, lockstep, step_us)?;
+    let (mut port, iface) = open_port(args, scn, step_us)?;
     let header = RunHeader {
         mode: args.mode.name().into(),
         bus: args.bus.to_string(),

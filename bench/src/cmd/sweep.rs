@@ -232,6 +232,7 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
                         out: Some(args.out.join(format!("point-{index:05}"))),
                         no_frames: true,
                         bitrate: hilbench::port::DEFAULT_BITRATE_BPS,
+                        step_timeout: hilbench::port::STEP_TIMEOUT.as_secs_f64(),
                     };
                     match run_cmd::execute(&run_args, scn, true, &stop) {
                         Ok(d) if d.code <= 1 => {

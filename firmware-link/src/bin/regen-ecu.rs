@@ -88,11 +88,21 @@ async fn run(args: Args) -> ExitCode {
     );
     let mut interval = tokio::time::interval(std::time::Duration::from_micros(node.step_us()));
     interval.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
+    // Lockstep start-up handshake: until step 0 arrives, a heartbeat every EcuStatus cycle tells
+    // the plant this node is ready.
+    let mut heartbeat = tokio::time::interval(std::time::Duration::from_millis(u64::from(
+        regen_dbc::messages::EcuStatus::CYCLE_TIME_MS,
+    )));
     let outcome: Result<(), firmware_link::LinkError> = loop {
         let frames = if args.lockstep {
             tokio::select! {
                 _ = term.recv() => break Ok(()),
                 _ = int.recv() => break Ok(()),
+                _ = heartbeat.tick(), if node.steps() == 0 => {
+                    let mut f = firmware_link::ecu::StepFrames::default();
+                    f.push(node.heartbeat());
+                    f
+                }
                 r = rx.recv() => match r {
                     Err(e) => break Err(e),
                     Ok(env) => match node.on_frame(node.lockstep_clock_us(), env.frame.id, env.frame.extended, env.frame.data()) {
