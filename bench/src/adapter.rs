@@ -18,17 +18,14 @@ use regen_plant::cycles::ideal_split_n;
 use regen_plant::driver::Pedals;
 use regen_plant::{Actuation, MotorMode, PlantParams, Sensors};
 
-/// What the plant publishes about the run.
+/// What the plant publishes about the run (PlantStatus.RunState; the DBC's Init and Aborted are
+/// never sent: the plant publishes only while it steps, and a run that aborts stops publishing).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RunState {
-    /// Before the first step.
-    Init,
     /// Running.
     Running,
-    /// Done.
+    /// The last step.
     Finished,
-    /// Stopped by an error.
-    Aborted,
 }
 
 /// The controller's state as its heartbeat (EcuStatus) reports it.
@@ -118,6 +115,7 @@ impl ControllerReport {
 #[derive(Debug)]
 pub struct PlantAdapter {
     counters: [u8; 6],
+    tick_counter: u8,
     next_due_us: [u64; 6],
     supervisor: Supervisor,
     fast: Option<EcuFast>,
@@ -149,6 +147,7 @@ impl PlantAdapter {
             messages::MESSAGES.iter().copied().filter(|m| m.sender == "ECU").collect();
         Self {
             counters: [0; 6],
+            tick_counter: 0,
             next_due_us: [0; 6],
             supervisor: Supervisor::new(&ecu, SupervisorConfig::default()),
             fast: None,
@@ -254,10 +253,8 @@ impl PlantAdapter {
                 PlantStatusPlantMode::Realtime
             });
             m.set_run_state(match run {
-                RunState::Init => PlantStatusRunState::Init,
                 RunState::Running => PlantStatusRunState::Running,
                 RunState::Finished => PlantStatusRunState::Finished,
-                RunState::Aborted => PlantStatusRunState::Aborted,
             });
             let _ = m.set_msg_set_major_raw(messages::MESSAGE_SET_VERSION.0);
             let _ = m.set_msg_set_minor_raw(messages::MESSAGE_SET_VERSION.1);
@@ -269,9 +266,16 @@ impl PlantAdapter {
         }
     }
 
+    /// The lockstep tick of step `k` (PlantStep, with its own alive counter and CRC).
+    pub fn tick(&mut self, k: u32, last: bool) -> Frame {
+        let f = firmware_link::lockstep::tick_frame(k, last, self.tick_counter);
+        self.tick_counter = regen_dbc::e2e::next_counter(self.tick_counter);
+        f
+    }
+
     /// Takes one ECU → PLANT frame (after receive-side faults).
     pub fn inbound(&mut self, now_us: u64, f: &Frame) {
-        if !self.supervisor.on_frame(now_us, f.id, f.extended, f.data()).usable() {
+        if !self.supervisor.on_link_frame(now_us, f).usable() {
             return;
         }
         match f.id {

@@ -41,20 +41,50 @@ pub mod run;
 pub mod scenario;
 pub mod timing;
 
-/// What can go wrong in the bench. The exit code follows from the kind.
+/// What can go wrong in the bench. The exit code follows from the kind; each keeps its source.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum BenchError {
-    /// Bad input: a parameter, a DBC, an interface that does not exist (exit 2).
+    /// Bad input: a parameter, a DBC, an option (exit 2).
     #[error("{0}")]
     Input(String),
     /// A scenario file with problems (exit 2), every one of them.
     #[error(transparent)]
     Scenario(#[from] scenario::ScenarioError),
-    /// The link failed or the controller did not answer (exit 2: the run could not complete).
+    /// Plant parameters the plant refused (exit 2).
+    #[error(transparent)]
+    Plant(#[from] regen_plant::ParamError),
+    /// The link failed (exit 2: the run could not complete).
+    #[error("{context}: {source}")]
+    Link {
+        /// What the bench was doing.
+        context: String,
+        /// The transport's error.
+        #[source]
+        source: firmware_link::LinkError,
+    },
+    /// The controller did not answer a lockstep step (exit 2).
+    #[error(transparent)]
+    Lockstep(#[from] firmware_link::lockstep::LockstepError),
+    /// The controller did not show itself or broke the protocol (exit 2).
     #[error("{0}")]
-    Link(String),
+    Controller(String),
     /// Results could not be written (exit 2).
-    #[error("{0}")]
-    Output(String),
+    #[error("{}: {what}: {source}", path.display())]
+    Output {
+        /// The folder or file.
+        path: std::path::PathBuf,
+        /// What was being written.
+        what: String,
+        /// The I/O error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+impl BenchError {
+    /// A link error with what the bench was doing.
+    pub fn link(context: impl Into<String>, source: firmware_link::LinkError) -> Self {
+        BenchError::Link { context: context.into(), source }
+    }
 }

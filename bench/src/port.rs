@@ -106,7 +106,7 @@ impl BuiltinVirtual {
 
 impl EcuPort for BuiltinVirtual {
     fn send(&mut self, frame: &Frame) -> Result<(), BenchError> {
-        self.plant_tx.send_now(frame).map_err(|e| BenchError::Link(e.to_string()))
+        self.plant_tx.send_now(frame).map_err(|e| BenchError::link("plant send", e))
     }
 
     fn exchange(&mut self, k: u32, now_us: u64, lockstep: bool, out: &mut Vec<Envelope>) -> Result<(), BenchError> {
@@ -115,27 +115,27 @@ impl EcuPort for BuiltinVirtual {
             self.bus.flush();
         }
         let mut ticked = None;
-        while let Some(env) = self.ecu_rx.try_recv().map_err(|e| BenchError::Link(e.to_string()))? {
-            if let Some(step) = self.node.on_frame(now_us, env.frame.id, env.frame.extended, env.frame.data()) {
+        while let Some(env) = self.ecu_rx.try_recv().map_err(|e| BenchError::link("controller receive", e))? {
+            if let Some(step) = self.node.on_frame(now_us, &env.frame) {
                 ticked = Some(step);
             }
         }
         let frames = match (lockstep, ticked) {
             (true, Some(step)) => self.node.lockstep_step(step),
             (true, None) => {
-                return Err(BenchError::Link(format!(
+                return Err(BenchError::Controller(format!(
                     "lockstep: the builtin controller saw no PlantStep for step {k}"
                 )));
             }
             (false, _) => self.node.tick(now_us),
         };
         for f in frames.iter() {
-            self.ecu_tx.send_now(f).map_err(|e| BenchError::Link(e.to_string()))?;
+            self.ecu_tx.send_now(f).map_err(|e| BenchError::link("controller send", e))?;
         }
         if lockstep {
             self.bus.flush();
         }
-        while let Some(env) = self.plant_rx.try_recv().map_err(|e| BenchError::Link(e.to_string()))? {
+        while let Some(env) = self.plant_rx.try_recv().map_err(|e| BenchError::link("plant receive", e))? {
             out.push(env);
         }
         Ok(())
@@ -191,7 +191,7 @@ mod socketcan_port {
     }
 
     fn link(e: firmware_link::LinkError) -> BenchError {
-        BenchError::Link(e.to_string())
+        BenchError::link("SocketCAN", e)
     }
 
     impl SocketCanPort {
@@ -204,7 +204,7 @@ mod socketcan_port {
             let rt = tokio::runtime::Builder::new_current_thread()
                 .enable_all()
                 .build()
-                .map_err(|e| BenchError::Link(format!("runtime: {e}")))?;
+                .map_err(|e| BenchError::Input(format!("cannot start the I/O runtime: {e}")))?;
             let (tx, rx) =
                 rt.block_on(async { socketcan::open(iface, &[]) }).map_err(|e| BenchError::Input(e.to_string()))?;
             let builtin = match builtin {
@@ -236,7 +236,7 @@ mod socketcan_port {
                 loop {
                     match tokio::time::timeout_at(deadline, rx.recv()).await {
                         Err(_) => {
-                            return Err(BenchError::Link(format!(
+                            return Err(BenchError::Controller(format!(
                                 "{iface}: no controller heartbeat (EcuStatus {:#x}) within {} s: is the board or regen-ecu running on this interface?",
                                 EcuStatus::ID,
                                 timeout.as_secs()
@@ -272,7 +272,7 @@ mod socketcan_port {
                             match tokio::time::timeout(self.step_timeout, erx.recv()).await {
                                 Ok(r) => r.map_err(link)?,
                                 Err(_) => {
-                                    return Err(BenchError::Link(format!(
+                                    return Err(BenchError::Controller(format!(
                                         "lockstep: builtin controller got no PlantStep {k}"
                                     )));
                                 }
@@ -283,7 +283,7 @@ mod socketcan_port {
                                 None => break,
                             }
                         };
-                        if let Some(step) = node.on_frame(now_us, env.frame.id, env.frame.extended, env.frame.data()) {
+                        if let Some(step) = node.on_frame(now_us, &env.frame) {
                             frames = Some(node.lockstep_step(step));
                             break;
                         }
@@ -302,8 +302,7 @@ mod socketcan_port {
             let rx = &mut self.rx;
             if lockstep {
                 self.rt
-                    .block_on(firmware_link::lockstep::wait_answer(rx, k, self.step_timeout, |env| out.push(*env)))
-                    .map_err(|e| BenchError::Link(e.to_string()))?;
+                    .block_on(firmware_link::lockstep::wait_answer(rx, k, self.step_timeout, |env| out.push(*env)))?;
             } else {
                 while let Some(env) = rx.try_recv().map_err(link)? {
                     out.push(env);

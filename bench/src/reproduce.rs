@@ -120,7 +120,7 @@ fn simulate(scn: &Scenario, strategy: Strategy, setup: impl FnOnce(&mut Scenario
     let mut rec = TableRecorder::new(10);
     let r = run(&scn, &opts, &mut port, &mut rec, &StopFlag::default())?;
     if let Some(a) = r.status.reason().filter(|_| r.status != Status::Completed) {
-        return Err(BenchError::Link(format!("reproduce: {}: {a}", scn.name)));
+        return Err(BenchError::Controller(format!("reproduce: {}: {a}", scn.name)));
     }
     Ok(Sim { metrics: r.metrics, table: rec.table })
 }

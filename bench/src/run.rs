@@ -20,7 +20,6 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
 use firmware_link::frame::{Envelope, Frame};
-use firmware_link::lockstep;
 use firmware_link::supervision::{ErrorCounters, SupervisorConfig};
 use regen_dbc::messages::EcuFast;
 use regen_plant::Plant;
@@ -395,67 +394,123 @@ pub fn run(
     obs: &mut dyn Observer,
     stop: &StopFlag,
 ) -> Result<RunResult, BenchError> {
-    let dt = 1.0 / opts.rate_hz;
-    let dt_us = (dt * 1e6).round() as u64;
-    let duration = scn.duration_s();
-    let steps = (duration / dt).round() as u64;
-    let end_us = steps * dt_us;
-    let mut plant = Plant::new(scn.plant.clone()).map_err(|e| BenchError::Input(format!("{}: {e}", scn.file)))?;
-    plant.set_initial_speed(scn.profile.initial_speed_mps());
-    let mut driver = Driver::new(scn.profile.clone(), DriverParams::for_plant(&scn.plant), &scn.plant);
-    let mut adapter = PlantAdapter::new(opts.lockstep);
-    let mut injector = Injector::new(&scn.faults, opts.seed, end_us);
-    let mut rng = Rng::new(opts.seed);
-    let mut events = Events::new(&scn.events);
-    let mut sensors: Vec<ActiveSensor> = Vec::new();
-    let first_fault_us = injector
-        .first_fault_us()
-        .into_iter()
-        .chain(scn.events.iter().filter(|e| e.sensor.is_some()).filter_map(|e| e.at_s).map(|t| (t * 1e6) as u64))
-        .min();
-    let mut tracker = Tracker::new(scn, first_fault_us);
-    let mut out_frames: Vec<Frame> = Vec::with_capacity(64);
-    let mut bus_frames: Vec<Frame> = Vec::with_capacity(64);
-    let mut received: Vec<Envelope> = Vec::with_capacity(64);
-    let mut ecu_frames: Vec<Frame> = Vec::with_capacity(64);
-    let mut adapter_frames: Vec<Frame> = Vec::with_capacity(64);
-    let soc_start = plant.battery().soc;
-    let v = &scn.plant.vehicle;
-    let (radius_m, gear, mass_kg, g) = (v.wheel_radius_m, scn.plant.motor.gear_ratio, v.mass_kg, v.gravity_mps2);
-
-    let realtime = !opts.lockstep;
-    let rt_setup = realtime.then(rt::setup);
-    if let Some(s) = &rt_setup {
-        for n in &s.notes {
-            eprintln!("hilbench: {n}");
-        }
-    }
-    let mut pacer = realtime.then(|| Pacer::new(Duration::from_micros(dt_us)));
-    let wall = std::time::Instant::now();
-    let mut compute_ns: u128 = 0;
+    let mut r = Runner::new(scn, opts)?;
     let mut status = Status::Completed;
-    let mut tick_counter = 0u8;
-    let mut progress_next = 0.0;
-    let mut steps_done = 0u64;
-    let mut link_errors_seen = 0u64;
-
-    for k in 0..steps {
+    for k in 0..r.steps {
         if let Some(sig) = stop.requested() {
             status = Status::Interrupted(sig);
             break;
         }
-        if let Some(p) = pacer.as_mut() {
+        if let Err(end) = r.step(k, port, obs) {
+            status = end;
+            break;
+        }
+    }
+    Ok(r.finish(status, port))
+}
+
+/// The state of one run between its steps.
+struct Runner<'s> {
+    scn: &'s Scenario,
+    opts: RunOptions,
+    dt: f64,
+    dt_us: u64,
+    steps: u64,
+    end_us: u64,
+    plant: Plant,
+    driver: Driver,
+    adapter: PlantAdapter,
+    injector: Injector,
+    rng: Rng,
+    events: Events<'s>,
+    sensors: Vec<ActiveSensor>,
+    tracker: Tracker,
+    buf: Buffers,
+    soc_start: f64,
+    rt_setup: Option<rt::RtSetup>,
+    pacer: Option<Pacer>,
+    wall: std::time::Instant,
+    compute_ns: u128,
+    progress_next: f64,
+    steps_done: u64,
+    link_errors_seen: u64,
+}
+
+/// Frame lists reused every step (allocated once).
+#[derive(Default)]
+struct Buffers {
+    out: Vec<Frame>,
+    bus: Vec<Frame>,
+    received: Vec<Envelope>,
+    ecu: Vec<Frame>,
+    adapter: Vec<Frame>,
+}
+
+impl<'s> Runner<'s> {
+    fn new(scn: &'s Scenario, opts: &RunOptions) -> Result<Self, BenchError> {
+        let dt = 1.0 / opts.rate_hz;
+        let dt_us = (dt * 1e6).round() as u64;
+        let steps = (scn.duration_s() / dt).round() as u64;
+        let end_us = steps * dt_us;
+        let mut plant = Plant::new(scn.plant.clone())?;
+        plant.set_initial_speed(scn.profile.initial_speed_mps());
+        let injector = Injector::new(&scn.faults, opts.seed, end_us);
+        let first_fault_us = injector
+            .first_fault_us()
+            .into_iter()
+            .chain(scn.events.iter().filter(|e| e.sensor.is_some()).filter_map(|e| e.at_s).map(|t| (t * 1e6) as u64))
+            .min();
+        let realtime = !opts.lockstep;
+        let rt_setup = realtime.then(rt::setup);
+        if let Some(s) = &rt_setup {
+            for n in &s.notes {
+                eprintln!("hilbench: {n}");
+            }
+        }
+        let cap = || Vec::with_capacity(64);
+        Ok(Self {
+            scn,
+            opts: opts.clone(),
+            dt,
+            dt_us,
+            steps,
+            end_us,
+            soc_start: plant.battery().soc,
+            plant,
+            driver: Driver::new(scn.profile.clone(), DriverParams::for_plant(&scn.plant), &scn.plant),
+            adapter: PlantAdapter::new(opts.lockstep),
+            injector,
+            rng: Rng::new(opts.seed),
+            events: Events::new(&scn.events),
+            sensors: Vec::new(),
+            tracker: Tracker::new(scn, first_fault_us),
+            buf: Buffers { out: cap(), bus: cap(), received: Vec::with_capacity(64), ecu: cap(), adapter: cap() },
+            rt_setup,
+            pacer: realtime.then(|| Pacer::new(Duration::from_micros(dt_us))),
+            wall: std::time::Instant::now(),
+            compute_ns: 0,
+            progress_next: 0.0,
+            steps_done: 0,
+            link_errors_seen: 0,
+        })
+    }
+
+    /// One step; `Err` ends the run with that status.
+    fn step(&mut self, k: u64, port: &mut dyn EcuPort, obs: &mut dyn Observer) -> Result<(), Status> {
+        if let Some(p) = self.pacer.as_mut() {
             p.wait();
         }
         let t0 = std::time::Instant::now();
-        let now_us = k * dt_us;
+        let (dt, now_us) = (self.dt, k * self.dt_us);
         let t = now_us as f64 * 1e-6;
-        events.due(t, plant.state().position_m, |e| apply_event(&mut plant, e, now_us, end_us, &mut sensors));
-        let pedals_true = driver.step(t, plant.state().speed_mps, dt);
-        let mut s = plant.sensors();
+        let (plant, sensors, end_us) = (&mut self.plant, &mut self.sensors, self.end_us);
+        let pos = plant.state().position_m;
+        self.events.due(t, pos, |e| apply_event(plant, e, now_us, end_us, sensors));
+        let pedals_true = self.driver.step(t, self.plant.state().speed_mps, dt);
+        let mut s = self.plant.sensors();
         let mut pedals = pedals_true;
-        sensors.retain(|a| now_us < a.until_us);
-        for a in &mut sensors {
+        self.sensors.retain(|a| now_us < a.until_us);
+        for a in &mut self.sensors {
             let slot = match a.fault.signal {
                 Sensor::WheelSpeedFront => &mut s.wheel_speed_front_radps,
                 Sensor::WheelSpeedRear => &mut s.wheel_speed_rear_radps,
@@ -464,203 +519,198 @@ pub fn run(
                 Sensor::BrakePedal => &mut pedals.brake_pct,
                 Sensor::AccelPedal => &mut pedals.accel_pct,
             };
-            *slot = apply_sensor(a, *slot, &mut rng);
+            *slot = apply_sensor(a, *slot, &mut self.rng);
         }
         pedals.brake_pct = pedals.brake_pct.clamp(0.0, 100.0);
         pedals.accel_pct = pedals.accel_pct.clamp(0.0, 100.0);
 
-        // Out: plant frames, the tick, faults, the bus.
-        out_frames.clear();
-        let run_state = if k + 1 == steps { RunState::Finished } else { RunState::Running };
-        adapter.outbound(now_us, &s, &pedals, run_state, &mut out_frames);
-        if opts.lockstep {
-            out_frames.push(lockstep::tick_frame(k as u32, k + 1 == steps, tick_counter));
-            tick_counter = regen_dbc::e2e::next_counter(tick_counter);
+        // Out: plant frames (and the lockstep tick), faults, the bus.
+        let b = &mut self.buf;
+        b.out.clear();
+        let last = k + 1 == self.steps;
+        let run_state = if last { RunState::Finished } else { RunState::Running };
+        self.adapter.outbound(now_us, &s, &pedals, run_state, &mut b.out);
+        if self.opts.lockstep {
+            b.out.push(self.adapter.tick(k as u32, last));
         }
-        bus_frames.clear();
-        injector.outbound(now_us, &out_frames, &mut bus_frames);
-        let plant_off_bus = injector.bus_off(now_us);
-        for f in &bus_frames {
-            if let Err(e) = port.send(f) {
-                status = Status::Aborted(format!("step {k} (t = {t:.3} s): {e}"));
-                break;
-            }
-            if let Err(e) = obs.on_frame(now_us, f) {
-                status = Status::OutputFailed(e.to_string());
-                break;
-            }
-        }
-        if status != Status::Completed {
-            break;
+        b.bus.clear();
+        self.injector.outbound(now_us, &b.out, &mut b.bus);
+        let plant_off_bus = self.injector.bus_off(now_us);
+        for f in &b.bus {
+            port.send(f).map_err(|e| Status::Aborted(format!("step {k} (t = {t:.3} s): {e}")))?;
+            obs.on_frame(now_us, f).map_err(|e| Status::OutputFailed(e.to_string()))?;
         }
         // The controller acts; what it sent comes back.
-        received.clear();
-        if let Err(e) = port.exchange(k as u32, now_us, opts.lockstep, &mut received) {
-            status = Status::Aborted(format!("step {k} (t = {t:.3} s): {e}"));
-            break;
-        }
-        ecu_frames.clear();
+        b.received.clear();
+        port.exchange(k as u32, now_us, self.opts.lockstep, &mut b.received)
+            .map_err(|e| Status::Aborted(format!("step {k} (t = {t:.3} s): {e}")))?;
+        b.ecu.clear();
         let mut got_fast = false;
-        for env in &received {
-            if let Err(e) = obs.on_frame(now_us, &env.frame) {
-                status = Status::OutputFailed(e.to_string());
-            }
+        for env in &b.received {
+            obs.on_frame(now_us, &env.frame).map_err(|e| Status::OutputFailed(e.to_string()))?;
             got_fast |= env.frame.id == EcuFast::ID;
-            ecu_frames.push(env.frame);
+            b.ecu.push(env.frame);
         }
-        if status != Status::Completed {
-            break;
-        }
-        adapter_frames.clear();
-        injector.inbound(now_us, &ecu_frames, &mut adapter_frames);
+        b.adapter.clear();
+        self.injector.inbound(now_us, &b.ecu, &mut b.adapter);
         if plant_off_bus {
-            adapter_frames.clear();
+            b.adapter.clear();
         }
-        for f in &adapter_frames {
-            adapter.inbound(now_us, f);
+        for f in &b.adapter {
+            self.adapter.inbound(now_us, f);
         }
-        let act = adapter.actuation(now_us, &pedals_true, &scn.plant);
-        plant.step(&act, dt);
-        compute_ns += t0.elapsed().as_nanos();
-        if let Err(major) = adapter.message_set() {
-            status = Status::Aborted(format!(
+        let act = self.adapter.actuation(now_us, &pedals_true, &self.scn.plant);
+        self.plant.step(&act, dt);
+        self.compute_ns += t0.elapsed().as_nanos();
+        if let Err(major) = self.adapter.message_set() {
+            return Err(Status::Aborted(format!(
                 "the controller speaks message set {major}.x (EcuStatus.MsgSetMajor), the bench {}.{}: refusing to judge a board built for another regen.dbc",
                 regen_dbc::messages::MESSAGE_SET_VERSION.0,
                 regen_dbc::messages::MESSAGE_SET_VERSION.1
-            ));
-            break;
+            )));
         }
 
-        // The step's record.
-        let st = *plant.state();
-        let fault_active = injector.any_active(now_us);
+        // The step's record, to the run's own observer and the caller's.
+        let st = *self.plant.state();
+        let fault_active = self.injector.any_active(now_us);
+        let v = &self.scn.plant.vehicle;
+        let (radius_m, gear) = (v.wheel_radius_m, self.scn.plant.motor.gear_ratio);
         let rec = StepRecord {
             k,
             t_s: t,
             dt_s: dt,
             state: st,
-            sensors: plant.sensors(),
+            sensors: self.plant.sensors(),
             pedals_sent: pedals,
             pedals_true,
-            ref_speed_mps: driver.reference(t).0,
+            ref_speed_mps: self.driver.reference(t).0,
             actuation: act,
-            controller: *adapter.report(),
-            plant_safe: adapter.safe_state(),
+            controller: *self.adapter.report(),
+            plant_safe: self.adapter.safe_state(),
             fault_active,
-            locked: plant.wheel_locked(),
+            locked: self.plant.wheel_locked(),
             regen_force_n: (-st.motor_torque_nm * gear / radius_m).max(0.0),
             friction_force_front_n: st.brake_front_nm / radius_m,
             friction_force_rear_n: st.brake_rear_nm / radius_m,
-            demand_force_n: pedals_true.brake_pct / 100.0 * mass_kg * g,
+            demand_force_n: pedals_true.brake_pct / 100.0 * v.mass_kg * v.gravity_mps2,
         };
         // A sign of a fault on the link: any supervision error, or frames found lost, either side.
         let sign = |c: ErrorCounters| c.errors() + c.lost_frames;
-        let link_errors = sign(adapter.link_counters()) + port.controller_rx().map_or(0, sign);
-        tracker.observe(&rec, now_us, link_errors > link_errors_seen);
-        link_errors_seen = link_errors;
-        tracker.command(now_us, got_fast, adapter.last_command_us(), fault_active);
-        steps_done = k + 1;
-        if let Err(e) = obs.on_step(&rec) {
-            status = Status::OutputFailed(e.to_string());
-            break;
-        }
-        if opts.progress && t >= progress_next {
+        let link_errors = sign(self.adapter.link_counters()) + port.controller_rx().map_or(0, sign);
+        self.tracker.observe(&rec, now_us, link_errors > self.link_errors_seen);
+        self.link_errors_seen = link_errors;
+        self.tracker.command(now_us, got_fast, self.adapter.last_command_us(), fault_active);
+        self.steps_done = k + 1;
+        obs.on_step(&rec).map_err(|e| Status::OutputFailed(e.to_string()))?;
+        if self.opts.progress && t >= self.progress_next {
+            let duration = self.steps as f64 * dt;
             eprint!("\rhilbench: {t:5.1} / {duration:.1} s");
-            progress_next = t + duration / 50.0;
+            self.progress_next = t + duration / 50.0;
+        }
+        Ok(())
+    }
+
+    /// The run's result: metrics, verdicts, counters, timing.
+    fn finish(self, status: Status, port: &dyn EcuPort) -> RunResult {
+        let dt = self.dt;
+        if self.opts.progress {
+            eprintln!("\rhilbench: {:5.1} / {:.1} s", self.plant.state().time_s, self.steps as f64 * dt);
+        }
+        let wall_s = self.wall.elapsed().as_secs_f64();
+        let sim_s = self.plant.state().time_s;
+        let (plant, tracker, adapter) = (&self.plant, &self.tracker, &self.adapter);
+        let mut metrics = Metrics::default();
+        let l = *plant.ledger();
+        let st = *plant.state();
+        let viol = *plant.violations();
+        let put = |m: &mut Metrics, k: Metric, v: f64| m.set(k, Some(v));
+        put(&mut metrics, Metric::DistanceM, st.position_m);
+        put(&mut metrics, Metric::DurationS, sim_s);
+        put(&mut metrics, Metric::EnergyBrakingJ, l.braking_j());
+        put(&mut metrics, Metric::EnergyRegenJ, l.regen_j);
+        put(&mut metrics, Metric::EnergyFrictionJ, l.friction_j());
+        put(&mut metrics, Metric::EnergyRecoveryRatio, l.recovery_ratio());
+        put(&mut metrics, Metric::EnergyKineticDropJ, l.kinetic_drop_j);
+        put(&mut metrics, Metric::EnergyLedgerResidualRel, l.residual_j() / l.scale_j().max(1.0));
+        put(&mut metrics, Metric::SocStart, self.soc_start);
+        put(&mut metrics, Metric::SocEnd, plant.battery().soc);
+        put(&mut metrics, Metric::SocDelta, plant.battery().soc - self.soc_start);
+        put(&mut metrics, Metric::MaxFrontSlip, tracker.max_front_slip);
+        put(&mut metrics, Metric::MaxRearSlip, tracker.max_rear_slip);
+        put(&mut metrics, Metric::MaxFrontLockS, tracker.max_lock.0 as f64 * dt);
+        put(&mut metrics, Metric::MaxRearLockS, tracker.max_lock.1 as f64 * dt);
+        metrics.set(Metric::StoppingDistanceM, tracker.brake_start_m.zip(tracker.stop_m).map(|(a, b)| b - a));
+        put(&mut metrics, Metric::MaxChargeOverLimitA, tracker.max_over_limit_a);
+        put(&mut metrics, Metric::ChargeLimitExceededS, viol.charge_limit_s);
+        put(&mut metrics, Metric::DischargeLimitExceededS, viol.discharge_limit_s);
+        put(&mut metrics, Metric::OvercurrentS, viol.overcurrent_s);
+        put(&mut metrics, Metric::MaxArmatureCurrentA, tracker.max_armature_a);
+        put(&mut metrics, Metric::OvervoltageS, viol.overvoltage_s);
+        metrics.set(Metric::FaultDetectedMs, tracker.detected_us.map(|u| u as f64 / 1000.0));
+        put(&mut metrics, Metric::ControllerSafeState, f64::from(u8::from(tracker.controller_safe)));
+        put(&mut metrics, Metric::PlantSafeState, f64::from(u8::from(adapter.safe_since_us().is_some())));
+        put(&mut metrics, Metric::SpeedEndKph, st.speed_mps * 3.6);
+        let plant_rx = adapter.link_counters();
+        let controller_rx = port.controller_rx();
+        put(&mut metrics, Metric::LinkErrors, plant_rx.errors() as f64);
+        metrics.set(Metric::ControllerLinkErrors, controller_rx.map(|c| c.errors() as f64));
+
+        let ps = port.stats();
+        let link = LinkCounters {
+            plant_rx: plant_rx.into(),
+            controller_rx: controller_rx.map(Into::into),
+            plant_tx: TxCounters { frames: ps.tx_frames, retries: ps.tx_retries, dropped: ps.tx_dropped },
+            plant_encode_saturated: adapter.encode_saturated(),
+            plant_actuation_faults: plant.faults().total(),
+            controller_encode_errors: port.controller_encode_errors(),
+        };
+
+        let realtime = !self.opts.lockstep;
+        let mut timing = Timing {
+            wall_s,
+            sim_s,
+            speedup: if wall_s > 0.0 { sim_s / wall_s } else { 0.0 },
+            step_mean_us: self.compute_ns as f64 / 1000.0 / self.steps_done.max(1) as f64,
+            steps: self.steps_done,
+            late_commands: tracker.late_commands,
+            judged_steps: tracker.judged_steps,
+            max_command_age_ms: tracker.max_command_age_us.map(|u| u as f64 / 1000.0),
+            overrun_policy: realtime.then(|| {
+                "deadlines on the original grid; a late step runs at once; missed deadlines are counted and skipped, never caught up in a burst".to_string()
+            }),
+            rt_setup: self.rt_setup.clone(),
+            ..Timing::default()
+        };
+        if let Some(p) = &self.pacer {
+            timing::latency(&mut timing, &p.lateness, p.overruns);
+            timing.budget = Some(ResolvedBudget::resolve(&self.scn.run.timing, self.dt_us, command_timeout_ms()));
+        }
+        metrics.set(Metric::TimingLatencyP50Us, timing.latency_p50_us.map(f64::from));
+        metrics.set(Metric::TimingLatencyP99Us, timing.latency_p99_us.map(f64::from));
+        metrics.set(Metric::TimingLatencyMaxUs, timing.latency_max_us.map(f64::from));
+        metrics.set(Metric::TimingOverruns, timing.overruns.map(|o| o as f64));
+        metrics.set(Metric::TimingOverrunRatio, timing.overruns.map(|o| o as f64 / self.steps_done.max(1) as f64));
+        put(&mut metrics, Metric::TimingLateCommands, timing.late_commands as f64);
+        metrics.set(Metric::TimingMaxCommandAgeMs, timing.max_command_age_ms);
+
+        let mut outcomes = expect::scenario_outcomes(&self.scn.expects, &tracker.watches, &metrics);
+        outcomes.extend(expect::hardware_outcomes(&self.scn.expects, &metrics));
+        outcomes.extend(timing::judge(&timing));
+        let fault_windows = self
+            .scn
+            .faults
+            .iter()
+            .map(|f| (f.label(), f.from_s, f.until_s.unwrap_or(sim_s).min(sim_s.max(f.from_s))))
+            .collect();
+        RunResult {
+            metrics,
+            outcomes,
+            fault_windows,
+            fault_counts: self.injector.counts(),
+            link,
+            timing,
+            status,
+            port: port.describe(),
         }
     }
-    if opts.progress {
-        eprintln!("\rhilbench: {:5.1} / {duration:.1} s", plant.state().time_s);
-    }
-    let wall_s = wall.elapsed().as_secs_f64();
-    let sim_s = plant.state().time_s;
-
-    let mut metrics = Metrics::default();
-    let l = *plant.ledger();
-    let st = *plant.state();
-    let viol = *plant.violations();
-    let put = |m: &mut Metrics, k: Metric, v: f64| m.set(k, Some(v));
-    put(&mut metrics, Metric::DistanceM, st.position_m);
-    put(&mut metrics, Metric::DurationS, sim_s);
-    put(&mut metrics, Metric::EnergyBrakingJ, l.braking_j());
-    put(&mut metrics, Metric::EnergyRegenJ, l.regen_j);
-    put(&mut metrics, Metric::EnergyFrictionJ, l.friction_j());
-    put(&mut metrics, Metric::EnergyRecoveryRatio, l.recovery_ratio());
-    put(&mut metrics, Metric::EnergyKineticDropJ, l.kinetic_drop_j);
-    put(&mut metrics, Metric::EnergyLedgerResidualRel, l.residual_j() / l.scale_j().max(1.0));
-    put(&mut metrics, Metric::SocStart, soc_start);
-    put(&mut metrics, Metric::SocEnd, plant.battery().soc);
-    put(&mut metrics, Metric::SocDelta, plant.battery().soc - soc_start);
-    put(&mut metrics, Metric::MaxFrontSlip, tracker.max_front_slip);
-    put(&mut metrics, Metric::MaxRearSlip, tracker.max_rear_slip);
-    put(&mut metrics, Metric::MaxFrontLockS, tracker.max_lock.0 as f64 * dt);
-    put(&mut metrics, Metric::MaxRearLockS, tracker.max_lock.1 as f64 * dt);
-    metrics.set(Metric::StoppingDistanceM, tracker.brake_start_m.zip(tracker.stop_m).map(|(a, b)| b - a));
-    put(&mut metrics, Metric::MaxChargeOverLimitA, tracker.max_over_limit_a);
-    put(&mut metrics, Metric::ChargeLimitExceededS, viol.charge_limit_s);
-    put(&mut metrics, Metric::DischargeLimitExceededS, viol.discharge_limit_s);
-    put(&mut metrics, Metric::OvercurrentS, viol.overcurrent_s);
-    put(&mut metrics, Metric::MaxArmatureCurrentA, tracker.max_armature_a);
-    put(&mut metrics, Metric::OvervoltageS, viol.overvoltage_s);
-    metrics.set(Metric::FaultDetectedMs, tracker.detected_us.map(|u| u as f64 / 1000.0));
-    put(&mut metrics, Metric::ControllerSafeState, f64::from(u8::from(tracker.controller_safe)));
-    put(&mut metrics, Metric::PlantSafeState, f64::from(u8::from(adapter.safe_since_us().is_some())));
-    put(&mut metrics, Metric::SpeedEndKph, st.speed_mps * 3.6);
-    let plant_rx = adapter.link_counters();
-    let controller_rx = port.controller_rx();
-    put(&mut metrics, Metric::LinkErrors, plant_rx.errors() as f64);
-    metrics.set(Metric::ControllerLinkErrors, controller_rx.map(|c| c.errors() as f64));
-
-    let ps = port.stats();
-    let link = LinkCounters {
-        plant_rx: plant_rx.into(),
-        controller_rx: controller_rx.map(Into::into),
-        plant_tx: TxCounters { frames: ps.tx_frames, retries: ps.tx_retries, dropped: ps.tx_dropped },
-        plant_encode_saturated: adapter.encode_saturated(),
-        plant_actuation_faults: plant.faults().total(),
-        controller_encode_errors: port.controller_encode_errors(),
-    };
-
-    let mut timing = Timing {
-        wall_s,
-        sim_s,
-        speedup: if wall_s > 0.0 { sim_s / wall_s } else { 0.0 },
-        step_mean_us: compute_ns as f64 / 1000.0 / steps_done.max(1) as f64,
-        steps: steps_done,
-        late_commands: tracker.late_commands,
-        judged_steps: tracker.judged_steps,
-        max_command_age_ms: tracker.max_command_age_us.map(|u| u as f64 / 1000.0),
-        overrun_policy: realtime.then(|| {
-            "deadlines on the original grid; a late step runs at once; missed deadlines are counted and skipped, never caught up in a burst".to_string()
-        }),
-        rt_setup,
-        ..Timing::default()
-    };
-    if let Some(p) = &pacer {
-        timing::latency(&mut timing, &p.lateness, p.overruns);
-        timing.budget = Some(ResolvedBudget::resolve(&scn.run.timing, dt_us, command_timeout_ms()));
-    }
-    metrics.set(Metric::TimingLatencyP50Us, timing.latency_p50_us.map(f64::from));
-    metrics.set(Metric::TimingLatencyP99Us, timing.latency_p99_us.map(f64::from));
-    metrics.set(Metric::TimingLatencyMaxUs, timing.latency_max_us.map(f64::from));
-    metrics.set(Metric::TimingOverruns, timing.overruns.map(|o| o as f64));
-    metrics.set(Metric::TimingOverrunRatio, timing.overruns.map(|o| o as f64 / steps_done.max(1) as f64));
-    put(&mut metrics, Metric::TimingLateCommands, timing.late_commands as f64);
-    metrics.set(Metric::TimingMaxCommandAgeMs, timing.max_command_age_ms);
-
-    let mut outcomes = expect::scenario_outcomes(&scn.expects, &tracker.watches, &metrics);
-    outcomes.extend(expect::hardware_outcomes(&scn.expects, &metrics));
-    outcomes.extend(timing::judge(&timing));
-    let fault_windows =
-        scn.faults.iter().map(|f| (f.label(), f.from_s, f.until_s.unwrap_or(sim_s).min(sim_s.max(f.from_s)))).collect();
-    Ok(RunResult {
-        metrics,
-        outcomes,
-        fault_windows,
-        fault_counts: injector.counts(),
-        link,
-        timing,
-        status,
-        port: port.describe(),
-    })
 }

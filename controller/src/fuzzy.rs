@@ -14,7 +14,7 @@
 //!   gaps (SOC above 0.9 barely belongs to any set); with shoulders every input fires some rule.
 //! - If the aggregate has (numerically) no area, the ratio is 0: no regen, friction takes all.
 //! - The rules' right half (high speed) is printed with repeated antecedents; we read its MF
-//!   column in the left half's antecedent order (plant-data.md §8): our reconstruction.
+//!   column in the left half's antecedent order (docs/reference/plant-data.md §8): our reconstruction.
 //!
 //! What the report's sets do to the centroid: the SOC bells overlap heavily (at the L centre, 0.1,
 //! the M bell is still 0.16; at the H centre, 0.85, it is 0.25), so at a rule's own centres its
@@ -296,7 +296,7 @@ mod tests {
 
     #[test]
     fn bells_have_their_crossovers() {
-        // Speed L and H cross near 32 (plant-data.md §8).
+        // Speed L and H cross near 32 (docs/reference/plant-data.md §8).
         assert!((SPEED[0].eval(32.0) - 0.5).abs() < 1e-6 && (SPEED[1].eval(32.0) - 0.5).abs() < 1e-6);
         assert_eq!(FORCE[1].eval(850.0), 1.0);
     }

@@ -220,6 +220,9 @@ fn accelerator_gives_drive_torque_within_the_bms_power() {
 
 #[test]
 fn strategies_have_stable_names() {
+    // The names are a contract (scenario files, --strategy, EcuStatus reports): pinned literally.
+    let names: std::vec::Vec<&str> = Strategy::ALL.iter().map(|s| s.name()).collect();
+    assert_eq!(names, ["paper", "friction-only", "constant-current", "limits-only"]);
     for s in Strategy::ALL {
         assert_eq!(Strategy::from_name(s.name()), Some(s));
     }

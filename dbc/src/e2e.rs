@@ -4,7 +4,7 @@
 //! CRC, bits 8..11 the alive counter. The CRC is CRC-8 SAE J1850 (polynomial 0x1D, initial value
 //! 0xFF, final XOR 0xFF) over the data id — here the CAN id, low byte then high byte — followed by
 //! every payload byte except the CRC byte itself. The counter runs 0..=14 and wraps; 15 is never
-//! sent, as in Profile 1. Reference: ../shared/reference/can-and-rt.md, "Supervision conventions".
+//! sent, as in Profile 1. Reference: docs/reference/can-and-rt.md, "Supervision".
 
 /// Largest alive-counter value; the counter wraps from here to 0.
 pub const COUNTER_MAX: u8 = 14;

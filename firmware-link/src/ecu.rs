@@ -148,7 +148,8 @@ impl EcuNode {
     }
 
     /// Takes one received frame. Returns `Some(step)` for a valid PlantStep tick (lockstep).
-    pub fn on_frame(&mut self, now_us: u64, id: u32, extended: bool, data: &[u8]) -> Option<u32> {
+    pub fn on_frame(&mut self, now_us: u64, frame: &Frame) -> Option<u32> {
+        let (id, extended, data) = (frame.id, frame.extended, frame.data());
         if id == PlantStep::ID && !extended {
             let m = PlantStep::from_bytes(data).ok()?;
             return matches!(m.check_e2e(), e2e::E2eCheck::Ok { .. }).then(|| m.step_raw());

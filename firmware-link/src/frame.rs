@@ -48,6 +48,47 @@ impl Frame {
     }
 }
 
+/// The link's frame is an `embedded_can` frame, so generic CAN code (and the generated codec's
+/// messages, which are too) can take either.
+impl embedded_can::Frame for Frame {
+    fn new(id: impl Into<embedded_can::Id>, data: &[u8]) -> Option<Self> {
+        match id.into() {
+            embedded_can::Id::Standard(s) => Frame::new(u32::from(s.as_raw()), false, data),
+            embedded_can::Id::Extended(e) => Frame::new(e.as_raw(), true, data),
+        }
+    }
+
+    fn new_remote(_id: impl Into<embedded_can::Id>, _dlc: usize) -> Option<Self> {
+        None // classical data frames only: regen.dbc has no remote frames
+    }
+
+    fn is_extended(&self) -> bool {
+        self.extended
+    }
+
+    fn is_remote_frame(&self) -> bool {
+        false
+    }
+
+    fn id(&self) -> embedded_can::Id {
+        if self.extended {
+            embedded_can::ExtendedId::new(self.id)
+                .map_or(embedded_can::Id::Standard(embedded_can::StandardId::ZERO), embedded_can::Id::Extended)
+        } else {
+            embedded_can::StandardId::new(self.id as u16)
+                .map_or(embedded_can::Id::Standard(embedded_can::StandardId::ZERO), embedded_can::Id::Standard)
+        }
+    }
+
+    fn dlc(&self) -> usize {
+        usize::from(self.len)
+    }
+
+    fn data(&self) -> &[u8] {
+        Frame::data(self)
+    }
+}
+
 impl core::fmt::Debug for Frame {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         if self.extended {
@@ -86,5 +127,17 @@ mod tests {
         let b = EcuBrake::new();
         let f = Frame::from_message(&b);
         assert_eq!((f.id, f.extended, f.data().len()), (EcuBrake::ID, false, EcuBrake::DLC));
+    }
+
+    #[test]
+    fn it_is_an_embedded_can_frame_and_round_trips_through_the_trait() {
+        use embedded_can::Frame as _;
+        let f = Frame::new(0x123, false, &[1, 2, 3]).unwrap();
+        let g = <Frame as embedded_can::Frame>::new(f.id(), embedded_can::Frame::data(&f)).unwrap();
+        assert_eq!(f, g);
+        assert_eq!((f.dlc(), f.is_extended(), f.is_remote_frame()), (3, false, false));
+        let x = Frame::new(0x1234_5678, true, &[]).unwrap();
+        assert_eq!(Frame::from_message(&x), x);
+        assert!(Frame::new(0x800, false, &[]).is_none(), "an 11-bit id ends at 0x7FF");
     }
 }

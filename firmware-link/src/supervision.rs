@@ -121,11 +121,29 @@ struct Slot {
     bad_run: u32,
     good_run: u32,
     validity: Validity,
-    invalid_since_us: Option<u64>,
     counters: ErrorCounters,
 }
 
 /// The supervisor for a fixed set of messages.
+///
+/// ```
+/// use firmware_link::supervision::{Supervisor, SupervisorConfig, Validity, Verdict};
+/// use regen_dbc::messages::{MESSAGES, PlantFast};
+///
+/// let plant: Vec<_> = MESSAGES.iter().copied().filter(|m| m.sender == "PLANT").collect();
+/// let mut sup = Supervisor::new(&plant, SupervisorConfig::default());
+/// let frame = |counter| {
+///     let mut m = PlantFast::new();
+///     m.set_hall_sector_raw(1).unwrap();
+///     m.protect(counter);
+///     *m.bytes()
+/// };
+/// assert_eq!(sup.on_frame(0, PlantFast::ID, false, &frame(0)), Verdict::Ok);
+/// assert_eq!(sup.on_frame(1_000, PlantFast::ID, false, &frame(0)), Verdict::Repeated);
+/// assert_eq!(sup.on_frame(2_000, PlantFast::ID, false, &frame(2)), Verdict::OkSomeLost);
+/// sup.poll(2_000 + 10_001); // 10 cycles of 1 ms without a frame
+/// assert_eq!(sup.validity(PlantFast::ID), Validity::Timeout);
+/// ```
 #[derive(Clone, Debug)]
 pub struct Supervisor {
     cfg: SupervisorConfig,
@@ -146,7 +164,6 @@ impl Supervisor {
                 bad_run: 0,
                 good_run: 0,
                 validity: Validity::NeverReceived,
-                invalid_since_us: None,
                 counters: ErrorCounters::default(),
             })
             .collect();
@@ -217,17 +234,20 @@ impl Supervisor {
             let was_bad = matches!(s.validity, Validity::Invalid | Validity::Timeout);
             if !was_bad || s.good_run >= cfg.good_to_valid {
                 s.validity = Validity::Valid;
-                s.invalid_since_us = None;
             }
         } else {
             s.good_run = 0;
             s.bad_run += 1;
             if s.bad_run >= cfg.bad_to_invalid && s.validity != Validity::Invalid {
                 s.validity = Validity::Invalid;
-                s.invalid_since_us = Some(now_us);
             }
         }
         verdict
+    }
+
+    /// [`Self::on_frame`] for a link frame.
+    pub fn on_link_frame(&mut self, now_us: u64, f: &crate::frame::Frame) -> Verdict {
+        self.on_frame(now_us, f.id, f.extended, f.data())
     }
 
     /// Advances time: messages not received within their timeout become [`Validity::Timeout`].
@@ -240,7 +260,6 @@ impl Supervisor {
             if s.validity != Validity::Timeout && now_us.saturating_sub(last) > s.timeout_us {
                 s.counters.timeouts += u64::from(s.validity == Validity::Valid);
                 s.validity = Validity::Timeout;
-                s.invalid_since_us = Some(now_us);
                 s.good_run = 0;
             }
         }
@@ -249,11 +268,6 @@ impl Supervisor {
     /// Validity of a message by id.
     pub fn validity(&self, id: u32) -> Validity {
         self.slot_index(id, false).map_or(Validity::NeverReceived, |i| self.slots[i].validity)
-    }
-
-    /// Since when a message has not been valid, µs (for "fault detected within N ms").
-    pub fn invalid_since_us(&self, id: u32) -> Option<u64> {
-        self.slot_index(id, false).and_then(|i| self.slots[i].invalid_since_us)
     }
 
     /// Counters of one message.
@@ -334,7 +348,6 @@ mod tests {
         assert_eq!(s.validity(PlantFast::ID), Validity::Valid, "exactly 10 ms is not yet late");
         s.poll(10_001);
         assert_eq!(s.validity(PlantFast::ID), Validity::Timeout);
-        assert_eq!(s.invalid_since_us(PlantFast::ID), Some(10_001));
         s.on_frame(11_000, PlantFast::ID, false, &fast(1));
         assert_eq!(s.validity(PlantFast::ID), Validity::Timeout, "one good frame is not enough");
         s.on_frame(12_000, PlantFast::ID, false, &fast(2));

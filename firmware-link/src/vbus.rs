@@ -1,7 +1,7 @@
 //! An in-process CAN bus with the semantics a user expects of vcan.
 //!
 //! A frame one node sends is delivered to every other node, in the order sent, and not to the
-//! sender unless that node asked for echo. Without a bitrate, delivery is immediate and stamped
+//! sender. Without a bitrate, delivery is immediate and stamped
 //! with the bus clock. With [`VirtualBus::with_bitrate`], frames take their worst-case stuffed
 //! length on the wire (the DBC crate's formula), wait while the bus is busy, and contend by
 //! arbitration: when the bus frees, the lowest id among waiting frames goes first. Time only moves
@@ -23,7 +23,6 @@ pub const RX_QUEUE_FRAMES: usize = 4096;
 #[derive(Debug)]
 struct NodeState {
     queue: VecDeque<Envelope>,
-    echo: bool,
     notify: Arc<Notify>,
     stats: LinkStats,
     bus_off_until_us: Option<u64>,
@@ -53,7 +52,7 @@ impl Inner {
     fn deliver(&mut self, from: usize, frame: Frame, at_ns: u64) {
         let env = Envelope { frame, time_us: at_ns / 1000 };
         for (i, n) in self.nodes.iter_mut().enumerate() {
-            if i == from && !n.echo {
+            if i == from {
                 continue;
             }
             if n.queue.len() >= RX_QUEUE_FRAMES {
@@ -137,21 +136,11 @@ impl VirtualBus {
         bus
     }
 
-    /// Attaches a node that does not see its own frames.
+    /// Attaches a node (it does not see its own frames, as a SocketCAN socket by default).
     pub fn node(&self) -> VirtualNode {
-        self.attach(false)
-    }
-
-    /// Attaches a node that also receives its own frames (like `CAN_RAW_RECV_OWN_MSGS`).
-    pub fn node_with_echo(&self) -> VirtualNode {
-        self.attach(true)
-    }
-
-    fn attach(&self, echo: bool) -> VirtualNode {
         let mut g = lock(&self.inner);
         g.nodes.push(NodeState {
             queue: VecDeque::new(),
-            echo,
             notify: Arc::new(Notify::new()),
             stats: LinkStats::default(),
             bus_off_until_us: None,

@@ -82,7 +82,7 @@ async fn lockstep_over_the_virtual_bus_answers_every_step_with_ecufast_last() {
         plant_tx.send_now(&lockstep::tick_frame(k, k == 39, (k % 15) as u8)).unwrap();
         // The ECU side, in-process: drain, step on the tick, answer.
         while let Some(env) = ecu_rx.try_recv().unwrap() {
-            if let Some(step) = node.on_frame(u64::from(k) * 1000, env.frame.id, false, env.frame.data()) {
+            if let Some(step) = node.on_frame(u64::from(k) * 1000, &env.frame) {
                 for f in node.lockstep_step(step).iter() {
                     ecu_tx.send_now(f).unwrap();
                 }
@@ -116,18 +116,19 @@ fn malformed_frames_are_counted_and_rejected_never_fatal() {
     let mut node = EcuNode::new(Strategy::Paper);
     let good = plant_step_frames(0, 10.0);
     for f in &good {
-        node.on_frame(0, f.id, false, f.data());
+        node.on_frame(0, f);
     }
     let before = node.link_counters();
     // Wrong length, bad CRC, unknown id, stale counter, an empty frame, an extended id.
     let mut corrupt = good[0];
     corrupt.data_mut()[3] ^= 0x08;
-    node.on_frame(1000, good[0].id, false, &good[0].data()[..5]);
-    node.on_frame(1000, corrupt.id, false, corrupt.data());
-    node.on_frame(1000, 0x7AB, false, &[1, 2, 3]);
-    node.on_frame(1000, good[0].id, false, good[0].data());
-    node.on_frame(1000, good[0].id, false, &[]);
-    node.on_frame(1000, 0x1234_5678, true, &[0; 8]);
+    let frame = |id, extended, data: &[u8]| Frame::new(id, extended, data).unwrap();
+    node.on_frame(1000, &frame(good[0].id, false, &good[0].data()[..5]));
+    node.on_frame(1000, &corrupt);
+    node.on_frame(1000, &frame(0x7AB, false, &[1, 2, 3]));
+    node.on_frame(1000, &good[0]);
+    node.on_frame(1000, &frame(good[0].id, false, &[]));
+    node.on_frame(1000, &frame(0x1234_5678, true, &[0; 8]));
     let c = node.link_counters();
     assert_eq!(c.wrong_length - before.wrong_length, 2);
     assert_eq!(c.wrong_crc - before.wrong_crc, 1);
@@ -141,7 +142,7 @@ fn malformed_frames_are_counted_and_rejected_never_fatal() {
         x ^= x << 5;
         let len = (x % 9) as usize;
         let data = x.to_le_bytes().repeat(2);
-        node.on_frame(2000, [PlantFast::ID, PlantChassis::ID, 0x555][(x % 3) as usize], false, &data[..len]);
+        node.on_frame(2000, &frame([PlantFast::ID, PlantChassis::ID, 0x555][(x % 3) as usize], false, &data[..len]));
     }
     let after = node.link_counters();
     assert_eq!(

@@ -180,7 +180,7 @@ mod tests {
                 assert!(v2 < v, "T is maximal at D' = sqrt(2K)");
             }
         }
-        // plant-data.md §2 checks.
+        // docs/reference/plant-data.md §2 checks.
         let (dp, t) = max_conversion_ratio(0.01);
         assert!((dp - 0.1414).abs() < 1e-4 && (t - 7.071).abs() < 1e-3);
         let (dp, t) = max_conversion_ratio(0.005);

@@ -16,12 +16,14 @@
 //!
 //! Physics and data sources: Nian, Peng, Zhang, IEEE TIE 2014 ("the paper"), ADVISOR 2003
 //! (ESS_LI7, MC_PM8, CYC_ECE), JRC CO2MPAS (NEDC tables), the MathWorks magic-formula block
-//! coefficients; see ../shared/reference/plant-data.md as copied into `data/`.
+//! coefficients; see docs/reference/plant-data.md (the tables themselves are in `data/`).
 
 pub mod battery;
 pub mod bldc;
+pub mod cell;
 pub mod cycles;
 pub mod driver;
+pub mod error;
 pub mod ledger;
 pub mod params;
 pub mod plant;

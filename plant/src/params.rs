@@ -9,30 +9,10 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::battery::CellTable;
+use crate::cell::CellTable;
 use crate::tyre::Surface;
 
-/// A parameter that is not physically meaningful, or a file that is not valid TOML.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum ParamError {
-    /// A field with an invalid value.
-    #[error("{field}: {problem}")]
-    Invalid {
-        /// Dotted path, e.g. `vehicle.mass_kg`.
-        field: String,
-        /// What is wrong and what was expected.
-        problem: String,
-    },
-    /// TOML syntax, a wrong type or an unknown field.
-    #[error("{file}: {message}")]
-    Toml {
-        /// File name.
-        file: String,
-        /// Message from the TOML parser, with line and column.
-        message: String,
-    },
-}
+pub use crate::error::ParamError;
 
 fn invalid(field: &str, problem: impl Into<String>) -> ParamError {
     ParamError::Invalid { field: field.to_string(), problem: problem.into() }
@@ -132,7 +112,7 @@ impl Default for BrakeParams {
 #[serde(default, deny_unknown_fields)]
 pub struct MotorParams {
     /// Motor speed / wheel speed. The paper gives none; 1.0 puts the motor limits at the wheel
-    /// (plant-data.md §7).
+    /// (docs/reference/plant-data.md §7).
     pub gear_ratio: f64,
     /// Line-to-line back-EMF constant = torque constant, V·s/rad. Paper motor: 520.88 N·m at
     /// 600 A gives 0.868; its base speed (EMF = 72 V) is then 83 rad/s and 520.88 N·m × 83 rad/s
@@ -140,7 +120,7 @@ pub struct MotorParams {
     pub ke_vs_per_rad: f64,
     /// Phase resistance R. Estimate: 8 mΩ (no datasheet; 2R·i² is 4.6 kW at 600 A).
     pub phase_resistance_ohm: f64,
-    /// Phase inductance L. Estimate: 100 µH (plant-data.md bench motor range 60–120 µH).
+    /// Phase inductance L. Estimate: 100 µH (docs/reference/plant-data.md bench motor range 60–120 µH).
     pub phase_inductance_h: f64,
     /// Switch and diode conduction, lumped as a series resistance. Estimate: 4 mΩ.
     pub converter_resistance_ohm: f64,
@@ -188,7 +168,7 @@ impl Default for MotorParams {
 
 impl MotorParams {
     /// The paper's test-bench motor (Table II: 72 V, 200 A, 2800 rpm, 7 kW, 8 poles), with the
-    /// estimates of plant-data.md §5 (K_e 0.22 V·s/rad line-line, R 12 mΩ, L 90 µH, J 0.015).
+    /// estimates of docs/reference/plant-data.md §5 (K_e 0.22 V·s/rad line-line, R 12 mΩ, L 90 µH, J 0.015).
     /// Gear ratio 5.28 puts the rated 2800 rpm at 60 km/h, the bench's top test speed.
     pub fn bench_motor() -> Self {
         Self {

@@ -204,7 +204,6 @@ pub struct State {
 pub struct Plant {
     p: PlantParams,
     mf: MagicFormula,
-    surface: Surface,
     boost: Boost,
     j_front: f64,
     state: State,
@@ -255,7 +254,6 @@ impl Plant {
         };
         Ok(Self {
             mf: surface.coefficients(),
-            surface,
             boost,
             j_front,
             state,
@@ -329,14 +327,8 @@ impl Plant {
 
     /// Changes the road surface now.
     pub fn set_surface(&mut self, surface: Surface) {
-        self.surface = surface;
         self.mf = surface.coefficients();
         self.state.surface_mu = self.mf.d;
-    }
-
-    /// The surface now.
-    pub fn surface(&self) -> Surface {
-        self.surface
     }
 
     /// Changes the grade now (percent, positive uphill).
@@ -449,6 +441,27 @@ impl Plant {
     }
 
     /// Advances the plant by `dt` seconds under `actuation`.
+    ///
+    /// ```
+    /// use regen_plant::{Actuation, MotorMode, Plant, PlantParams};
+    ///
+    /// let mut plant = Plant::new(PlantParams::paper_vehicle()).unwrap();
+    /// plant.set_initial_speed(50.0 / 3.6);
+    /// // Friction on both axles for one second at 1 ms steps.
+    /// let brake = Actuation {
+    ///     mode: MotorMode::Off,
+    ///     friction_torque_front_nm: 600.0,
+    ///     friction_torque_rear_nm: 400.0,
+    ///     ..Actuation::default()
+    /// };
+    /// for _ in 0..1000 {
+    ///     plant.step(&brake, 1e-3);
+    /// }
+    /// let v = plant.state().speed_mps;
+    /// assert!(v < 50.0 / 3.6 - 2.0, "1 kN·m of friction slows the car: {v} m/s");
+    /// // The energy ledger closes: what the wheels lost is accounted for.
+    /// assert!(plant.ledger().residual_j().abs() < 1e-3 * plant.ledger().scale_j());
+    /// ```
     pub fn step(&mut self, actuation: &Actuation, dt: f64) {
         if !(dt.is_finite() && dt > 0.0) {
             self.faults.bad_dt += 1;

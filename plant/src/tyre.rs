@@ -1,13 +1,13 @@
 //! Longitudinal tyre force: the simplified Pacejka magic formula.
 //!
 //! μ(κ) = D·sin(C·atan(Bκ − E(Bκ − atan Bκ))), F_x = μ·F_z, with the coefficients of the MathWorks
-//! "Tire-Road Interaction (Magic Formula)" block per surface (plant-data.md §6). A scenario can set
+//! "Tire-Road Interaction (Magic Formula)" block per surface (docs/reference/plant-data.md §6). A scenario can set
 //! any peak μ: the dry curve's shape (B, C, E) with D = μ, because adhesion is what fault scripts
 //! vary and the shape is what the controller's slip detector must not be tuned to.
 
 use serde::{Deserialize, Serialize};
 
-use crate::params::ParamError;
+use crate::error::ParamError;
 
 /// Magic-formula coefficients.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -144,7 +144,7 @@ mod tests {
 
     #[test]
     fn peak_mu_and_slip_per_surface_match_the_reference_table() {
-        // plant-data.md §6: peak μ and slip at peak, printed to three decimals. For C = 2, E = 1
+        // docs/reference/plant-data.md §6: peak μ and slip at peak, printed to three decimals. For C = 2, E = 1
         // the peak is at κ = tan(1)/B exactly: 0.3115 for snow, which the table rounds to 0.312.
         assert!((Surface::Snow.coefficients().peak().0 - 1f64.tan() / 5.0).abs() < 1e-6);
         for (surface, mu, slip) in [

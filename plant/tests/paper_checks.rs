@@ -9,7 +9,7 @@ fn rel(a: f64, b: f64) -> f64 {
 
 #[test]
 fn ece15_wheel_energy_matches_the_reference_within_half_a_percent() {
-    // plant-data.md §3: paper car on the regulation table, flat road, no rotating inertia.
+    // docs/reference/plant-data.md §3: paper car on the regulation table, flat road, no rotating inertia.
     let v = PlantParams::paper_vehicle().vehicle;
     let e = Cycle::ece15().wheel_energy(&v, 1e-3);
     assert!(rel(e.traction_j, 315.3e3) < 0.005, "traction {} J", e.traction_j);

@@ -84,10 +84,14 @@ fn hard_braking_on_ice_locks_the_wheels_and_still_stops_without_reversing() {
     );
     let mut min_speed = f64::MAX;
     let mut locked_seen = false;
+    let mut stopped_at = None;
     for k in 0..30_000 {
         let pedals = driver.step(k as f64 * DT, plant.state().speed_mps, DT);
         plant.step(&simple_actuation(&params, pedals, None), DT);
         min_speed = min_speed.min(plant.state().speed_mps);
+        if plant.state().stopped && stopped_at.is_none() {
+            stopped_at = Some(plant.state().time_s);
+        }
         locked_seen |= plant.wheel_locked().0 && plant.wheel_locked().1;
         assert!(
             plant.state().wheel_front_radps >= 0.0 && plant.state().wheel_rear_radps >= 0.0,
@@ -97,8 +101,10 @@ fn hard_braking_on_ice_locks_the_wheels_and_still_stops_without_reversing() {
     assert!(locked_seen, "60 % pedal on ice (μ 0.1) must lock both axles");
     assert_eq!(plant.state().speed_mps, 0.0);
     assert!(min_speed >= 0.0, "braking never reverses the car: {min_speed}");
-    // A locked wheel slides at μ(κ = −1) ≈ 0.07·g on ice: about 15 s from 60 km/h.
-    assert!((12.0..25.0).contains(&plant.state().time_s.min(30.0)) || plant.state().stopped);
+    // A locked wheel slides at μ(κ = −1) ≈ 0.07·g on ice: 15–25 s from 60 km/h (regression: this
+    // bound used to be checked against the run's length, which it could never meet).
+    let t = stopped_at.expect("the car stops");
+    assert!((12.0..25.0).contains(&t), "stopped after {t} s");
     assert_ledger_closes(&plant, 1e-4);
 }
 

@@ -87,10 +87,19 @@ for line in open(sys.argv[1]):
     elif line.strip() and " 7FE#5E" not in line:
         cap.append(line.split()[2])
 log = [l.split()[2] for l in open(sys.argv[2]) if l.strip()]
+# regen-ecu's handshake heartbeats (EcuStatus, 0x120) sent before the bench's socket existed reach
+# candump but not the bench: before the first PlantStep, those absent from the log are set aside.
+first_step = next((i for i, f in enumerate(cap) if f.startswith("081#")), len(cap))
+logged = Counter(log)
+early = [f for f in cap[:first_step] if f.startswith("120#") and logged[f] == 0]
+for f in early:
+    cap.remove(f)
+if early:
+    print(f"{len(early)} handshake heartbeats sent before the bench listened, not compared")
 extra = Counter(cap) - Counter(log)
 missing = sum((Counter(log) - Counter(cap)).values())
 moved = sum(a != b for a, b in zip(cap, log))
-print(f"{len(cap)} captured + {drops} dropped by candump = {len(cap) + drops} of {len(log)} logged; {moved} positions differ in order")
+print(f"{len(cap)} captured + {drops} dropped by candump = {len(cap) + drops} of {len(log)} logged; {moved} positions differ in order", flush=True)
 if extra:
     print("captured but never logged:", list(extra)[:5])
 sys.exit(0 if not extra and missing == drops else 1)

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-/// Bus load above this share fails the check (engineering practice; see can-and-rt.md).
+/// Bus load above this share fails the check (engineering practice; see docs/reference/can-and-rt.md).
 const MAX_BUS_LOAD: f64 = 0.5;
 
 /// Arguments.

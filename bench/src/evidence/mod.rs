@@ -221,7 +221,7 @@ pub struct Evidence {
 const STREAM_BUFFER: usize = 64 * 1024;
 
 fn io_err(dir: &Path, what: &str, e: std::io::Error) -> BenchError {
-    BenchError::Output(format!("{}: {what}: {e}", dir.display()))
+    BenchError::Output { path: dir.to_path_buf(), what: what.to_string(), source: e }
 }
 
 /// Writes `text` to `dir/name` through a temporary file renamed into place.

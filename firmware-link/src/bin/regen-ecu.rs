@@ -105,7 +105,7 @@ async fn run(args: Args) -> ExitCode {
                 }
                 r = rx.recv() => match r {
                     Err(e) => break Err(e),
-                    Ok(env) => match node.on_frame(node.lockstep_clock_us(), env.frame.id, env.frame.extended, env.frame.data()) {
+                    Ok(env) => match node.on_frame(node.lockstep_clock_us(), &env.frame) {
                         Some(k) => node.lockstep_step(k),
                         None => continue,
                     },
@@ -119,7 +119,7 @@ async fn run(args: Args) -> ExitCode {
                     let mut failed = None;
                     loop {
                         match rx.try_recv() {
-                            Ok(Some(env)) => { node.on_frame(env.time_us, env.frame.id, env.frame.extended, env.frame.data()); }
+                            Ok(Some(env)) => { node.on_frame(env.time_us, &env.frame); }
                             Ok(None) => break,
                             Err(e) => { failed = Some(e); break; }
                         }
