@@ -62,8 +62,8 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
     println!(
         "{} rows ({} agree, {} differ with a stated reason), {} figures; {} check(s) failed; {}",
         rows.len(),
-        rows.iter().filter(|r| r.agreement.contains("agrees")).count(),
-        rows.iter().filter(|r| r.agreement.contains("differs")).count(),
+        rows.iter().filter(|r| r.agreement.agrees()).count(),
+        rows.iter().filter(|r| !r.agreement.agrees()).count(),
         figures.len(),
         failed.len(),
         args.out.join("reproduction.md").display()

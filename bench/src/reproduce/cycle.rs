@@ -1,0 +1,205 @@
+//! The urban cycle (Sec. V-A, Figs. 15–19) and the strategies compared on it.
+
+#![allow(clippy::wildcard_imports)]
+
+use super::*;
+
+pub(super) fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> {
+    let p = PlantParams::paper_vehicle();
+    let scn = scenario("ece15", p.clone(), Profile::Cycle(Cycle::ece15()), None, Strategy::Paper);
+    let r = simulate(&scn, Strategy::Paper, |_| {})?;
+    let ratio = metric(&r, Metric::EnergyRecoveryRatio);
+    out
+        .row("fig17.recovered_fraction", "recovered share of braking energy over ECE-15 from SOC 0.9")
+        .paper("about 50 %")
+        .ours(ratio * 100.0, "%")
+        .agreement(Agreement::Differs)
+        .why("at SOC 0.9 the 20-cell pack has ≈ 1.5 V of cell-voltage headroom: the BMS allows ≈ 30 A (2.3 kW); the paper models the battery without this limit")
+        .check("within 25..45 % (our model's own value, 35.8 % at release)", (25.0..=45.0).contains(&(ratio * 100.0)));
+    let ratio_e = metric(&r, Metric::EnergyRegenJ) / metric(&r, Metric::EnergyKineticDropJ).max(1.0);
+    out.row("eq16.regen_over_kinetic", "E_bat / E_kin (paper eq. 16 with kinetic-energy drops) over ECE-15")
+        .paper("about 50 %")
+        .ours(ratio_e * 100.0, "%")
+        .agreement(Agreement::Differs)
+        .why("as above; eq. 16's denominator also counts drag and rolling losses during the decelerations")
+        .check("within 20..45 %", (20.0..=45.0).contains(&(ratio_e * 100.0)));
+    // SOC rises in each deceleration (paper Fig. 19).
+    let t = col(&r, Column::TS);
+    let soc = col(&r, Column::Soc);
+    let mut rises = 0;
+    for (a, b) in [(23.0, 28.0), (85.0, 96.0), (155.0, 163.0), (176.0, 188.0)] {
+        let at = |x: f64| t.iter().position(|&tt| tt >= x).map_or(f64::NAN, |i| soc[i]);
+        if at(b) > at(a) {
+            rises += 1;
+        }
+    }
+    out.row("fig19.soc_rises", "decelerations of ECE-15 in which SOC rises")
+        .paper("4 of 4")
+        .ours(f64::from(rises), "count")
+        .agreement(if rises == 4 { Agreement::Agrees } else { Agreement::Differs })
+        .why("SOC at the start and end of each deceleration")
+        .check("4", rises == 4);
+    let speed = col(&r, Column::SpeedKph);
+    let (fd, ffr, ff, reg) = (
+        col(&r, Column::DemandForceN),
+        col(&r, Column::FrictionForceRearN),
+        col(&r, Column::FrictionForceFrontN),
+        col(&r, Column::RegenForceN),
+    );
+    out.figures.push(Figure {
+        name: "fig15_speed".into(),
+        svg: chart(
+            "Paper Fig. 15: ECE-15 speed",
+            "time (s)",
+            "km/h",
+            &t,
+            &[Series { label: "speed", y: speed, color: "#1f77b4" }],
+        ),
+    });
+    out.figures.push(Figure {
+        name: "fig16_force_distribution".into(),
+        svg: chart(
+            "Paper Fig. 16: braking force distribution over ECE-15",
+            "time (s)",
+            "N",
+            &t,
+            &[
+                Series { label: "(a) demand", y: fd, color: "#000" },
+                Series { label: "(b) rear friction", y: ffr, color: "#ff7f0e" },
+                Series { label: "(c) front friction", y: ff, color: "#d62728" },
+                Series { label: "(d) regen", y: reg, color: "#2ca02c" },
+            ],
+        ),
+    });
+    // Fig. 17: cumulative braking energy at the wheels and energy into the pack while charging.
+    {
+        let dt = t.get(1).copied().unwrap_or(0.01) - t.first().copied().unwrap_or(0.0);
+        let force: Vec<f64> = col(&r, Column::RegenForceN)
+            .iter()
+            .zip(col(&r, Column::FrictionForceFrontN))
+            .zip(col(&r, Column::FrictionForceRearN))
+            .map(|((a, b), c)| a + b + c)
+            .collect();
+        let (mut braking, mut charged) = (0.0, 0.0);
+        let mut cum_b = Vec::with_capacity(t.len());
+        let mut cum_c = Vec::with_capacity(t.len());
+        for (i, f) in force.iter().enumerate() {
+            braking += f * col_i(&r, Column::SpeedKph, i) / 3.6 * dt / 1e3;
+            charged += (-col_i(&r, Column::PackCurrentA, i)).max(0.0) * col_i(&r, Column::PackVoltageV, i) * dt / 1e3;
+            cum_b.push(braking);
+            cum_c.push(charged);
+        }
+        out.figures.push(Figure {
+            name: "fig17_energy_recovery".into(),
+            svg: chart(
+                "Paper Fig. 17: braking energy and energy into the pack while charging, ECE-15",
+                "time (s)",
+                "kJ",
+                &t,
+                &[
+                    Series { label: "wheel braking", y: cum_b, color: "#d62728" },
+                    Series { label: "into the pack", y: cum_c, color: "#2ca02c" },
+                ],
+            ),
+        });
+    }
+    out.figures.push(Figure {
+        name: "fig18_dc_bus_current".into(),
+        svg: chart(
+            "Paper Fig. 18: pack (DC-bus) current",
+            "time (s)",
+            "A",
+            &t,
+            &[Series { label: "pack current", y: col(&r, Column::PackCurrentA), color: "#8c564b" }],
+        ),
+    });
+    out.figures.push(Figure {
+        name: "fig19_soc".into(),
+        svg: chart(
+            "Paper Fig. 19: SOC over ECE-15",
+            "time (s)",
+            "SOC",
+            &t,
+            &[Series { label: "SOC", y: soc, color: "#9467bd" }],
+        ),
+    });
+
+    // Report SOC plot: regen + friction vs friction only, ≈ 200 s from SOC 0.700.
+    let mut socs = Vec::new();
+    for s in [Strategy::Paper, Strategy::FrictionOnly] {
+        let r = simulate(&scn, s, |x| x.plant.battery.initial_soc = 0.7)?;
+        socs.push(metric(&r, Metric::SocEnd));
+    }
+    out
+        .row("report.soc.regen", "SOC after ECE-15 (195 s) from 0.700, regen + friction")
+        .paper("0.692")
+        .ours(socs[0], "-")
+        .agreement(Agreement::Differs)
+        .why("the report's vehicle and pack details are not given (its SOC falls 0.008 where ours falls 0.098 with the paper's 1.2 kWh pack)")
+        .check("below 0.7", socs[0] < 0.7);
+    out.row("report.soc.friction_only", "SOC after ECE-15 from 0.700, friction only")
+        .paper("0.681")
+        .ours(socs[1], "-")
+        .agreement(Agreement::Differs)
+        .why("as above")
+        .check("below the regen run's", socs[1] < socs[0]);
+    out.row("report.soc.difference", "SOC gained by regen over ECE-15 from 0.700")
+        .paper("0.011")
+        .ours(socs[0] - socs[1], "-")
+        .agreement(Agreement::TrendAgrees)
+        .why("regen leaves the pack fuller; the size of the gain follows from our pack (1.2 kWh)")
+        .check("positive", socs[0] > socs[1]);
+
+    // Comparison of strategies.
+    let cycles: Vec<(&str, Cycle)> = if quick {
+        vec![("ECE-15", Cycle::ece15())]
+    } else {
+        vec![("ECE-15", Cycle::ece15()), ("NEDC", Cycle::nedc())]
+    };
+    for (cname, cycle) in cycles {
+        let base = scenario(cname, p.clone(), Profile::Cycle(cycle), None, Strategy::Paper);
+        let fo = simulate(&base, Strategy::FrictionOnly, |x| x.plant.battery.initial_soc = 0.7)?;
+        let used_fo = fo.metrics.or_nan(Metric::SocDelta).abs();
+        let mut by = Vec::new();
+        for s in Strategy::ALL {
+            let r = if s == Strategy::FrictionOnly {
+                None
+            } else {
+                Some(simulate(&base, s, |x| x.plant.battery.initial_soc = 0.7)?)
+            };
+            let r = r.as_ref().unwrap_or(&fo);
+            let used = metric(r, Metric::SocDelta).abs();
+            let gain = 100.0 * (used_fo / used.max(1e-9) - 1.0);
+            by.push((
+                s,
+                metric(r, Metric::EnergyRegenJ),
+                metric(r, Metric::EnergyRecoveryRatio),
+                metric(r, Metric::EnergyFrictionJ),
+                gain,
+            ));
+            out
+                .row(format!("compare.{}.{}.recovery", cname.to_lowercase(), s.name()), format!("{cname} from SOC 0.7, {}: recovered share of braking energy", s.name()))
+                .paper("(paper: ≈ 50 % for its strategy)")
+                .ours(metric(r, Metric::EnergyRecoveryRatio) * 100.0, "%")
+                .agreement(Agreement::TrendAgrees)
+                .why(format!(
+                    "regen {:.1} kJ, friction {:.1} kJ, SOC change {:+.4}, estimated range gain over friction-only {gain:.1} %",
+                    metric(r, Metric::EnergyRegenJ) / 1e3,
+                    metric(r, Metric::EnergyFrictionJ) / 1e3,
+                    metric(r, Metric::SocDelta)
+                ))
+                .check("within 0..100 %", (0.0..=100.0).contains(&(metric(r, Metric::EnergyRecoveryRatio) * 100.0)));
+        }
+        let paper = by.iter().find(|b| b.0 == Strategy::Paper).map_or(0.0, |b| b.4);
+        out.row(
+            format!("compare.{}.range_gain", cname.to_lowercase()),
+            format!("{cname}: estimated range gain of the paper's strategy over friction only"),
+        )
+        .paper("up to 15 % (paper's introduction); 11–22 % on dyno cycles (Wager et al. 2017)")
+        .ours(paper, "%")
+        .agreement(Agreement::TrendAgrees)
+        .why("range gain = battery energy used without regen / with regen − 1, from the SOC change")
+        .check("positive", paper > 0.0);
+    }
+    Ok(())
+}

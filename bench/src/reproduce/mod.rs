@@ -1,0 +1,253 @@
+//! `hilbench reproduce`: every result of the paper and the report that a plant and a controller can
+//! produce, beside the published value.
+//!
+//! Each row names the quantity, the published value as printed, ours, and whether they agree; where
+//! they differ it says why (a typo, a missing parameter, a different geometry, a limit the paper
+//! does not model). Every row also states a check on our own value — agreement with the paper where
+//! we agree, with our independent computation where we do not — and `reproduce --quick` fails if a
+//! check does not hold. Nothing is tuned to hit a number: every run uses the plant's and the
+//! controller's defaults (or the paper's Table II motor, for the test-bench figures).
+
+use regen_controller::Strategy;
+use regen_plant::PlantParams;
+use regen_plant::bldc::{self, Boost, DcLoad};
+use regen_plant::cycles::{Cycle, ideal_split_n, required_force_n};
+use regen_plant::driver::Profile;
+use serde::Serialize;
+
+use crate::BenchError;
+use crate::evidence::TableRecorder;
+use crate::metrics::{Metric, Metrics};
+use crate::plot::{Series, chart};
+use crate::port::BuiltinVirtual;
+use crate::port::calibration;
+use crate::record::{Column, SignalTable};
+use crate::run::{RunOptions, Status, StopFlag, run};
+use crate::scenario::{RunSpec, Scenario, StrategyName};
+
+mod braking;
+mod converter;
+mod cycle;
+mod fuzzy;
+mod report;
+mod vehicle;
+
+/// One row of the reproduction.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    /// Stable id (`eq21.force`).
+    pub id: String,
+    /// What is compared.
+    pub quantity: String,
+    /// The published value, as printed (or the published statement).
+    pub paper: String,
+    /// Our value.
+    pub ours: f64,
+    /// Unit.
+    pub unit: String,
+    /// How ours relates to the paper's.
+    pub agreement: Agreement,
+    /// Why, where it differs; what was done, where it agrees.
+    pub explanation: String,
+    /// The check on our value and whether it holds.
+    pub check: String,
+    /// The check holds.
+    pub holds: bool,
+}
+
+/// A figure.
+pub struct Figure {
+    /// File stem.
+    pub name: String,
+    /// SVG text.
+    pub svg: String,
+}
+
+struct Out {
+    rows: Vec<Row>,
+    figures: Vec<Figure>,
+}
+
+/// How our value relates to the paper's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Agreement {
+    /// The same value, within the row's tolerance.
+    #[serde(rename = "agrees")]
+    Agrees,
+    /// A different value, for the reason the row gives.
+    #[serde(rename = "differs")]
+    Differs,
+    /// The paper states a trend (or a shape), and ours follows it.
+    #[serde(rename = "trend agrees")]
+    TrendAgrees,
+    /// The paper states a trend, and ours does not follow it.
+    #[serde(rename = "trend differs")]
+    TrendDiffers,
+}
+
+impl Agreement {
+    /// As printed in reproduction.md.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Agreement::Agrees => "agrees",
+            Agreement::Differs => "differs",
+            Agreement::TrendAgrees => "trend agrees",
+            Agreement::TrendDiffers => "trend differs",
+        }
+    }
+
+    /// Agrees, in value or trend.
+    pub fn agrees(self) -> bool {
+        matches!(self, Agreement::Agrees | Agreement::TrendAgrees)
+    }
+}
+
+/// A row being built: `out.row(id, quantity).paper(..).ours(v, unit).agreement(..).why(..)
+/// .check(text, holds)`, which adds it.
+struct RowBuilder<'o> {
+    out: &'o mut Out,
+    row: Row,
+}
+
+impl Out {
+    fn row(&mut self, id: impl Into<String>, quantity: impl Into<String>) -> RowBuilder<'_> {
+        RowBuilder {
+            out: self,
+            row: Row {
+                id: id.into(),
+                quantity: quantity.into(),
+                paper: String::new(),
+                ours: f64::NAN,
+                unit: String::new(),
+                agreement: Agreement::Differs,
+                explanation: String::new(),
+                check: String::new(),
+                holds: false,
+            },
+        }
+    }
+}
+
+impl RowBuilder<'_> {
+    fn paper(mut self, p: impl Into<String>) -> Self {
+        self.row.paper = p.into();
+        self
+    }
+
+    fn ours(mut self, v: f64, unit: impl Into<String>) -> Self {
+        self.row.ours = v;
+        self.row.unit = unit.into();
+        self
+    }
+
+    fn agreement(mut self, a: Agreement) -> Self {
+        self.row.agreement = a;
+        self
+    }
+
+    fn why(mut self, e: impl Into<String>) -> Self {
+        self.row.explanation = e.into();
+        self
+    }
+
+    /// The check on our value; adds the row (a non-finite value never holds).
+    fn check(mut self, text: impl Into<String>, holds: bool) {
+        self.row.check = text.into();
+        self.row.holds = holds && self.row.ours.is_finite();
+        self.out.rows.push(self.row);
+    }
+}
+
+fn close(a: f64, b: f64, rel: f64) -> bool {
+    (a - b).abs() <= rel * b.abs().max(1e-12)
+}
+
+fn scenario(name: &str, plant: PlantParams, profile: Profile, duration_s: Option<f64>, strategy: Strategy) -> Scenario {
+    Scenario {
+        file: "<reproduce>".into(),
+        name: name.into(),
+        description: String::new(),
+        seed: 1,
+        plant,
+        profile,
+        run: RunSpec { duration_s, strategy: StrategyName::of(strategy), ..RunSpec::default() },
+        events: Vec::new(),
+        faults: Vec::new(),
+        expects: Vec::new(),
+    }
+}
+
+/// A reproduction run: its metrics and every 10 ms row of its signals.
+struct Sim {
+    metrics: Metrics,
+    table: SignalTable,
+}
+
+fn simulate(scn: &Scenario, strategy: Strategy, setup: impl FnOnce(&mut Scenario)) -> Result<Sim, BenchError> {
+    let mut scn = scn.clone();
+    setup(&mut scn);
+    let mut port = BuiltinVirtual::new(calibration(&scn.plant), strategy, None);
+    let opts = RunOptions { lockstep: true, seed: 1, rate_hz: 1000.0, progress: false };
+    let mut rec = TableRecorder::new(10);
+    let r = run(&scn, &opts, &mut port, &mut rec, &StopFlag::default())?;
+    if let Some(a) = r.status.reason().filter(|_| r.status != Status::Completed) {
+        return Err(BenchError::Controller(format!("reproduce: {}: {a}", scn.name)));
+    }
+    Ok(Sim { metrics: r.metrics, table: rec.table })
+}
+
+fn metric(r: &Sim, m: Metric) -> f64 {
+    r.metrics.or_nan(m)
+}
+
+fn col_i(r: &Sim, c: Column, i: usize) -> f64 {
+    r.table.at(c, i)
+}
+
+fn col(r: &Sim, c: Column) -> Vec<f64> {
+    r.table.col(c)
+}
+
+/// Runs the whole reproduction.
+pub fn reproduce(quick: bool) -> Result<(Vec<Row>, Vec<Figure>), BenchError> {
+    let mut out = Out { rows: Vec::new(), figures: Vec::new() };
+    let p = PlantParams::paper_vehicle();
+    converter::converter(&mut out);
+    vehicle::force_equations(&mut out, &p);
+    vehicle::distribution(&mut out, &p);
+    fuzzy::fuzzy(&mut out);
+    braking::pedal_runs(&mut out, quick)?;
+    cycle::urban_cycle(&mut out, quick)?;
+    converter::bench_motor(&mut out);
+    converter::fig23(&mut out)?;
+    converter::waveforms(&mut out);
+    report::outcomes(&mut out, quick)?;
+    Ok((out.rows, out.figures))
+}
+
+/// The rows as a Markdown table.
+pub fn markdown(rows: &[Row], quick: bool) -> String {
+    let mut s = String::from("# Reproduction of the paper and the report\n\n");
+    s.push_str(if quick {
+        "Quick run (`hilbench reproduce --quick`): shorter grids, ECE-15 only.\n\n"
+    } else {
+        "Full run (`hilbench reproduce`).\n\n"
+    });
+    s.push_str("Each row: the published value as printed, ours, and why they differ where they do; the check column is what our own value must satisfy for this reproduction to pass.\n\n");
+    s.push_str("| id | quantity | paper | ours | unit | agreement | explanation | check |\n|---|---|---|---|---|---|---|---|\n");
+    for r in rows {
+        s.push_str(&format!(
+            "| {} | {} | {} | {:.4} | {} | {} | {} | {} {} |\n",
+            r.id,
+            r.quantity,
+            r.paper,
+            r.ours,
+            r.unit,
+            r.agreement.as_str(),
+            r.explanation.replace('|', "/"),
+            r.check,
+            if r.holds { "✓" } else { "✗ FAILS" }
+        ));
+    }
+    s
+}

@@ -1,0 +1,112 @@
+//! The course report's outcomes.
+
+#![allow(clippy::wildcard_imports)]
+
+use super::*;
+
+pub(super) fn outcomes(out: &mut Out, quick: bool) -> Result<(), BenchError> {
+    let p = PlantParams::paper_vehicle();
+    let speeds: &[f64] = if quick { &[30.0, 60.0, 90.0] } else { &[30.0, 45.0, 60.0, 75.0, 90.0, 105.0, 120.0] };
+    let mut frac_v = Vec::new();
+    for &v in speeds {
+        let scn = scenario(
+            "v",
+            p.clone(),
+            Profile::Braking { initial_speed_mps: v / 3.6, deceleration_mps2: 0.2 * 9.81, cruise_s: 0.5 },
+            None,
+            Strategy::Paper,
+        );
+        let r = simulate(&scn, Strategy::Paper, |x| x.plant.battery.initial_soc = 0.6)?;
+        frac_v.push(metric(&r, Metric::EnergyRecoveryRatio));
+    }
+    let zs: &[f64] = if quick { &[0.1, 0.3, 0.5] } else { &[0.1, 0.2, 0.3, 0.4, 0.5, 0.6] };
+    let mut frac_z = Vec::new();
+    for &z in zs {
+        let scn = scenario(
+            "z",
+            p.clone(),
+            Profile::Braking { initial_speed_mps: 60.0 / 3.6, deceleration_mps2: z * 9.81, cruise_s: 0.5 },
+            None,
+            Strategy::Paper,
+        );
+        let r = simulate(&scn, Strategy::Paper, |x| x.plant.battery.initial_soc = 0.6)?;
+        frac_z.push(metric(&r, Metric::EnergyRecoveryRatio));
+    }
+    let last = frac_z.len() - 1;
+    out.row("report.outcome1.decel", "recovered share at z = 0.5 minus at z = 0.1 (60 km/h, SOC 0.6)")
+        .paper("aggressive decelerations shift demand to friction")
+        .ours(frac_z[last] - frac_z[0], "-")
+        .agreement(Agreement::TrendAgrees)
+        .why("grid of braking events through the bench")
+        .check("negative", frac_z[last] < frac_z[0]);
+    let best = speeds[frac_v.iter().enumerate().fold(0, |b, (i, v)| if *v > frac_v[b] { i } else { b })];
+    out
+        .row("report.outcome1.speed", "initial speed with the largest recovered share (z = 0.2, SOC 0.6)")
+        .paper("higher initial speeds recover a larger fraction, until electrical limits saturate")
+        .ours(best, "km/h")
+        .agreement(Agreement::TrendDiffers)
+        .why(format!(
+            "recovered shares {:?} at {:?} km/h: above the motor's base speed (89 km/h) and with the 322.7 N·m regen cap, the share falls again; at low speed the EMF is too low to push current into the pack",
+            frac_v.iter().map(|f| (f * 1000.0).round() / 1000.0).collect::<Vec<_>>(),
+            speeds
+        ))
+        .check("a speed of the grid", speeds.contains(&best));
+    // Battery resistance (K) and current limits.
+    let base = scenario(
+        "k",
+        p.clone(),
+        Profile::Braking { initial_speed_mps: 60.0 / 3.6, deceleration_mps2: 0.2 * 9.81, cruise_s: 0.5 },
+        None,
+        Strategy::Paper,
+    );
+    // One braking event from SOC 0.6 with a plant event applied at t = 0.
+    let with_event = |event: crate::scenario::EventSpec| -> Result<f64, BenchError> {
+        let r = simulate(&base, Strategy::Paper, |x| {
+            x.plant.battery.initial_soc = 0.6;
+            x.events.push(crate::scenario::EventSpec { at_s: Some(0.0), ..event });
+        })?;
+        Ok(metric(&r, Metric::EnergyRecoveryRatio))
+    };
+    let mut by_r = [0.0; 2];
+    for (slot, scale) in by_r.iter_mut().zip([1.0, 3.0]) {
+        *slot = with_event(crate::scenario::EventSpec { battery_resistance_scale: Some(scale), ..Default::default() })?;
+    }
+    out
+        .row("report.outcome2.resistance", "recovered share with 3× pack resistance minus with 1× (60 km/h, z = 0.2)")
+        .paper("high battery resistance limits the boost and the recovery")
+        .ours(by_r[1] - by_r[0], "-")
+        .agreement(Agreement::TrendAgrees)
+        .why("pack resistance scaled by an event; K = R/R_b falls, but the headroom current (V_max − V_oc)/R_b falls with it")
+        .check("negative", by_r[1] < by_r[0]);
+    let mut by_i = [0.0; 2];
+    for (slot, limit) in by_i.iter_mut().zip([20.0, 200.0]) {
+        *slot = with_event(crate::scenario::EventSpec { max_charge_a: Some(limit), ..Default::default() })?;
+    }
+    out.row("report.outcome2.current_limit", "recovered share with a 200 A BMS charge limit minus with 20 A")
+        .paper("current limits cap the recovery")
+        .ours(by_i[1] - by_i[0], "-")
+        .agreement(Agreement::TrendAgrees)
+        .why("BMS limit overridden by an event")
+        .check("positive", by_i[1] > by_i[0]);
+    out.figures.push(Figure {
+        name: "report_outcome_speed".into(),
+        svg: chart(
+            "Recovered share vs initial speed (z = 0.2, SOC 0.6)",
+            "initial speed (km/h)",
+            "share",
+            speeds,
+            &[Series { label: "recovered share", y: frac_v, color: "#2ca02c" }],
+        ),
+    });
+    out.figures.push(Figure {
+        name: "report_outcome_decel".into(),
+        svg: chart(
+            "Recovered share vs braking strength (60 km/h, SOC 0.6)",
+            "z",
+            "share",
+            zs,
+            &[Series { label: "recovered share", y: frac_z, color: "#d62728" }],
+        ),
+    });
+    Ok(())
+}

@@ -1,0 +1,108 @@
+//! The vehicle's force equations (eqs. 20–22) and the front/rear braking distribution (Sec. III-B, Figs. 9–11).
+
+#![allow(clippy::wildcard_imports)]
+
+use super::*;
+
+pub(super) fn force_equations(out: &mut Out, p: &PlantParams) {
+    let v = &p.vehicle;
+    // Eq. (20) exactly as printed: 1325·a + 0.4009·v² + 104.
+    let f_paper = 1325.0 * -3.0 + 0.4009 * 25.0 * 25.0 + 104.0;
+    out.row("eq21.force.printed", "brake force at 25 m/s, −3 m/s², eq. (20) as printed")
+        .paper("−3620.43")
+        .ours(f_paper, "N")
+        .agreement(Agreement::Agrees)
+        .why("1325·(−3) + 0.4009·25² + 104 = −3620.4375, printed truncated")
+        .check("within 0.01 N of −3620.43", (f_paper + 3620.43).abs() < 0.01);
+    let f_ours_rolling = required_force_n(v, 0.4009, 25.0, -3.0);
+    out.row("eq20.rolling_term", "C_r·m·g of eq. (20)")
+        .paper("104")
+        .ours(f_ours_rolling - (1325.0 * -3.0 + 0.4009 * 625.0), "N")
+        .agreement(Agreement::Agrees)
+        .why("0.008·1325·9.81 = 103.99, printed rounded")
+        .check("within 0.02 N of 104", (f_ours_rolling - (1325.0 * -3.0 + 0.4009 * 625.0) - 104.0).abs() < 0.02);
+    let c = 0.5 * v.air_density_kgpm3 * v.drag_coefficient * v.frontal_area_m2;
+    out.row("eq20.aero_coefficient", "½ρC_dA of eq. (20)")
+        .paper("0.4009")
+        .ours(c, "kg/m")
+        .agreement(Agreement::Differs)
+        .why("½·1.2·0.30·2.57 = 0.4626; the printed 0.4009 would need ρ = 1.04 kg/m³")
+        .check("within 1e-4 of 0.4626", (c - 0.4626).abs() < 1e-4);
+    let f = required_force_n(v, c, 25.0, -3.0);
+    out.row("eq21.force.consistent_coefficient", "brake force at 25 m/s, −3 m/s², with 0.4626")
+        .paper("−3620.43")
+        .ours(f, "N")
+        .agreement(Agreement::Differs)
+        .why("the consistent coefficient gives 38.5 N less braking force")
+        .check("within 0.1 N of −3581.9", (f + 3581.9).abs() < 0.1);
+    let t = -f_paper * v.wheel_radius_m;
+    out.row("eq22.torque", "brake torque F_x·r of eq. (22)")
+        .paper("1080.7 (from 3602.43 × 0.3)")
+        .ours(t, "N·m")
+        .agreement(Agreement::Differs)
+        .why("eq. (22) swaps digits: 3602.43 instead of eq. (21)'s 3620.43; 3620.43 × 0.3 = 1086.13")
+        .check("within 0.01 of 1086.13", (t - 1086.13).abs() < 0.01);
+}
+
+pub(super) fn distribution(out: &mut Out, p: &PlantParams) {
+    let v = &p.vehicle;
+    for (z, paper) in [(0.1, 37.8), (0.3, 33.0)] {
+        let (f, r) = ideal_split_n(v, z);
+        let share = 100.0 * r / (f + r);
+        let expected = 100.0 * (v.wheelbase_m - v.cg_to_rear_axle_m - z * v.cg_height_m) / v.wheelbase_m;
+        out
+            .row(format!("fig9.rear_share.z{z}"), format!("rear brake's share of braking on the I-curve at z = {z}"))
+            .paper(format!("{paper}"))
+            .ours(share, "%")
+            .agreement(Agreement::Differs)
+            .why("the report's geometry (h_g 0.5 m, L 2.6 m, b 1.3 m) gives (a − z·h_g)/L; the paper's shares fit a/L ≈ 0.402, h_g/L ≈ 0.24 instead")
+            .check(format!("within 0.05 % of (a − z·h_g)/L = {expected:.2} %"), (share - expected).abs() < 0.05);
+    }
+    // The geometry the paper's two shares imply.
+    let hg_l = (0.378 - 0.33) / 0.2;
+    let a_l = 0.378 + 0.1 * hg_l;
+    out.row("fig9.fitted_geometry.a_over_l", "a/L that makes the paper's 37.8 % and 33 % exact")
+        .paper("(not given)")
+        .ours(a_l, "-")
+        .agreement(Agreement::Differs)
+        .why("solved from share(z) = a/L − z·h_g/L at z = 0.1 and 0.3")
+        .check("within 1e-3 of 0.402", (a_l - 0.402).abs() < 1e-3);
+    out.row("fig9.fitted_geometry.hg_over_l", "h_g/L that makes the paper's shares exact")
+        .paper("(not given)")
+        .ours(hg_l, "-")
+        .agreement(Agreement::Differs)
+        .why("as above; the report's is 0.5/2.6 = 0.192")
+        .check("within 1e-3 of 0.24", (hg_l - 0.24).abs() < 1e-3);
+    let g = v.mass_kg * v.gravity_mps2;
+    let fronts: Vec<f64> = (0..=60).map(|i| i as f64 * 100.0).collect();
+    let i_curve: Vec<f64> = (0..=60)
+        .map(|i| {
+            // Rear force on the I-curve for a given front force (paper eq. 12).
+            let ff = i as f64 * 100.0;
+            let b = v.cg_to_rear_axle_m;
+            0.5 * (g / v.cg_height_m * (b * b + 4.0 * v.cg_height_m * v.wheelbase_m * ff / g).sqrt()
+                - (g * b / v.cg_height_m + 2.0 * ff))
+        })
+        .collect();
+    let mut series = vec![Series { label: "I-curve", y: i_curve, color: "#1f77b4" }];
+    let colors = ["#2ca02c", "#ff7f0e", "#9467bd", "#8c564b"];
+    for ((z, label), c) in
+        [(0.1f64, "z = 0.1"), (0.3, "z = 0.3"), (0.5, "z = 0.5"), (0.7, "z = 0.7")].into_iter().zip(colors)
+    {
+        series.push(Series {
+            label,
+            y: fronts.iter().map(|f| if z * g - f >= 0.0 { z * g - f } else { f64::NAN }).collect(),
+            color: c,
+        });
+    }
+    out.figures.push(Figure {
+        name: "fig9_i_curve".into(),
+        svg: chart(
+            "Paper Figs. 9/11: ideal distribution and braking-strength lines",
+            "front braking force (N)",
+            "rear braking force (N)",
+            &fronts,
+            &series,
+        ),
+    });
+}
