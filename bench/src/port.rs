@@ -114,20 +114,22 @@ impl EcuPort for BuiltinVirtual {
         if lockstep {
             self.bus.flush();
         }
-        let mut ticked = None;
-        while let Some(env) = self.ecu_rx.try_recv().map_err(|e| BenchError::link("controller receive", e))? {
-            if let Some(step) = self.node.on_frame(now_us, &env.frame) {
-                ticked = Some(step);
+        let frames = if lockstep {
+            let mut frames = None;
+            while let Some(env) = self.ecu_rx.try_recv().map_err(|e| BenchError::link("controller receive", e))? {
+                frames = self.node.receive(&env.frame);
+                if frames.is_some() {
+                    break;
+                }
             }
-        }
-        let frames = match (lockstep, ticked) {
-            (true, Some(step)) => self.node.lockstep_step(step),
-            (true, None) => {
-                return Err(BenchError::Controller(format!(
-                    "lockstep: the builtin controller saw no PlantStep for step {k}"
-                )));
+            frames.ok_or_else(|| {
+                BenchError::Controller(format!("lockstep: the builtin controller saw no PlantStep for step {k}"))
+            })?
+        } else {
+            while let Some(env) = self.ecu_rx.try_recv().map_err(|e| BenchError::link("controller receive", e))? {
+                self.node.on_frame(now_us, &env.frame);
             }
-            (false, _) => self.node.tick(now_us),
+            self.node.tick(now_us)
         };
         for f in frames.iter() {
             self.ecu_tx.send_now(f).map_err(|e| BenchError::link("controller send", e))?;
@@ -283,9 +285,13 @@ mod socketcan_port {
                                 None => break,
                             }
                         };
-                        if let Some(step) = node.on_frame(now_us, &env.frame) {
-                            frames = Some(node.lockstep_step(step));
-                            break;
+                        if lockstep {
+                            frames = node.receive(&env.frame);
+                            if frames.is_some() {
+                                break;
+                            }
+                        } else {
+                            node.on_frame(now_us, &env.frame);
                         }
                     }
                     let frames = match frames {

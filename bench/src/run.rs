@@ -530,11 +530,13 @@ impl<'s> Runner<'s> {
         let last = k + 1 == self.steps;
         let run_state = if last { RunState::Finished } else { RunState::Running };
         self.adapter.outbound(now_us, &s, &pedals, run_state, &mut b.out);
-        if self.opts.lockstep {
-            b.out.push(self.adapter.tick(k as u32, last));
-        }
         b.bus.clear();
         self.injector.outbound(now_us, &b.out, &mut b.bus);
+        // The tick goes last, after whatever third nodes sent this step: every controller takes
+        // the frames before a tick as that step's inputs.
+        if self.opts.lockstep {
+            b.bus.push(self.adapter.tick(k as u32, last));
+        }
         let plant_off_bus = self.injector.bus_off(now_us);
         for f in &b.bus {
             port.send(f).map_err(|e| Status::Aborted(format!("step {k} (t = {t:.3} s): {e}")))?;

@@ -21,13 +21,16 @@
 //!    the boost duty, and blending: front friction = front demand − the regen force actually
 //!    achieved (from the measured current).
 //!
-//! Modules: [`fuzzy`] (the Mamdani inference), [`pid`] (the current loop), [`params`].
+//! Modules: [`fuzzy`] (the Mamdani inference), [`pid`] (the current loop), [`params`]; `slip`
+//! (slip protection and wheel-speed plausibility) and `limits` (the regen caps) are internal.
 #![no_std]
 #![deny(missing_docs)]
 
 pub mod fuzzy;
+mod limits;
 pub mod params;
 pub mod pid;
+mod slip;
 
 pub use params::Params;
 
@@ -201,13 +204,6 @@ pub mod fault {
     pub const IMPLAUSIBLE_INPUT: u8 = 1 << 7;
 }
 
-/// The fastest a wheel can run ahead of the vehicle's speed estimate, m/s per second: more than
-/// the motor can accelerate a wheel (≈ 1.5 g at the tyre), so a value beyond it is not a
-/// measurement. A CRC-8 lets one random frame in 256 through; this is what stops it.
-const PLAUSIBLE_WHEEL_ACCEL_MPS2: f32 = 15.0;
-/// Slack on the plausibility bound, m/s (quantisation, a wheel's working slip).
-const PLAUSIBLE_WHEEL_MARGIN_MPS: f32 = 2.0;
-
 /// What the ECU → PLANT messages carry.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct Outputs {
@@ -239,27 +235,6 @@ pub struct Outputs {
     pub strategy: Strategy,
 }
 
-#[derive(Clone, Copy, Debug, Default)]
-struct Axle {
-    scale: f32,
-    active: bool,
-    /// Wheel speed at the start of the deceleration window and the time since.
-    window_start_mps: Option<f32>,
-    window_s: f32,
-    decel_mps2: f32,
-}
-
-/// Wheel deceleration is judged over this window: the chassis message's period, and long enough
-/// that the transient of a regen torque step (before tyre slip builds up) does not read as low
-/// adhesion.
-const DECEL_WINDOW_S: f32 = 0.01;
-
-impl Axle {
-    fn new() -> Self {
-        Self { scale: 1.0, active: false, window_start_mps: None, window_s: 0.0, decel_mps2: 0.0 }
-    }
-}
-
 fn finite_or(x: f32, fallback: f32) -> f32 {
     if x.is_finite() { x } else { fallback }
 }
@@ -282,8 +257,8 @@ pub struct Controller {
     ratio: f32,
     bms_binding: bool,
     speed_mps: f32,
-    front: Axle,
-    rear: Axle,
+    front: slip::Axle,
+    rear: slip::Axle,
     holdoff_s: f32,
     pedal_brake: f32,
     pedal_accel: f32,
@@ -308,8 +283,8 @@ impl Controller {
             ratio: 0.0,
             bms_binding: false,
             speed_mps: 0.0,
-            front: Axle::new(),
-            rear: Axle::new(),
+            front: slip::Axle::new(),
+            rear: slip::Axle::new(),
             holdoff_s: 0.0,
             pedal_brake: 0.0,
             pedal_accel: 0.0,
@@ -324,11 +299,13 @@ impl Controller {
     /// last plausible reading.
     fn plausible_wheel(&self, v_mps: f32) -> bool {
         let ceiling = if self.started {
-            self.speed_mps + PLAUSIBLE_WHEEL_ACCEL_MPS2 * (self.implausible_s + 0.01) + PLAUSIBLE_WHEEL_MARGIN_MPS
+            self.speed_mps
+                + slip::PLAUSIBLE_WHEEL_ACCEL_MPS2 * (self.implausible_s + 0.01)
+                + slip::PLAUSIBLE_WHEEL_MARGIN_MPS
         } else {
             f32::INFINITY
         };
-        v_mps.is_finite() && v_mps >= -PLAUSIBLE_WHEEL_MARGIN_MPS && v_mps <= ceiling
+        v_mps.is_finite() && v_mps >= -slip::PLAUSIBLE_WHEEL_MARGIN_MPS && v_mps <= ceiling
     }
 
     /// The calibration.
@@ -362,37 +339,12 @@ impl Controller {
         (front.min(total), rear)
     }
 
-    /// Regen force caps at the present operating point, N: (cap, BMS is the binding one).
-    fn regen_cap_n(&self, i: &Inputs) -> (f32, bool) {
-        let m = &self.p.motor;
-        let k1 = self.p.k1_a_per_n();
-        let r = self.p.vehicle.wheel_radius_m;
-        let motor = m.max_regen_torque_nm * m.gear_ratio / r;
-        let inverter = m.max_current_a / k1;
-        let omega_m = finite_or(i.motor_speed_rpm, 0.0).abs() * core::f32::consts::PI / 30.0;
-        let emf = m.ke_vs_per_rad * omega_m;
-        let v_dc = finite_or(i.dc_link_voltage_v, 0.0).max(1.0);
-        let r_loop = m.loop_resistance_ohm;
-        // Converter: at the largest duty D'·V_dc is smallest; what is left of the EMF drives i.
-        // And past i = E / (2R) the pack receives less power the more current flows (E·i − R·i²
-        // peaks there: the current-side view of the paper's eq. 6); more current would brake with
-        // copper heat, which friction does without heating the motor.
-        let dp_min = 1.0 - m.max_duty;
-        let converter = ((emf - dp_min * v_dc) / r_loop).max(0.0).min(emf / (2.0 * r_loop)) / k1;
-        // BMS: battery current D'·i = (E·i − R·i²) / V_dc must stay below the limit.
-        let i_chg = finite_or(i.max_charge_current_a, 0.0).max(0.0) * self.p.regen.bms_margin;
-        let disc = emf * emf - 4.0 * r_loop * v_dc * i_chg;
-        let bms = if disc > 0.0 { (emf - libm::sqrtf(disc)) / (2.0 * r_loop) / k1 } else { f32::INFINITY };
-        let cap = motor.min(inverter).min(converter);
-        if bms < cap { (bms, true) } else { (cap, false) }
-    }
-
     fn slow_layer(&mut self, i: &Inputs, z: f32, braking: bool) {
         let (front, rear) = self.distribution_n(z);
         self.front_n = front;
         self.rear_n = rear;
         let kph = self.speed_mps * 3.6;
-        let (cap, bms_binding) = self.regen_cap_n(i);
+        let (cap, bms_binding) = limits::regen_cap_n(&self.p, i);
         let fade = ramp(kph, self.p.regen.fade_zero_kph, self.p.regen.fade_full_kph);
         let (request, ratio, capped) = if !braking {
             (0.0, 0.0, false)
@@ -426,80 +378,13 @@ impl Controller {
         };
     }
 
-    /// Slip judgement and ABS-like modulation for one axle; returns the friction scale.
-    fn slip(
-        p: &params::SlipCal,
-        axle: &mut Axle,
-        wheel_mps: f32,
-        speed_mps: f32,
-        body_decel: f32,
-        braking: bool,
-        dt: f32,
-    ) -> bool {
-        axle.window_s += dt;
-        match axle.window_start_mps {
-            None => {
-                axle.window_start_mps = Some(wheel_mps);
-                axle.window_s = 0.0;
-            }
-            Some(start) if axle.window_s >= DECEL_WINDOW_S => {
-                axle.decel_mps2 = (start - wheel_mps) / axle.window_s;
-                axle.window_start_mps = Some(wheel_mps);
-                axle.window_s = 0.0;
-            }
-            Some(_) => {}
-        }
-        let wheel_decel = axle.decel_mps2;
-        if !braking || speed_mps < p.min_speed_mps {
-            axle.active = false;
-            axle.scale = 1.0;
-            return false;
-        }
-        let slip = ((speed_mps - wheel_mps) / speed_mps).max(0.0);
-        // Deceleration beyond the body's counts only once the wheel really slips: while braking
-        // builds up, the wheel legitimately runs ahead of the body into its ~1–2 % working slip,
-        // and a brake onset must not read as low adhesion (regression: every braking event lost
-        // its first second of regen to a false detection).
-        let slipping = slip > p.slip_on || (slip > 0.5 * p.slip_off && wheel_decel - body_decel > p.excess_decel_mps2);
-        if slipping {
-            axle.active = true;
-            axle.scale = (axle.scale - p.release_per_s * dt).max(0.0);
-        } else if axle.active && slip < p.slip_off {
-            axle.scale = (axle.scale + p.reapply_per_s * dt).min(1.0);
-            if axle.scale >= 1.0 {
-                axle.active = false;
-            }
-        }
-        slipping
-    }
-
-    /// One control step of `dt_s` seconds.
+    /// One control step of `dt_s` seconds: supervision, pedals, speed, demand (the slow layer
+    /// every `slow_period_s`), slip protection, the regen current loop, drive, and blending.
     pub fn step(&mut self, i: &Inputs, dt_s: f32) -> Outputs {
         let dt = if dt_s.is_finite() && dt_s > 0.0 { dt_s } else { 0.0 };
         let p = self.p;
-        let r = p.vehicle.wheel_radius_m;
-        let mut health = i.health;
-        // Plausibility: a frame that passed its CRC by chance (or a sensor gone wild) must not
-        // become a wheel speed.
-        let plausible = health.chassis != Health::Ok
-            || (self.plausible_wheel(i.wheel_speed_front_radps * r)
-                && self.plausible_wheel(i.wheel_speed_rear_radps * r));
-        if plausible {
-            self.implausible_s = 0.0;
-        } else {
-            self.implausible_s += dt;
-            health.chassis = Health::Invalid;
-        }
-        let worst = health.worst();
-        let safe = worst != Health::Ok;
-        let mut faults = match worst {
-            Health::Ok => 0,
-            Health::Stale => fault::INPUTS_STALE,
-            Health::Invalid => fault::INPUTS_INVALID,
-        };
-        if !plausible {
-            faults |= fault::IMPLAUSIBLE_INPUT;
-        }
+        let (health, mut faults) = self.supervise(i, dt);
+        let safe = health.worst() != Health::Ok;
 
         // Pedals: the last valid values when the driver message is lost.
         if health.driver == Health::Ok {
@@ -507,18 +392,7 @@ impl Controller {
             self.pedal_accel = finite_or(i.accel_pedal_pct, 0.0).clamp(0.0, 100.0);
         }
         let braking = self.pedal_brake > p.pedal.brake_deadband_pct;
-
-        // Speed estimate.
-        let (v_front, v_rear) = if health.chassis == Health::Ok {
-            (finite_or(i.wheel_speed_front_radps, 0.0) * r, finite_or(i.wheel_speed_rear_radps, 0.0) * r)
-        } else {
-            let v = finite_or(i.motor_speed_rpm, 0.0) * core::f32::consts::PI / 30.0 / p.motor.gear_ratio * r;
-            (v, v)
-        };
-        let accel = if health.chassis == Health::Ok { finite_or(i.long_accel_mps2, 0.0) } else { 0.0 };
-        let measured = if braking { v_front.max(v_rear) } else { v_rear };
-        let floor = self.speed_mps - (accel.abs() + 2.0) * dt;
-        self.speed_mps = if self.started { measured.max(floor) } else { measured }.max(0.0);
+        let (v_front, v_rear, accel) = self.estimate_speed(i, &health, braking, dt);
 
         // Demand.
         let z = self.pedal_brake / 100.0 * p.pedal.brake_full_decel_mps2 / p.vehicle.gravity_mps2;
@@ -536,8 +410,8 @@ impl Controller {
         // 100 %).
         let body_decel = -accel;
         let slip_ok = braking && !safe;
-        let slip_f = Self::slip(&p.slip, &mut self.front, v_front, self.speed_mps, body_decel, slip_ok, dt);
-        Self::slip(&p.slip, &mut self.rear, v_rear, self.speed_mps, body_decel, slip_ok, dt);
+        let slip_f = slip::Axle::update(&mut self.front, &p.slip, v_front, self.speed_mps, body_decel, slip_ok, dt);
+        slip::Axle::update(&mut self.rear, &p.slip, v_rear, self.speed_mps, body_decel, slip_ok, dt);
         if slip_f {
             self.holdoff_s = p.slip.regen_holdoff_s;
         } else {
@@ -550,10 +424,88 @@ impl Controller {
             faults |= fault::SLIP_REAR;
         }
 
-        // Regen current and the PID.
-        let k1 = p.k1_a_per_n();
         let regen_n = if safe || self.holdoff_s > 0.0 || !braking { 0.0 } else { self.regen_target_n };
-        let i_target = (regen_n * k1).min(p.motor.max_current_a);
+        let mut out =
+            Outputs { strategy: self.strategy, fuzzy_ratio: self.ratio, regen_force_n: regen_n, ..Outputs::default() };
+        let i_meas = (-finite_or(i.armature_current_a, 0.0)).max(0.0);
+        faults |= self.regen_current(i, regen_n, i_meas, dt, &mut out);
+        if !braking && !safe && self.pedal_accel > 0.0 {
+            self.drive(i, &mut out);
+        }
+        self.blend(i_meas, braking, &mut out);
+        out.fault_bits = faults;
+        out.state = if safe {
+            State::SafeState
+        } else if out.mode == Mode::Drive {
+            State::Drive
+        } else if braking
+            && out.mode == Mode::Regen
+            && out.friction_torque_front_nm <= 0.0
+            && out.friction_torque_rear_nm <= 0.0
+        {
+            State::Regen
+        } else if braking
+            && (out.mode == Mode::Regen || out.friction_torque_front_nm > 0.0 || out.friction_torque_rear_nm > 0.0)
+        {
+            State::Blended
+        } else {
+            State::Standby
+        };
+        out
+    }
+
+    /// The link's health per input, with the wheel speeds' plausibility folded in; the fault
+    /// bits that say so.
+    fn supervise(&mut self, i: &Inputs, dt: f32) -> (InputHealth, u8) {
+        let r = self.p.vehicle.wheel_radius_m;
+        let mut health = i.health;
+        // Plausibility: a frame that passed its CRC by chance (or a sensor gone wild) must not
+        // become a wheel speed.
+        let plausible = health.chassis != Health::Ok
+            || (self.plausible_wheel(i.wheel_speed_front_radps * r)
+                && self.plausible_wheel(i.wheel_speed_rear_radps * r));
+        if plausible {
+            self.implausible_s = 0.0;
+        } else {
+            self.implausible_s += dt;
+            health.chassis = Health::Invalid;
+        }
+        let mut faults = match health.worst() {
+            Health::Ok => 0,
+            Health::Stale => fault::INPUTS_STALE,
+            Health::Invalid => fault::INPUTS_INVALID,
+        };
+        if !plausible {
+            faults |= fault::IMPLAUSIBLE_INPUT;
+        }
+        (health, faults)
+    }
+
+    /// Wheel speeds (from the chassis message, or the motor's when it cannot be trusted), the
+    /// body's acceleration, and the vehicle speed estimate: the faster wheel while braking,
+    /// falling no faster than the accelerometer allows.
+    fn estimate_speed(&mut self, i: &Inputs, health: &InputHealth, braking: bool, dt: f32) -> (f32, f32, f32) {
+        let p = &self.p;
+        let r = p.vehicle.wheel_radius_m;
+        let (v_front, v_rear) = if health.chassis == Health::Ok {
+            (finite_or(i.wheel_speed_front_radps, 0.0) * r, finite_or(i.wheel_speed_rear_radps, 0.0) * r)
+        } else {
+            let v = finite_or(i.motor_speed_rpm, 0.0) * core::f32::consts::PI / 30.0 / p.motor.gear_ratio * r;
+            (v, v)
+        };
+        let accel = if health.chassis == Health::Ok { finite_or(i.long_accel_mps2, 0.0) } else { 0.0 };
+        let measured = if braking { v_front.max(v_rear) } else { v_rear };
+        let floor = self.speed_mps - (accel.abs() + 2.0) * dt;
+        self.speed_mps = if self.started { measured.max(floor) } else { measured }.max(0.0);
+        (v_front, v_rear, accel)
+    }
+
+    /// The regen current command (slew-limited up, cut at once down) and the PID on the boost
+    /// duty; returns the fault bits it raises (current tracking, BMS limit).
+    fn regen_current(&mut self, i: &Inputs, regen_n: f32, i_meas: f32, dt: f32, out: &mut Outputs) -> u8 {
+        let p = self.p;
+        let mut faults = 0;
+        let i_target = (regen_n * p.k1_a_per_n()).min(p.motor.max_current_a);
         let i_target = if i_target < p.regen.min_current_a { 0.0 } else { i_target };
         // Slew-limited on the way up (comfort, and no torque step for the slip detector to
         // mistake for low adhesion); cut at once on the way down (slip, safe state, release).
@@ -563,9 +515,6 @@ impl Controller {
             i_target
         };
         self.i_cmd_a = i_cmd;
-        let i_meas = (-finite_or(i.armature_current_a, 0.0)).max(0.0);
-        let mut out =
-            Outputs { strategy: self.strategy, fuzzy_ratio: self.ratio, regen_force_n: regen_n, ..Outputs::default() };
         if i_cmd > 0.0 {
             let omega_m = finite_or(i.motor_speed_rpm, 0.0).abs() * core::f32::consts::PI / 30.0;
             let emf = p.motor.ke_vs_per_rad * omega_m;
@@ -591,43 +540,32 @@ impl Controller {
             self.pid.reset();
             self.tracking_s = 0.0;
         }
+        faults
+    }
 
-        // Drive, only while not braking and not in the safe state.
-        if !braking && !safe && self.pedal_accel > 0.0 {
-            let m = &p.motor;
-            let omega_m = finite_or(i.motor_speed_rpm, 0.0).abs() * core::f32::consts::PI / 30.0;
-            let mut t = self.pedal_accel / 100.0 * m.max_drive_torque_nm;
-            if omega_m > 1.0 {
-                let p_bms =
-                    finite_or(i.pack_voltage_v, 0.0).max(0.0) * finite_or(i.max_discharge_current_a, 0.0).max(0.0);
-                t = t.min(m.max_power_w / omega_m).min(p_bms / omega_m);
-            }
-            out.mode = Mode::Drive;
-            out.drive_torque_nm = t.max(0.0);
+    /// Drive torque from the accelerator, within the motor's power and the BMS's discharge power.
+    fn drive(&self, i: &Inputs, out: &mut Outputs) {
+        let m = &self.p.motor;
+        let omega_m = finite_or(i.motor_speed_rpm, 0.0).abs() * core::f32::consts::PI / 30.0;
+        let mut t = self.pedal_accel / 100.0 * m.max_drive_torque_nm;
+        if omega_m > 1.0 {
+            let p_bms = finite_or(i.pack_voltage_v, 0.0).max(0.0) * finite_or(i.max_discharge_current_a, 0.0).max(0.0);
+            t = t.min(m.max_power_w / omega_m).min(p_bms / omega_m);
         }
+        out.mode = Mode::Drive;
+        out.drive_torque_nm = t.max(0.0);
+    }
 
-        // Blending: friction makes up what regen actually delivers.
-        let achieved_n = if out.mode == Mode::Regen { i_meas / k1 } else { 0.0 };
+    /// Blending: friction makes up what regen actually delivers (from the measured current),
+    /// scaled by each axle's slip protection.
+    fn blend(&self, i_meas: f32, braking: bool, out: &mut Outputs) {
+        let r = self.p.vehicle.wheel_radius_m;
+        let achieved_n = if out.mode == Mode::Regen { i_meas / self.p.k1_a_per_n() } else { 0.0 };
         let (front_n, rear_n) = if braking { (self.front_n, self.rear_n) } else { (0.0, 0.0) };
-        let front_friction = (front_n - achieved_n).max(0.0) * self.front.scale;
-        let rear_friction = rear_n * self.rear.scale;
-        out.friction_torque_front_nm = front_friction * r;
-        out.friction_torque_rear_nm = rear_friction * r;
+        out.friction_torque_front_nm = (front_n - achieved_n).max(0.0) * self.front.scale * r;
+        out.friction_torque_rear_nm = rear_n * self.rear.scale * r;
         out.slip_control_front = self.front.active;
         out.slip_control_rear = self.rear.active;
-        out.fault_bits = faults;
-        out.state = if safe {
-            State::SafeState
-        } else if out.mode == Mode::Drive {
-            State::Drive
-        } else if braking && out.mode == Mode::Regen && front_friction <= 0.0 && rear_friction <= 0.0 {
-            State::Regen
-        } else if braking && (out.mode == Mode::Regen || front_friction > 0.0 || rear_friction > 0.0) {
-            State::Blended
-        } else {
-            State::Standby
-        };
-        out
     }
 }
 

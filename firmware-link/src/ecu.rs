@@ -325,6 +325,14 @@ impl EcuNode {
         self.next_step_us
     }
 
+    /// Lockstep, one frame at a time — what every host of the node does (the in-process bus,
+    /// SocketCAN, regen-ecu, a board): feeds the frame, and when it is a valid PlantStep runs that
+    /// step and returns its frames to send. Frames before a tick are that step's inputs.
+    pub fn receive(&mut self, frame: &Frame) -> Option<StepFrames> {
+        let k = self.on_frame(self.lockstep_clock_us(), frame)?;
+        Some(self.lockstep_step(k))
+    }
+
     /// Lockstep: the controller's step `k` (simulated time k × the step), with EcuFast last.
     pub fn lockstep_step(&mut self, k: u32) -> StepFrames {
         self.next_step_us = (u64::from(k) + 1) * self.step_us;

@@ -105,8 +105,8 @@ async fn run(args: Args) -> ExitCode {
                 }
                 r = rx.recv() => match r {
                     Err(e) => break Err(e),
-                    Ok(env) => match node.on_frame(node.lockstep_clock_us(), &env.frame) {
-                        Some(k) => node.lockstep_step(k),
+                    Ok(env) => match node.receive(&env.frame) {
+                        Some(frames) => frames,
                         None => continue,
                     },
                 },
