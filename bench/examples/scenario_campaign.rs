@@ -1,4 +1,4 @@
-//! A fuzz campaign of the shipped scenarios without libFuzzer: `cargo run --release -p hilbench
+//! A fuzz campaign of the shipped scenarios without libFuzzer: `cargo run --release -p bench
 //! --example scenario_campaign -- CASES RUNS` mutates every file of scenarios/ CASES times in
 //! all (parse and validate) and runs RUNS of the accepted mutations for 0.3 s simulated each;
 //! a panic aborts with the case's index. Prints the counts (BENCHMARKS.md).
@@ -6,7 +6,7 @@
 
 use std::time::Instant;
 
-use hilbench::fuzzing::{Case, mutate, scenario_case};
+use bench::fuzzing::{Case, mutate, scenario_case};
 
 fn main() {
     let mut args = std::env::args().skip(1);
@@ -36,6 +36,6 @@ fn main() {
         "{cases} cases over {} scenarios in {:.1} s: {rejected} rejected, {accepted} accepted, {ran} run ({} s simulated each), {not_text} not text; 0 panics",
         files.len(),
         t0.elapsed().as_secs_f64(),
-        hilbench::fuzzing::RUN_S
+        bench::fuzzing::RUN_S
     );
 }

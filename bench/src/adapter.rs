@@ -7,16 +7,16 @@
 //! killed, or its frames are corrupt), the plant falls back to its safe state: inverter off and the
 //! friction brakes following the pedal on the ideal split, as a hydraulic backup would.
 
-use firmware_link::frame::Frame;
-use firmware_link::supervision::{ErrorCounters, Supervisor, SupervisorConfig, Validity};
-use regen_dbc::codec::CodecError;
-use regen_dbc::messages::{
+use dbc::codec::CodecError;
+use dbc::messages::{
     self, EcuBrake, EcuFast, EcuFastMode, EcuStatus, EcuStatusControllerState, PlantBattery, PlantBms, PlantChassis,
     PlantDriver, PlantFast, PlantStatus, PlantStatusPlantMode, PlantStatusRunState,
 };
-use regen_plant::cycles::ideal_split_n;
-use regen_plant::driver::Pedals;
-use regen_plant::{Actuation, MotorMode, PlantParams, Sensors};
+use firmware_link::frame::Frame;
+use firmware_link::supervision::{ErrorCounters, Supervisor, SupervisorConfig, Validity};
+use plant::cycles::ideal_split_n;
+use plant::driver::Pedals;
+use plant::{Actuation, MotorMode, PlantParams, Sensors};
 
 /// What the plant publishes about the run (PlantStatus.RunState; the DBC's Init and Aborted are
 /// never sent: the plant publishes only while it steps, and a run that aborts stops publishing).
@@ -143,7 +143,7 @@ const CYCLES_MS: [u32; 6] = [
 impl PlantAdapter {
     /// A new adapter; `lockstep` goes into PlantStatus.
     pub fn new(lockstep: bool) -> Self {
-        let ecu: Vec<&'static regen_dbc::spec::MessageSpec> =
+        let ecu: Vec<&'static dbc::spec::MessageSpec> =
             messages::MESSAGES.iter().copied().filter(|m| m.sender == "ECU").collect();
         Self {
             counters: [0; 6],
@@ -166,7 +166,7 @@ impl PlantAdapter {
 
     fn counter(&mut self, i: usize) -> u8 {
         let c = self.counters[i];
-        self.counters[i] = regen_dbc::e2e::next_counter(c);
+        self.counters[i] = dbc::e2e::next_counter(c);
         c
     }
 
@@ -269,7 +269,7 @@ impl PlantAdapter {
     /// The lockstep tick of step `k` (PlantStep, with its own alive counter and CRC).
     pub fn tick(&mut self, k: u32, last: bool) -> Frame {
         let f = firmware_link::lockstep::tick_frame(k, last, self.tick_counter);
-        self.tick_counter = regen_dbc::e2e::next_counter(self.tick_counter);
+        self.tick_counter = dbc::e2e::next_counter(self.tick_counter);
         f
     }
 

@@ -16,8 +16,8 @@
 //! Probabilities of 1 draw nothing from the stream, so adding a certain fault does not shift the
 //! random choices of the others.
 
+use dbc::messages::{MESSAGES, PlantStep};
 use firmware_link::frame::Frame;
-use regen_dbc::messages::{MESSAGES, PlantStep};
 
 use crate::scenario::{DropMode, Fault, FaultKind};
 
@@ -349,11 +349,11 @@ impl Injector {
                         .last_seen
                         .iter()
                         .find(|(id, _)| *id == spec.id)
-                        .map_or(0, |(_, f)| regen_dbc::e2e::next_counter(f.data().get(1).map_or(0, |b| b & 0x0F)));
+                        .map_or(0, |(_, f)| dbc::e2e::next_counter(f.data().get(1).map_or(0, |b| b & 0x0F)));
                     let mut bytes = self.rng.next_u64().to_le_bytes();
                     let data = &mut bytes[..dlc.min(8)];
                     if spec.e2e {
-                        regen_dbc::e2e::protect(spec.id as u16, data, counter);
+                        dbc::e2e::protect(spec.id as u16, data, counter);
                     }
                     if let Some(f) = Frame::new(spec.id, spec.extended, data) {
                         out.push(f);
@@ -381,8 +381,8 @@ fn release(held: &mut Vec<(u64, Frame)>, now_us: u64, out: &mut Vec<Frame>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use regen_dbc::e2e::E2eCheck;
-    use regen_dbc::messages::{EcuBrake, EcuFast, PlantChassis, PlantFast};
+    use dbc::e2e::E2eCheck;
+    use dbc::messages::{EcuBrake, EcuFast, PlantChassis, PlantFast};
 
     fn spec(kind: FaultKind, message: &str) -> Fault {
         Fault {
@@ -428,7 +428,7 @@ mod tests {
         let out = run(&mut inj, 8);
         let bad: Vec<_> = out
             .iter()
-            .filter(|(_, f)| PlantFast::from_bytes(f.data()).unwrap().check_e2e() == regen_dbc::e2e::E2eCheck::WrongCrc)
+            .filter(|(_, f)| PlantFast::from_bytes(f.data()).unwrap().check_e2e() == dbc::e2e::E2eCheck::WrongCrc)
             .collect();
         assert_eq!(bad.len(), 4, "steps 1..4 corrupted");
         assert_eq!(inj.counts().corrupted, 4);
@@ -529,8 +529,8 @@ mod tests {
         assert_eq!(out[0].id, EcuBrake::ID);
         assert_eq!(out[0].data(), genuine.data());
         assert_ne!(
-            regen_dbc::e2e::check(EcuBrake::ID as u16, out[0].data()),
-            regen_dbc::e2e::check(EcuFast::ID as u16, genuine.data())
+            dbc::e2e::check(EcuBrake::ID as u16, out[0].data()),
+            dbc::e2e::check(EcuFast::ID as u16, genuine.data())
         );
     }
 

@@ -7,9 +7,9 @@
 //! runs and [`timing`] judges them.
 //!
 //! ```
-//! use hilbench::port::{BuiltinVirtual, calibration};
-//! use hilbench::run::{Discard, RunOptions, Status, StopFlag, run};
-//! use hilbench::scenario::Scenario;
+//! use bench::port::{BuiltinVirtual, calibration};
+//! use bench::run::{Discard, RunOptions, Status, StopFlag, run};
+//! use bench::scenario::Scenario;
 //!
 //! let text = r#"
 //!     [driver]
@@ -53,7 +53,7 @@ pub enum BenchError {
     Scenario(#[from] scenario::ScenarioError),
     /// Plant parameters the plant refused (exit 2).
     #[error(transparent)]
-    Plant(#[from] regen_plant::ParamError),
+    Plant(#[from] plant::ParamError),
     /// The link failed (exit 2: the run could not complete).
     #[error("{context}: {source}")]
     Link {

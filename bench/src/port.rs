@@ -9,13 +9,13 @@
 
 use std::time::Duration;
 
+use controller::Strategy;
 use firmware_link::ecu::EcuNode;
 use firmware_link::frame::{Envelope, Frame};
 use firmware_link::supervision::ErrorCounters;
 use firmware_link::transport::{CanRx, LinkStats};
 use firmware_link::vbus::{VirtualBus, VirtualRx, VirtualTx};
-use regen_controller::Strategy;
-use regen_plant::PlantParams;
+use plant::PlantParams;
 
 use crate::BenchError;
 
@@ -45,8 +45,8 @@ pub trait EcuPort {
 /// The builtin controller's calibration for the plant it drives: the vehicle and motor the
 /// scenario's `[plant]` describes, the rest (pedal map, slip, regen, PID) as tuned by default.
 /// A controller calibrated for another car would make every verdict about the wrong system.
-pub fn calibration(p: &PlantParams) -> regen_controller::Params {
-    let mut c = regen_controller::Params::default();
+pub fn calibration(p: &PlantParams) -> controller::Params {
+    let mut c = controller::Params::default();
     let v = &p.vehicle;
     c.vehicle.mass_kg = v.mass_kg as f32;
     c.vehicle.wheel_radius_m = v.wheel_radius_m as f32;
@@ -84,17 +84,12 @@ pub struct BuiltinVirtual {
 impl BuiltinVirtual {
     /// A fresh bus with the plant and the builtin controller on it, calibrated with `params`;
     /// `bitrate_bps` models the wire (arbitration, frame times), `None` delivers at once.
-    pub fn new(params: regen_controller::Params, strategy: Strategy, bitrate_bps: Option<u32>) -> Self {
+    pub fn new(params: controller::Params, strategy: Strategy, bitrate_bps: Option<u32>) -> Self {
         Self::with_step(params, strategy, bitrate_bps, firmware_link::ecu::STEP_US)
     }
 
     /// As [`Self::new`] for a plant stepping every `step_us`.
-    pub fn with_step(
-        params: regen_controller::Params,
-        strategy: Strategy,
-        bitrate_bps: Option<u32>,
-        step_us: u64,
-    ) -> Self {
+    pub fn with_step(params: controller::Params, strategy: Strategy, bitrate_bps: Option<u32>, step_us: u64) -> Self {
         let bus = bitrate_bps.map_or_else(VirtualBus::new, VirtualBus::with_bitrate);
         let (plant_tx, plant_rx) = bus.node().split();
         let (ecu_tx, ecu_rx) = bus.node().split();
@@ -175,9 +170,9 @@ pub use socketcan_port::SocketCanPort;
 #[cfg(target_os = "linux")]
 mod socketcan_port {
     use super::*;
+    use dbc::messages::EcuStatus;
     use firmware_link::socketcan::{self, SocketCanRx, SocketCanTx};
     use firmware_link::transport::CanTx;
-    use regen_dbc::messages::EcuStatus;
 
     /// The plant on a SocketCAN interface.
     pub struct SocketCanPort {
@@ -200,7 +195,7 @@ mod socketcan_port {
         /// Opens `iface`; with `builtin`, the reference controller gets its own socket on it.
         pub fn open(
             iface: &str,
-            builtin: Option<(regen_controller::Params, Strategy)>,
+            builtin: Option<(controller::Params, Strategy)>,
             step_us: u64,
         ) -> Result<Self, BenchError> {
             let rt = tokio::runtime::Builder::new_current_thread()

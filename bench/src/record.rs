@@ -5,9 +5,9 @@
 //! over a window; a [`Column`] is what `signals.csv` carries. Both are enums parsed at the edge,
 //! and both read the record in exactly one place.
 
-use regen_plant::driver::Pedals;
-use regen_plant::plant::State;
-use regen_plant::{Actuation, Sensors};
+use plant::driver::Pedals;
+use plant::plant::State;
+use plant::{Actuation, Sensors};
 use serde::Deserialize;
 
 use crate::adapter::ControllerReport;

@@ -19,12 +19,12 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Duration;
 
+use dbc::messages::EcuFast;
 use firmware_link::frame::{Envelope, Frame};
 use firmware_link::supervision::{ErrorCounters, SupervisorConfig};
-use regen_dbc::messages::EcuFast;
-use regen_plant::Plant;
-use regen_plant::driver::{Driver, DriverParams, Profile};
-use regen_plant::tyre::Surface;
+use plant::Plant;
+use plant::driver::{Driver, DriverParams, Profile};
+use plant::tyre::Surface;
 
 use crate::BenchError;
 use crate::adapter::{PlantAdapter, RunState};
@@ -567,8 +567,8 @@ impl<'s> Runner<'s> {
         if let Err(major) = self.adapter.message_set() {
             return Err(Status::Aborted(format!(
                 "the controller speaks message set {major}.x (EcuStatus.MsgSetMajor), the bench {}.{}: refusing to judge a board built for another regen.dbc",
-                regen_dbc::messages::MESSAGE_SET_VERSION.0,
-                regen_dbc::messages::MESSAGE_SET_VERSION.1
+                dbc::messages::MESSAGE_SET_VERSION.0,
+                dbc::messages::MESSAGE_SET_VERSION.1
             )));
         }
 

@@ -78,9 +78,9 @@ fn a_braking_scenario_passes_and_leaves_all_its_evidence() {
     let log = std::fs::read_to_string(out.join("frames.log")).unwrap();
     let n = log.lines().count();
     assert!(n > 5000, "{n} frames");
-    let decoder = regen_dbc::runtime::Decoder::regen();
+    let decoder = dbc::runtime::Decoder::regen();
     for line in log.lines() {
-        let f = regen_dbc::candump::parse_line(line).unwrap();
+        let f = dbc::candump::parse_line(line).unwrap();
         decoder.decode(f.id, f.extended, &f.data).unwrap();
     }
 }
@@ -296,7 +296,7 @@ fn sigint_ends_a_run_cleanly_with_its_evidence_and_no_verdict() {
     let log = std::fs::read_to_string(out.join("frames.log")).unwrap();
     assert!(log.ends_with('\n') && log.lines().count() > 0);
     for line in log.lines() {
-        regen_dbc::candump::parse_line(line).unwrap();
+        dbc::candump::parse_line(line).unwrap();
     }
 }
 
@@ -315,7 +315,7 @@ fn a_killed_run_leaves_a_valid_log_prefix_and_no_verdict() {
     let log = std::fs::read_to_string(out.join("frames.log")).unwrap();
     assert!(log.ends_with('\n'), "whole lines only");
     for line in log.lines() {
-        regen_dbc::candump::parse_line(line).unwrap();
+        dbc::candump::parse_line(line).unwrap();
     }
     assert!(!out.join("junit.xml").exists() && !out.join("report.html").exists());
 }

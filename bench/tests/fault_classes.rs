@@ -1,17 +1,17 @@
 //! The fault-class table of scenarios/README.md is what the bench measures: every communication
 //! fault class of ISO 26262-6 Annex D / AUTOSAR E2E is injected into the same drive, and what
 //! detected it, how fast, and what the plant and controller did are computed and compared with
-//! the table's rows. `HILBENCH_BLESS=1 cargo test -p hilbench --test fault_classes` rewrites the
+//! the table's rows. `HILBENCH_BLESS=1 cargo test -p bench --test fault_classes` rewrites the
 //! table from the measurements.
 
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
 use std::path::{Path, PathBuf};
 
-use hilbench::metrics::Metric;
-use hilbench::port::{BuiltinVirtual, calibration};
-use hilbench::run::{Discard, RunOptions, RxCounters, Status, StopFlag, run};
-use hilbench::scenario::Scenario;
+use bench::metrics::Metric;
+use bench::port::{BuiltinVirtual, calibration};
+use bench::run::{Discard, RunOptions, RxCounters, Status, StopFlag, run};
+use bench::scenario::Scenario;
 
 /// (class, fault as written in a scenario).
 const CLASSES: &[(&str, &str)] = &[

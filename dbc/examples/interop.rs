@@ -6,7 +6,7 @@
 
 use std::process::ExitCode;
 
-use regen_dbc::messages::{MESSAGES, Message};
+use dbc::messages::{MESSAGES, Message};
 use serde_json::{Value, json};
 
 /// splitmix64: a seeded generator with no dependency, enough to pick raw values.

@@ -5,8 +5,8 @@
 // length, the rest is the payload; the whole input is also fed to the candump line parser as text.
 
 /// Returns whether the input decoded as a message.
-fn fuzz_one(decoder: &regen_dbc::runtime::Decoder, input: &[u8]) -> bool {
-    use regen_dbc::messages::Message;
+fn fuzz_one(decoder: &dbc::runtime::Decoder, input: &[u8]) -> bool {
+    use dbc::messages::Message;
     let Some((&sel, rest)) = input.split_first() else { return false };
     let Some((&len, payload)) = rest.split_first() else { return false };
     let len = usize::from(len % 10).min(payload.len());
@@ -26,8 +26,8 @@ fn fuzz_one(decoder: &regen_dbc::runtime::Decoder, input: &[u8]) -> bool {
             // signals are, and leaves the rest alone: extraction and insertion are inverses.
             let mut again = data.to_vec();
             for (sig, d) in decoded.message.signals.iter().zip(&decoded.signals) {
-                regen_dbc::bits::insert(&mut again, &sig.layout, d.raw);
-                assert_eq!(regen_dbc::bits::extract(&again, &sig.layout), d.raw);
+                dbc::bits::insert(&mut again, &sig.layout, d.raw);
+                assert_eq!(dbc::bits::extract(&again, &sig.layout), d.raw);
                 assert!(d.value.is_finite());
             }
             assert_eq!(again, data);
@@ -44,7 +44,7 @@ fn fuzz_one(decoder: &regen_dbc::runtime::Decoder, input: &[u8]) -> bool {
         }
     };
     if let Ok(text) = core::str::from_utf8(input)
-        && let Ok(frame) = regen_dbc::candump::parse_line(text)
+        && let Ok(frame) = dbc::candump::parse_line(text)
     {
         assert!(frame.data.len() <= 8);
         assert!(frame.id <= if frame.extended { 0x1FFF_FFFF } else { 0x7FF });

@@ -18,7 +18,7 @@
 //! Firmware uses it with `default-features = false`: no `std`, no `alloc`.
 //!
 //! ```
-//! use regen_dbc::messages::{EcuFast, EcuFastMode};
+//! use dbc::messages::{EcuFast, EcuFastMode};
 //! let mut cmd = EcuFast::new();
 //! cmd.set_mode(EcuFastMode::Regen).set_boost_duty(0.42)?.set_regen_current_cmd_a(120.0)?;
 //! cmd.protect(3);
@@ -26,7 +26,7 @@
 //! assert_eq!(back.boost_duty_raw(), 4200); // 0.01 % steps
 //! assert!((back.boost_duty() - 0.42).abs() < 1e-12);
 //! assert!(cmd.set_boost_duty(1.5).is_err()); // outside the DBC range [0, 1]
-//! # Ok::<(), regen_dbc::codec::CodecError>(())
+//! # Ok::<(), dbc::codec::CodecError>(())
 //! ```
 #![cfg_attr(not(feature = "std"), no_std)]
 #![deny(missing_docs)]

@@ -5,7 +5,7 @@ include!("../fuzz/body.rs");
 
 #[test]
 fn fuzz_body_holds_on_seeded_random_inputs() {
-    let decoder = regen_dbc::runtime::Decoder::regen();
+    let decoder = dbc::runtime::Decoder::regen();
     let mut state = 0x5EED_2026_1213_u64;
     let mut next = move || {
         state ^= state << 13;

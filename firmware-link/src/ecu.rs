@@ -10,9 +10,9 @@
 //! a PlantStep tick, then [`EcuNode::lockstep_step`]): one controller step per plant step, the slow
 //! frames on their step multiples, and EcuFast last, carrying the step's low byte as StepEcho.
 
-use regen_controller::{Controller, Health, Inputs, Mode, Outputs, Params, State, Strategy};
-use regen_dbc::e2e;
-use regen_dbc::messages::{
+use controller::{Controller, Health, Inputs, Mode, Outputs, Params, State, Strategy};
+use dbc::e2e;
+use dbc::messages::{
     self, EcuBrake, EcuFast, EcuFastMode, EcuStatus, EcuStatusControllerState, EcuStatusStrategy, PlantBattery,
     PlantBms, PlantChassis, PlantDriver, PlantFast, PlantStatus, PlantStep,
 };
@@ -95,7 +95,7 @@ impl EcuNode {
 
     /// A node with a calibration and a supervisor configuration.
     pub fn with_params(params: Params, strategy: Strategy, cfg: SupervisorConfig) -> Self {
-        let plant_msgs: Vec<&'static regen_dbc::spec::MessageSpec> =
+        let plant_msgs: Vec<&'static dbc::spec::MessageSpec> =
             messages::MESSAGES.iter().copied().filter(|m| m.sender == "PLANT" && m.id != PlantStep::ID).collect();
         Self {
             controller: Controller::new(params, strategy),
@@ -209,7 +209,7 @@ impl EcuNode {
         self.time_us = now_us;
         self.supervisor.poll(now_us);
         let s = &self.supervisor;
-        self.inputs.health = regen_controller::InputHealth {
+        self.inputs.health = controller::InputHealth {
             motor: health(s.validity(PlantFast::ID)),
             chassis: health(s.validity(PlantChassis::ID)),
             driver: health(s.validity(PlantDriver::ID)),
@@ -218,7 +218,7 @@ impl EcuNode {
         };
         let mut out = self.controller.step(&self.inputs, dt_s);
         if self.version_mismatch {
-            out.fault_bits |= regen_controller::fault::VERSION_MISMATCH;
+            out.fault_bits |= controller::fault::VERSION_MISMATCH;
         }
         self.steps += 1;
         self.last_outputs = out;

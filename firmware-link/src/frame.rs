@@ -116,7 +116,7 @@ pub struct Envelope {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use regen_dbc::messages::{EcuBrake, PlantFast};
+    use dbc::messages::{EcuBrake, PlantFast};
 
     #[test]
     fn a_generated_message_becomes_the_same_frame_as_its_id_and_bytes() {

@@ -2,7 +2,7 @@
 
 use std::time::Duration;
 
-use regen_dbc::messages::{EcuFast, PlantStep};
+use dbc::messages::{EcuFast, PlantStep};
 
 use crate::frame::{Envelope, Frame};
 use crate::transport::{CanRx, LinkError};

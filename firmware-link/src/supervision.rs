@@ -10,8 +10,8 @@
 //! corrupt frame does not drop a controller into its safe state, and one good frame does not
 //! lift it out. Frames with ids outside the table are counted as unknown.
 
-use regen_dbc::e2e::{self, E2eCheck};
-use regen_dbc::spec::MessageSpec;
+use dbc::e2e::{self, E2eCheck};
+use dbc::spec::MessageSpec;
 
 /// Tuning of the supervisor.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -128,7 +128,7 @@ struct Slot {
 ///
 /// ```
 /// use firmware_link::supervision::{Supervisor, SupervisorConfig, Validity, Verdict};
-/// use regen_dbc::messages::{MESSAGES, PlantFast};
+/// use dbc::messages::{MESSAGES, PlantFast};
 ///
 /// let plant: Vec<_> = MESSAGES.iter().copied().filter(|m| m.sender == "PLANT").collect();
 /// let mut sup = Supervisor::new(&plant, SupervisorConfig::default());
@@ -297,8 +297,8 @@ impl Supervisor {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use dbc::messages::{EcuFast, MESSAGES, PlantFast};
     use proptest::prelude::*;
-    use regen_dbc::messages::{EcuFast, MESSAGES, PlantFast};
 
     fn plant_specs() -> Vec<&'static MessageSpec> {
         MESSAGES.iter().copied().filter(|m| m.sender == "PLANT").collect()

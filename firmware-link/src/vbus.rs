@@ -66,7 +66,7 @@ impl Inner {
     }
 
     fn frame_ns(&self, frame: &Frame, bps: u32) -> u64 {
-        let bits = regen_dbc::spec::worst_case_frame_bits(frame.data().len(), frame.extended);
+        let bits = dbc::spec::worst_case_frame_bits(frame.data().len(), frame.extended);
         u64::from(bits) * 1_000_000_000 / u64::from(bps.max(1))
     }
 

@@ -5,13 +5,13 @@
 
 use std::time::Duration;
 
+use controller::Strategy;
+use dbc::messages::{EcuBrake, EcuFast, EcuStatus, PlantBattery, PlantBms, PlantChassis, PlantDriver, PlantFast};
 use firmware_link::ecu::EcuNode;
 use firmware_link::frame::Frame;
 use firmware_link::transport::CanRx;
 use firmware_link::vbus::VirtualBus;
 use firmware_link::{conformance, lockstep};
-use regen_controller::Strategy;
-use regen_dbc::messages::{EcuBrake, EcuFast, EcuStatus, PlantBattery, PlantBms, PlantChassis, PlantDriver, PlantFast};
 
 #[tokio::test]
 async fn virtual_bus_passes_the_conformance_body() {
@@ -99,7 +99,7 @@ async fn lockstep_over_the_virtual_bus_answers_every_step_with_ecufast_last() {
     assert_eq!(node.steps(), 40);
     // At 30 % pedal and 56 km/h the paper controller regenerates once its inputs are all valid.
     let out = node.last_outputs();
-    assert_eq!(out.mode, regen_controller::Mode::Regen, "{out:?}");
+    assert_eq!(out.mode, controller::Mode::Regen, "{out:?}");
     assert_eq!(node.link_counters().errors(), 0, "{:?}", node.link_counters());
 }
 
@@ -152,7 +152,7 @@ fn malformed_frames_are_counted_and_rejected_never_fatal() {
     // The controller, fed nothing valid any more, ends in its safe state.
     let frames = node.tick(1_000_000);
     assert!(!frames.is_empty());
-    assert_eq!(node.last_outputs().state, regen_controller::State::SafeState);
+    assert_eq!(node.last_outputs().state, controller::State::SafeState);
 }
 
 #[cfg(target_os = "linux")]

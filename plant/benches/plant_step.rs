@@ -1,7 +1,7 @@
 //! Benchmarks of the plant, printed as medians over repeated samples (these machines are noisy:
 //! read the ratios between lines run side by side, not absolute figures across machines).
 //!
-//! Run: `cargo bench -p regen-plant --bench plant_step`
+//! Run: `cargo bench -p plant --bench plant_step`
 //!
 //! - `step 1 ms, regen braking at 60 km/h`: one `Plant::step(.., 1e-3)` with its 4 sub-steps.
 //! - `step 1 ms, cruising drive`: the same while motoring.
@@ -11,10 +11,10 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use regen_plant::cycles::{Cycle, ideal_split_n};
-use regen_plant::driver::{Driver, DriverParams, Profile};
-use regen_plant::tyre::Surface;
-use regen_plant::{Actuation, MotorMode, Plant, PlantParams};
+use plant::cycles::{Cycle, ideal_split_n};
+use plant::driver::{Driver, DriverParams, Profile};
+use plant::tyre::Surface;
+use plant::{Actuation, MotorMode, Plant, PlantParams};
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);

@@ -1,11 +1,11 @@
 //! Drives the paper car over ECE-15 with a crude open-loop actuation (I-curve friction split,
 //! regen at a fixed 50 % duty while braking) and prints the energy ledger.
 //!
-//! Run: `cargo run --release -p regen-plant --example ece15_ledger`
+//! Run: `cargo run --release -p plant --example ece15_ledger`
 
-use regen_plant::cycles::{Cycle, ideal_split_n};
-use regen_plant::driver::{Driver, DriverParams, Profile};
-use regen_plant::{Actuation, MotorMode, Plant, PlantParams};
+use plant::cycles::{Cycle, ideal_split_n};
+use plant::driver::{Driver, DriverParams, Profile};
+use plant::{Actuation, MotorMode, Plant, PlantParams};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let params = PlantParams::paper_vehicle();

@@ -443,7 +443,7 @@ impl Plant {
     /// Advances the plant by `dt` seconds under `actuation`.
     ///
     /// ```
-    /// use regen_plant::{Actuation, MotorMode, Plant, PlantParams};
+    /// use plant::{Actuation, MotorMode, Plant, PlantParams};
     ///
     /// let mut plant = Plant::new(PlantParams::paper_vehicle()).unwrap();
     /// plant.set_initial_speed(50.0 / 3.6);

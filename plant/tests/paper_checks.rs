@@ -1,7 +1,7 @@
 //! The paper's and the references' numbers that the plant alone can produce.
 
-use regen_plant::PlantParams;
-use regen_plant::cycles::{Cycle, ideal_split_n, required_force_n};
+use plant::PlantParams;
+use plant::cycles::{Cycle, ideal_split_n, required_force_n};
 
 fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()

@@ -1,11 +1,11 @@
 //! Closed-loop behaviour of the plant: energy closes, wheels lock and stop, the car holds on a
 //! hill, regen follows the converter physics, and bad actuation never reaches the state.
 
+use plant::cycles::{Cycle, ideal_split_n};
+use plant::driver::{Driver, DriverParams, Pedals, Profile};
+use plant::tyre::Surface;
+use plant::{Actuation, MotorMode, Plant, PlantParams};
 use proptest::prelude::*;
-use regen_plant::cycles::{Cycle, ideal_split_n};
-use regen_plant::driver::{Driver, DriverParams, Pedals, Profile};
-use regen_plant::tyre::Surface;
-use regen_plant::{Actuation, MotorMode, Plant, PlantParams};
 
 const DT: f64 = 1e-3;
 
@@ -72,7 +72,7 @@ fn ece15_closed_loop_follows_the_cycle_and_its_energy_closes() {
 #[test]
 fn hard_braking_on_ice_locks_the_wheels_and_still_stops_without_reversing() {
     let params = PlantParams {
-        tyre: regen_plant::params::TyreParams { surface: Surface::Ice, ..Default::default() },
+        tyre: plant::params::TyreParams { surface: Surface::Ice, ..Default::default() },
         ..PlantParams::default()
     };
     let mut plant = Plant::new(params.clone()).unwrap();

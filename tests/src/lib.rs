@@ -2,9 +2,9 @@
 //! and controller. The bench's adapter does the same through the DBC; these tests pin the physics
 //! and the control, independent of the link.
 
-use regen_controller::{Controller, Inputs, Mode, Params, Strategy};
-use regen_plant::driver::{Driver, DriverParams, Pedals, Profile};
-use regen_plant::{Actuation, MotorMode, Plant, PlantParams};
+use controller::{Controller, Inputs, Mode, Params, Strategy};
+use plant::driver::{Driver, DriverParams, Pedals, Profile};
+use plant::{Actuation, MotorMode, Plant, PlantParams};
 
 /// What a closed-loop run leaves behind.
 pub struct Run {
@@ -40,7 +40,7 @@ pub fn inputs(plant: &Plant, pedals: Pedals) -> Inputs {
 }
 
 /// The controller's outputs as plant actuation.
-pub fn actuation(o: &regen_controller::Outputs) -> Actuation {
+pub fn actuation(o: &controller::Outputs) -> Actuation {
     Actuation {
         mode: match o.mode {
             Mode::Off => MotorMode::Off,

@@ -1,8 +1,8 @@
 //! The controller's default calibration describes the plant's default vehicle: where the two
 //! share a quantity they must agree, or a default run would test a mis-calibrated controller.
 
-use regen_controller::Params;
-use regen_plant::PlantParams;
+use controller::Params;
+use plant::PlantParams;
 
 #[test]
 fn controller_defaults_match_the_plant_defaults() {
@@ -24,9 +24,5 @@ fn controller_defaults_match_the_plant_defaults() {
     close(c.motor.max_power_w, p.motor.max_power_w, "max power");
     let loop_r = 2.0 * p.motor.phase_resistance_ohm + p.motor.converter_resistance_ohm;
     close(c.motor.loop_resistance_ohm, loop_r, "loop resistance");
-    close(
-        c.pedal.brake_full_decel_mps2,
-        regen_plant::driver::DriverParams::for_plant(&p).brake_full_decel_mps2,
-        "pedal map",
-    );
+    close(c.pedal.brake_full_decel_mps2, plant::driver::DriverParams::for_plant(&p).brake_full_decel_mps2, "pedal map");
 }

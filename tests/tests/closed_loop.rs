@@ -1,14 +1,14 @@
 //! The reference controller on the plant, without CAN.
 
-use regen_controller::Strategy;
-use regen_plant::PlantParams;
-use regen_plant::cycles::Cycle;
-use regen_plant::driver::Profile;
-use regen_plant::plant::RoadSegment;
-use regen_plant::tyre::Surface;
-use regen_workspace_tests::{run, run_with};
+use controller::Strategy;
+use plant::PlantParams;
+use plant::cycles::Cycle;
+use plant::driver::Profile;
+use plant::plant::RoadSegment;
+use plant::tyre::Surface;
+use tests::{run, run_with};
 
-fn ece(strategy: Strategy, soc: f64) -> regen_workspace_tests::Run {
+fn ece(strategy: Strategy, soc: f64) -> tests::Run {
     let mut p = PlantParams::paper_vehicle();
     p.battery.initial_soc = soc;
     run(p, Profile::Cycle(Cycle::ece15()), strategy)
@@ -73,7 +73,7 @@ fn dry_to_ice_mid_braking_cuts_regen_and_keeps_wheel_lock_short() {
     // 60 km/h, braking at 0.3 g from 1 s; the road turns to ice 25 m in, mid-braking. On ice
     // (μ 0.1) 0.3 g cannot be had: the controller must keep the wheels turning, not stop short.
     let profile = Profile::Braking { initial_speed_mps: 60.0 / 3.6, deceleration_mps2: 0.3 * 9.81, cruise_s: 1.0 };
-    let ice = |plant: &mut regen_plant::Plant| {
+    let ice = |plant: &mut plant::Plant| {
         plant.set_road(vec![RoadSegment { from_m: 25.0, surface: Some(Surface::Ice), grade_pct: None }]);
     };
     let dry = run(p.clone(), profile.clone(), Strategy::Paper);
@@ -83,10 +83,10 @@ fn dry_to_ice_mid_braking_cuts_regen_and_keeps_wheel_lock_short() {
     assert!(r.plant.state().speed_mps < 60.0 / 3.6 - 3.0, "still braking on ice");
     assert!(r.max_lock_s < 0.3, "front wheel locked for {} s", r.max_lock_s);
     // Without slip protection the same braking locks the front: the check can fail.
-    let mut no_abs = regen_controller::Params::default();
+    let mut no_abs = controller::Params::default();
     no_abs.slip.slip_on = 2.0;
     no_abs.slip.excess_decel_mps2 = 1e9;
-    let r2 = regen_workspace_tests::run_with_params(p, profile, Strategy::Paper, no_abs, ice);
+    let r2 = tests::run_with_params(p, profile, Strategy::Paper, no_abs, ice);
     println!("dry→ice without slip control: longest front lock {:.3} s", r2.max_lock_s);
     assert!(r2.max_lock_s > 1.0, "without slip control the front stays locked");
 }

@@ -1,7 +1,7 @@
 //! Links the codec and the controller into a `no_std`, no-alloc artefact, as STM32 firmware would.
 #![no_std]
 
-use regen_dbc::messages::{EcuFast, EcuFastMode, Message};
+use dbc::messages::{EcuFast, EcuFastMode, Message};
 
 /// Encodes a regen command the way firmware does; returns the CRC byte (keeps the code alive).
 #[unsafe(no_mangle)]
@@ -21,8 +21,8 @@ pub extern "C" fn nostd_check_encode(duty: f64) -> u8 {
 /// Runs one controller step the way firmware does; returns the duty (keeps the code alive).
 #[unsafe(no_mangle)]
 pub extern "C" fn nostd_check_control(brake_pct: f32) -> f32 {
-    let mut c = regen_controller::Controller::new(regen_controller::Params::default(), regen_controller::Strategy::Paper);
-    let inputs = regen_controller::Inputs { brake_pedal_pct: brake_pct, soc: 0.5, ..Default::default() };
+    let mut c = controller::Controller::new(controller::Params::default(), controller::Strategy::Paper);
+    let inputs = controller::Inputs { brake_pedal_pct: brake_pct, soc: 0.5, ..Default::default() };
     c.step(&inputs, 1e-3).boost_duty
 }
 

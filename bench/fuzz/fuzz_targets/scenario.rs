@@ -5,5 +5,5 @@
 libfuzzer_sys::fuzz_target!(|data: &[u8]| {
     // Every tenth input that parses is also run, so most of the budget goes to the parser.
     let run_it = data.first().is_some_and(|b| b % 10 == 0);
-    hilbench::fuzzing::scenario_case(data, run_it);
+    bench::fuzzing::scenario_case(data, run_it);
 });

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use regen_dbc::candump;
+use dbc::candump;
 use serde_json::{Map, Value, json};
 
 /// Arguments.
@@ -85,7 +85,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                     obj.insert("labels".into(), Value::Object(labels));
                 }
             }
-            Ok(_) | Err(regen_dbc::runtime::DecodeError::UnknownId { .. }) => {
+            Ok(_) | Err(dbc::runtime::DecodeError::UnknownId { .. }) => {
                 obj.insert("message".into(), Value::Null);
                 obj.insert("data".into(), json!(hex(&frame.data)));
                 if frame.remote {

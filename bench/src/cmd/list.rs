@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-use hilbench::scenario::Scenario;
+use bench::scenario::Scenario;
 
 /// Arguments.
 #[derive(clap::Args)]

@@ -9,10 +9,10 @@ pub mod sweep;
 
 use std::path::Path;
 
-use regen_dbc::runtime::Decoder;
+use dbc::runtime::Decoder;
 
 /// The DBC named on the command line, or the embedded `regen.dbc`.
-pub fn load_dbc(path: Option<&Path>) -> Result<Decoder, regen_dbc::model::LoadError> {
+pub fn load_dbc(path: Option<&Path>) -> Result<Decoder, dbc::model::LoadError> {
     match path {
         Some(p) => Decoder::from_file(p),
         None => Ok(Decoder::regen()),

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::{Command, ExitCode};
 
 use anyhow::Context;
-use hilbench::reproduce::{markdown, reproduce};
+use bench::reproduce::{markdown, reproduce};
 
 /// Arguments.
 #[derive(clap::Args)]

@@ -10,13 +10,13 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use hilbench::BenchError;
-use hilbench::evidence::{Evidence, RunHeader, Summary, write_atomic};
-use hilbench::expect::{Source, fmt_value};
-use hilbench::metrics::{Metric, Metrics};
-use hilbench::port::{BuiltinVirtual, DEFAULT_BITRATE_BPS, EcuPort, calibration};
-use hilbench::run::{RunOptions, Status, StopFlag, run};
-use hilbench::scenario::{Scenario, StrategyName};
+use bench::BenchError;
+use bench::evidence::{Evidence, RunHeader, Summary, write_atomic};
+use bench::expect::{Source, fmt_value};
+use bench::metrics::{Metric, Metrics};
+use bench::port::{BuiltinVirtual, DEFAULT_BITRATE_BPS, EcuPort, calibration};
+use bench::run::{RunOptions, Status, StopFlag, run};
+use bench::scenario::{Scenario, StrategyName};
 
 /// lockstep or realtime.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -109,7 +109,7 @@ pub struct Args {
     #[arg(long, default_value_t = DEFAULT_BITRATE_BPS)]
     pub bitrate: u32,
     /// Lockstep over SocketCAN: how long a step may wait for the controller's answer, s.
-    #[arg(long, default_value_t = hilbench::port::STEP_TIMEOUT.as_secs_f64())]
+    #[arg(long, default_value_t = bench::port::STEP_TIMEOUT.as_secs_f64())]
     pub step_timeout: f64,
 }
 
@@ -163,7 +163,7 @@ fn open_port(args: &Args, scn: &Scenario, step_us: u64) -> Result<(Box<dyn EcuPo
 #[cfg(target_os = "linux")]
 fn open_socketcan(
     iface: &str,
-    builtin: Option<(regen_controller::Params, regen_controller::Strategy)>,
+    builtin: Option<(controller::Params, controller::Strategy)>,
     step_us: u64,
     step_timeout_s: f64,
 ) -> Result<Box<dyn EcuPort>, BenchError> {
@@ -171,11 +171,11 @@ fn open_socketcan(
         return Err(BenchError::Input(format!("--step-timeout {step_timeout_s}: expected (0, 3600] s")));
     }
     let external = builtin.is_none();
-    let mut p = hilbench::port::SocketCanPort::open(iface, builtin, step_us)?;
+    let mut p = bench::port::SocketCanPort::open(iface, builtin, step_us)?;
     p.set_step_timeout(std::time::Duration::from_secs_f64(step_timeout_s));
     if external {
         // Both modes: in lockstep the heartbeat is the start-up handshake before step 0.
-        p.wait_heartbeat(hilbench::port::HEARTBEAT_TIMEOUT)?;
+        p.wait_heartbeat(bench::port::HEARTBEAT_TIMEOUT)?;
     }
     Ok(Box::new(p))
 }
@@ -183,7 +183,7 @@ fn open_socketcan(
 #[cfg(not(target_os = "linux"))]
 fn open_socketcan(
     _: &str,
-    _: Option<(regen_controller::Params, regen_controller::Strategy)>,
+    _: Option<(controller::Params, controller::Strategy)>,
     _: u64,
     _: f64,
 ) -> Result<Box<dyn EcuPort>, BenchError> {
@@ -236,7 +236,7 @@ pub fn execute(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag) -> Res
         Err(e) => {
             // The run could not start: say so in the folder, with no verdict.
             let mut s = serde_json::json!({
-                "schema": hilbench::evidence::SUMMARY_SCHEMA, "status": "error", "verdict": "none", "passed": false,
+                "schema": bench::evidence::SUMMARY_SCHEMA, "status": "error", "verdict": "none", "passed": false,
                 "reason": e.to_string(), "scenario": {"name": scn.name, "file": scn.file},
             })
             .to_string();

@@ -15,8 +15,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 
 use anyhow::{Context, anyhow, bail};
-use hilbench::metrics::Metric;
-use hilbench::scenario::{Scenario, StrategyName};
+use bench::metrics::Metric;
+use bench::scenario::{Scenario, StrategyName};
 use serde_json::{Value, json};
 
 use super::run as run_cmd;
@@ -231,8 +231,8 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
                         seed: None,
                         out: Some(args.out.join(format!("point-{index:05}"))),
                         no_frames: true,
-                        bitrate: hilbench::port::DEFAULT_BITRATE_BPS,
-                        step_timeout: hilbench::port::STEP_TIMEOUT.as_secs_f64(),
+                        bitrate: bench::port::DEFAULT_BITRATE_BPS,
+                        step_timeout: bench::port::STEP_TIMEOUT.as_secs_f64(),
                     };
                     match run_cmd::execute(&run_args, scn, true, &stop) {
                         Ok(d) if d.code <= 1 => {

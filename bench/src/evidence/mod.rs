@@ -23,8 +23,8 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
+use dbc::candump;
 use firmware_link::frame::Frame;
-use regen_dbc::candump;
 
 use crate::BenchError;
 use crate::expect::{Outcome, Source};
@@ -167,10 +167,10 @@ impl Summary {
                 bench: env!("CARGO_PKG_VERSION"),
                 message_set: format!(
                     "{}.{}",
-                    regen_dbc::messages::MESSAGE_SET_VERSION.0,
-                    regen_dbc::messages::MESSAGE_SET_VERSION.1
+                    dbc::messages::MESSAGE_SET_VERSION.0,
+                    dbc::messages::MESSAGE_SET_VERSION.1
                 ),
-                dbc_fnv1a64: format!("{:016x}", regen_dbc::messages::DBC_FNV1A64),
+                dbc_fnv1a64: format!("{:016x}", dbc::messages::DBC_FNV1A64),
             },
             expectations: Vec::new(),
             metrics: None,

@@ -12,7 +12,7 @@ use crate::scenario::Scenario;
 use super::{Summary, xml};
 
 /// EcuStatus.ControllerState's raw value for SafeState, as `signals.csv` carries it.
-const CONTROLLER_SAFE_CODE: f64 = regen_dbc::messages::EcuStatusControllerState::SafeState as u8 as f64;
+const CONTROLLER_SAFE_CODE: f64 = dbc::messages::EcuStatusControllerState::SafeState as u8 as f64;
 
 /// The plots, by file stem.
 pub fn plots(table: &SignalTable) -> Vec<(&'static str, String)> {

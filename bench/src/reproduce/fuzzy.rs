@@ -5,9 +5,9 @@
 use super::*;
 
 pub(super) fn fuzzy(out: &mut Out) {
-    use regen_controller::fuzzy::{FORCE, SOC, SPEED, infer};
+    use controller::fuzzy::{FORCE, SOC, SPEED, infer};
     let xf: Vec<f64> = (0..=200).map(|i| i as f64 * 10.0).collect();
-    let bells = |set: &[regen_controller::fuzzy::Bell], x: &[f64], scale: f64| -> Vec<Vec<f64>> {
+    let bells = |set: &[controller::fuzzy::Bell], x: &[f64], scale: f64| -> Vec<Vec<f64>> {
         set.iter().map(|b| x.iter().map(|&v| f64::from(b.eval((v * scale) as f32))).collect()).collect()
     };
     let f = bells(&FORCE, &xf, 1.0);

@@ -8,11 +8,11 @@
 //! check does not hold. Nothing is tuned to hit a number: every run uses the plant's and the
 //! controller's defaults (or the paper's Table II motor, for the test-bench figures).
 
-use regen_controller::Strategy;
-use regen_plant::PlantParams;
-use regen_plant::bldc::{self, Boost, DcLoad};
-use regen_plant::cycles::{Cycle, ideal_split_n, required_force_n};
-use regen_plant::driver::Profile;
+use controller::Strategy;
+use plant::PlantParams;
+use plant::bldc::{self, Boost, DcLoad};
+use plant::cycles::{Cycle, ideal_split_n, required_force_n};
+use plant::driver::Profile;
 use serde::Serialize;
 
 use crate::BenchError;

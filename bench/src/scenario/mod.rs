@@ -17,13 +17,13 @@ pub mod spans;
 use std::io::Read as _;
 use std::path::{Path, PathBuf};
 
-use regen_controller::Strategy;
-use regen_dbc::messages::{MESSAGES, PlantStep};
-use regen_dbc::spec::MessageSpec;
-use regen_plant::PlantParams;
-use regen_plant::cycles::Cycle;
-use regen_plant::driver::Profile;
-use regen_plant::tyre::Surface;
+use controller::Strategy;
+use dbc::messages::{MESSAGES, PlantStep};
+use dbc::spec::MessageSpec;
+use plant::PlantParams;
+use plant::cycles::Cycle;
+use plant::driver::Profile;
+use plant::tyre::Surface;
 use serde::{Deserialize, Serialize};
 
 use crate::metrics::Metric;
@@ -741,7 +741,7 @@ impl Scenario {
         }
         for e in plant.problems() {
             match e {
-                regen_plant::params::ParamError::Invalid { field, problem } => c.bad(format!("plant.{field}"), problem),
+                plant::params::ParamError::Invalid { field, problem } => c.bad(format!("plant.{field}"), problem),
                 other => c.bad("plant", other.to_string()),
             }
         }

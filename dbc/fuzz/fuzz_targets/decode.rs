@@ -6,6 +6,6 @@ use std::sync::OnceLock;
 include!("../body.rs");
 
 libfuzzer_sys::fuzz_target!(|input: &[u8]| {
-    static DECODER: OnceLock<regen_dbc::runtime::Decoder> = OnceLock::new();
-    fuzz_one(DECODER.get_or_init(regen_dbc::runtime::Decoder::regen), input);
+    static DECODER: OnceLock<dbc::runtime::Decoder> = OnceLock::new();
+    fuzz_one(DECODER.get_or_init(dbc::runtime::Decoder::regen), input);
 });

@@ -14,8 +14,8 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 use clap::Parser;
+use controller::Strategy;
 use firmware_link::ecu::EcuNode;
-use regen_controller::Strategy;
 
 #[derive(Parser)]
 #[command(name = "regen-ecu", version, about = "Reference regen-braking controller on a SocketCAN interface")]
@@ -90,9 +90,8 @@ async fn run(args: Args) -> ExitCode {
     interval.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
     // Lockstep start-up handshake: until step 0 arrives, a heartbeat every EcuStatus cycle tells
     // the plant this node is ready.
-    let mut heartbeat = tokio::time::interval(std::time::Duration::from_millis(u64::from(
-        regen_dbc::messages::EcuStatus::CYCLE_TIME_MS,
-    )));
+    let mut heartbeat =
+        tokio::time::interval(std::time::Duration::from_millis(u64::from(dbc::messages::EcuStatus::CYCLE_TIME_MS)));
     let outcome: Result<(), firmware_link::LinkError> = loop {
         let frames = if args.lockstep {
             tokio::select! {
