@@ -209,6 +209,7 @@ columns! {
     FaultBits => "fault_bits", |r| f64::from(r.controller.fault_code());
     PlantSafeState => "plant_safe_state", |r| f64::from(u8::from(r.plant_safe));
     FaultActive => "fault_active", |r| f64::from(u8::from(r.fault_active));
+    ControllerSafeState => "controller_safe_state", |r| f64::from(u8::from(r.controller.safe_state()));
 }
 
 /// Rows of [`Column`]s kept in memory (for `reproduce` and tests; runs of any length stream
@@ -272,7 +273,7 @@ mod tests {
         for (i, c) in Column::ALL.iter().enumerate() {
             assert_eq!(*c as usize, i);
         }
-        assert_eq!(Column::ALL.len(), 25);
+        assert_eq!(Column::ALL.len(), 26);
         assert_eq!(Column::TS.name(), "t_s");
     }
 

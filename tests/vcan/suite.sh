@@ -94,12 +94,10 @@ logged = Counter(log)
 early = [f for f in cap[:first_step] if f.startswith("120#") and logged[f] == 0]
 for f in early:
     cap.remove(f)
-if early:
-    print(f"{len(early)} handshake heartbeats sent before the bench listened, not compared")
 extra = Counter(cap) - Counter(log)
 missing = sum((Counter(log) - Counter(cap)).values())
 moved = sum(a != b for a, b in zip(cap, log))
-print(f"{len(cap)} captured + {drops} dropped by candump = {len(cap) + drops} of {len(log)} logged; {moved} positions differ in order", flush=True)
+print(f"{len(cap)} captured + {drops} dropped by candump = {len(cap) + drops} of {len(log)} logged; {moved} positions differ in order; {len(early)} handshake heartbeats sent before the bench listened set aside")
 if extra:
     print("captured but never logged:", list(extra)[:5])
 sys.exit(0 if not extra and missing == drops else 1)

@@ -11,9 +11,6 @@ use crate::scenario::Scenario;
 
 use super::{Summary, xml};
 
-/// EcuStatus.ControllerState's raw value for SafeState, as `signals.csv` carries it.
-const CONTROLLER_SAFE_CODE: f64 = dbc::messages::EcuStatusControllerState::SafeState as u8 as f64;
-
 /// The plots, by file stem.
 pub fn plots(table: &SignalTable) -> Vec<(&'static str, String)> {
     let col = |c: Column| table.col(c);
@@ -103,10 +100,7 @@ pub fn plots(table: &SignalTable) -> Vec<(&'static str, String)> {
                 },
                 Series {
                     label: "ctrl safe (×0.6)",
-                    y: col(Column::ControllerState)
-                        .iter()
-                        .map(|s| if *s == CONTROLLER_SAFE_CODE { 0.6 } else { 0.0 })
-                        .collect(),
+                    y: col(Column::ControllerSafeState).iter().map(|s| s * 0.6).collect(),
                     color: "#1f77b4",
                 },
             ],
