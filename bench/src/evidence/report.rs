@@ -15,98 +15,95 @@ use super::{Summary, xml};
 pub fn plots(table: &SignalTable) -> Vec<(&'static str, String)> {
     let col = |c: Column| table.col(c);
     let t = col(Column::TS);
-    let mut out = Vec::new();
-    out.push((
-        "speed",
-        line_chart(
-            "Vehicle speed",
-            "km/h",
-            &t,
-            &[
-                Series { label: "speed", y: col(Column::SpeedKph), color: "#1f77b4" },
-                Series { label: "reference", y: col(Column::RefSpeedKph), color: "#999" },
-            ],
+    vec![
+        (
+            "speed",
+            line_chart(
+                "Vehicle speed",
+                "km/h",
+                &t,
+                &[
+                    Series { label: "speed", y: col(Column::SpeedKph), color: "#1f77b4" },
+                    Series { label: "reference", y: col(Column::RefSpeedKph), color: "#999" },
+                ],
+            ),
         ),
-    ));
-    out.push((
-        "braking_force",
-        line_chart(
-            "Braking force by source",
-            "N",
-            &t,
-            &[
-                Series { label: "demand", y: col(Column::DemandForceN), color: "#000" },
-                Series { label: "regen", y: col(Column::RegenForceN), color: "#2ca02c" },
-                Series { label: "friction front", y: col(Column::FrictionForceFrontN), color: "#d62728" },
-                Series { label: "friction rear", y: col(Column::FrictionForceRearN), color: "#ff7f0e" },
-            ],
+        (
+            "braking_force",
+            line_chart(
+                "Braking force by source",
+                "N",
+                &t,
+                &[
+                    Series { label: "demand", y: col(Column::DemandForceN), color: "#000" },
+                    Series { label: "regen", y: col(Column::RegenForceN), color: "#2ca02c" },
+                    Series { label: "friction front", y: col(Column::FrictionForceFrontN), color: "#d62728" },
+                    Series { label: "friction rear", y: col(Column::FrictionForceRearN), color: "#ff7f0e" },
+                ],
+            ),
         ),
-    ));
-    out.push((
-        "soc",
-        line_chart("Battery SOC", "-", &t, &[Series { label: "SOC", y: col(Column::Soc), color: "#9467bd" }]),
-    ));
-    out.push((
-        "current",
-        line_chart(
-            "Currents",
-            "A",
-            &t,
-            &[
-                Series { label: "pack", y: col(Column::PackCurrentA), color: "#8c564b" },
-                Series { label: "armature", y: col(Column::ArmatureCurrentA), color: "#e377c2" },
-                Series {
-                    label: "regen command",
-                    y: col(Column::RegenCurrentCmdA).iter().map(|x| -x).collect(),
-                    color: "#17becf",
-                },
-                Series {
-                    label: "−max charge",
-                    y: col(Column::MaxChargeCurrentA).iter().map(|x| -x).collect(),
-                    color: "#bcbd22",
-                },
-            ],
+        ("soc", line_chart("Battery SOC", "-", &t, &[Series { label: "SOC", y: col(Column::Soc), color: "#9467bd" }])),
+        (
+            "current",
+            line_chart(
+                "Currents",
+                "A",
+                &t,
+                &[
+                    Series { label: "pack", y: col(Column::PackCurrentA), color: "#8c564b" },
+                    Series { label: "armature", y: col(Column::ArmatureCurrentA), color: "#e377c2" },
+                    Series {
+                        label: "regen command",
+                        y: col(Column::RegenCurrentCmdA).iter().map(|x| -x).collect(),
+                        color: "#17becf",
+                    },
+                    Series {
+                        label: "−max charge",
+                        y: col(Column::MaxChargeCurrentA).iter().map(|x| -x).collect(),
+                        color: "#bcbd22",
+                    },
+                ],
+            ),
         ),
-    ));
-    out.push((
-        "duty",
-        line_chart("Boost duty", "-", &t, &[Series { label: "duty", y: col(Column::BoostDuty), color: "#7f7f7f" }]),
-    ));
-    out.push((
-        "slip",
-        line_chart(
-            "Wheel slip",
-            "-",
-            &t,
-            &[
-                Series { label: "front", y: col(Column::FrontSlip), color: "#d62728" },
-                Series { label: "rear", y: col(Column::RearSlip), color: "#1f77b4" },
-                Series { label: "surface μ", y: col(Column::SurfaceMu), color: "#aaa" },
-            ],
+        (
+            "duty",
+            line_chart("Boost duty", "-", &t, &[Series { label: "duty", y: col(Column::BoostDuty), color: "#7f7f7f" }]),
         ),
-    ));
-    out.push((
-        "faults",
-        line_chart(
-            "Fault timeline",
-            "0/1",
-            &t,
-            &[
-                Series { label: "fault injected", y: col(Column::FaultActive), color: "#d62728" },
-                Series {
-                    label: "plant safe state",
-                    y: col(Column::PlantSafeState).iter().map(|x| x * 0.8).collect(),
-                    color: "#ff7f0e",
-                },
-                Series {
-                    label: "ctrl safe (×0.6)",
-                    y: col(Column::ControllerSafeState).iter().map(|s| s * 0.6).collect(),
-                    color: "#1f77b4",
-                },
-            ],
+        (
+            "slip",
+            line_chart(
+                "Wheel slip",
+                "-",
+                &t,
+                &[
+                    Series { label: "front", y: col(Column::FrontSlip), color: "#d62728" },
+                    Series { label: "rear", y: col(Column::RearSlip), color: "#1f77b4" },
+                    Series { label: "surface μ", y: col(Column::SurfaceMu), color: "#aaa" },
+                ],
+            ),
         ),
-    ));
-    out
+        (
+            "faults",
+            line_chart(
+                "Fault timeline",
+                "0/1",
+                &t,
+                &[
+                    Series { label: "fault injected", y: col(Column::FaultActive), color: "#d62728" },
+                    Series {
+                        label: "plant safe state",
+                        y: col(Column::PlantSafeState).iter().map(|x| x * 0.8).collect(),
+                        color: "#ff7f0e",
+                    },
+                    Series {
+                        label: "ctrl safe (×0.6)",
+                        y: col(Column::ControllerSafeState).iter().map(|s| s * 0.6).collect(),
+                        color: "#1f77b4",
+                    },
+                ],
+            ),
+        ),
+    ]
 }
 
 /// The self-contained HTML page.
