@@ -87,17 +87,18 @@ for line in open(sys.argv[1]):
     elif line.strip() and " 7FE#5E" not in line:
         cap.append(line.split()[2])
 log = [l.split()[2] for l in open(sys.argv[2]) if l.strip()]
-# regen-ecu's handshake heartbeats (EcuStatus, 0x120) sent before the bench's socket existed reach
-# candump but not the bench: before the first PlantStep, those absent from the log are set aside.
-first_step = next((i for i, f in enumerate(cap) if f.startswith("081#")), len(cap))
-logged = Counter(log)
-early = [f for f in cap[:first_step] if f.startswith("120#") and logged[f] == 0]
-for f in early:
-    cap.remove(f)
+# regen-ecu's handshake heartbeats (EcuStatus 0x120 in its Init state, sent until step 0) that went
+# out before the bench's socket existed reach candump but not the bench: those are set aside. They
+# are told by content, not position: on an SMP guest a third socket has no global order between
+# two senders.
+def handshake(f):
+    return f.startswith("120#") and int(f[6:8], 16) >> 4 == 0
 extra = Counter(cap) - Counter(log)
+early = sum(n for f, n in extra.items() if handshake(f))
+extra = Counter({f: n for f, n in extra.items() if not handshake(f)})
 missing = sum((Counter(log) - Counter(cap)).values())
 moved = sum(a != b for a, b in zip(cap, log))
-print(f"{len(cap)} captured + {drops} dropped by candump = {len(cap) + drops} of {len(log)} logged; {moved} positions differ in order; {len(early)} handshake heartbeats sent before the bench listened set aside")
+print(f"{len(cap) - early} captured + {drops} dropped by candump = {len(cap) - early + drops} of {len(log)} logged; {moved} positions differ in order; {early} handshake heartbeats sent before the bench listened set aside")
 if extra:
     print("captured but never logged:", list(extra)[:5])
 sys.exit(0 if not extra and missing == drops else 1)
