@@ -46,10 +46,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             dlc,
             m.cycle_time_ms,
             m.frame_bits,
-            m.load * 100.0
+            m.load * 100.0 + 0.0 // + 0.0: a message without a cycle time prints 0.000, not -0.000
         );
     }
-    println!("{:<14} {:>6} {:>4} {:>9} {:>10} {:>8.3}", "total", "", "", "", "", load.total * 100.0);
+    println!("{:<14} {:>6} {:>4} {:>9} {:>10} {:>8.3}", "total", "", "", "", "", load.total * 100.0 + 0.0);
     let mut failed = !problems.is_empty();
     println!();
     for p in &problems {

@@ -73,8 +73,19 @@ fn parse_param(s: &str) -> anyhow::Result<Param> {
     if n == 0 || n > 10_000 || !from.is_finite() || !to.is_finite() || name.is_empty() {
         return Err(err());
     }
-    let values = (0..n).map(|i| if n == 1 { from } else { from + (to - from) * i as f64 / (n - 1) as f64 }).collect();
+    let values =
+        (0..n).map(|i| if n == 1 { from } else { round_sig(from + (to - from) * i as f64 / (n - 1) as f64) }).collect();
     Ok(Param { path: name.to_string(), values })
+}
+
+/// A grid value to 12 significant digits, so 0.5..0.7:3 gives 0.6, not 0.6000000000000001 (the
+/// point's scenario, its folder and the results table all show the value the user meant).
+fn round_sig(v: f64) -> f64 {
+    if v == 0.0 || !v.is_finite() {
+        return v;
+    }
+    let scale = 10f64.powi(11 - v.abs().log10().floor() as i32);
+    (v * scale).round() / scale
 }
 
 fn parse_shard(s: &str) -> anyhow::Result<(usize, usize)> {
@@ -281,4 +292,20 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn grid_values_are_the_ones_written() {
+        let p = parse_param("initial.soc=0.5..0.7:3").unwrap();
+        assert_eq!(p.values, vec![0.5, 0.6, 0.7]);
+        assert_eq!(format!("{}", p.values[1]), "0.6");
+        let p = parse_param("plant.vehicle.mass_kg=1000..2000:3").unwrap();
+        assert_eq!(p.values, vec![1000.0, 1500.0, 2000.0]);
+        assert_eq!(round_sig(1e-7 * 3.0), 3e-7);
+        assert!(parse_param("initial.soc=0.5..0.7").is_err());
+    }
 }

@@ -648,18 +648,20 @@ impl Check<'_> {
 
     /// `v` finite within [lo, hi].
     fn within(&mut self, field: impl Into<String>, v: f64, lo: f64, hi: f64, unit: &str) -> bool {
-        let ok = v.is_finite() && v >= lo && v <= hi;
-        if !ok {
-            self.bad(field, format!("expected a number within [{lo}, {hi}]{unit} (got {})", num(v)));
-        }
-        ok
+        self.range(field, v, (lo, true), hi, unit)
     }
 
     /// `v` finite within (lo, hi].
     fn above(&mut self, field: impl Into<String>, v: f64, lo: f64, hi: f64, unit: &str) -> bool {
-        let ok = v.is_finite() && v > lo && v <= hi;
+        self.range(field, v, (lo, false), hi, unit)
+    }
+
+    /// `v` finite, above `lo` (or at it when the bound is closed), at most `hi`.
+    fn range(&mut self, field: impl Into<String>, v: f64, (lo, closed): (f64, bool), hi: f64, unit: &str) -> bool {
+        let ok = v.is_finite() && (v > lo || (closed && v == lo)) && v <= hi;
         if !ok {
-            self.bad(field, format!("expected a number within ({lo}, {hi}]{unit} (got {})", num(v)));
+            let open = if closed { '[' } else { '(' };
+            self.bad(field, format!("expected a number within {open}{lo}, {hi}]{unit} (got {})", num(v)));
         }
         ok
     }
