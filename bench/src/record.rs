@@ -225,8 +225,9 @@ impl SignalTable {
         self.values.extend(Column::ALL.iter().map(|c| c.value(r)));
     }
 
-    /// Appends a row of values in [`Column::ALL`] order.
-    pub fn push_row(&mut self, row: &[f64]) {
+    /// Appends a row of values in [`Column::ALL`] order (tests build tables this way).
+    #[cfg(test)]
+    fn push_row(&mut self, row: &[f64]) {
         debug_assert_eq!(row.len(), Column::ALL.len());
         self.values.extend_from_slice(row);
     }

@@ -263,7 +263,7 @@ impl Evidence {
         };
         let frames = if record_frames { Some(open("frames.log")?) } else { None };
         let signals = open("signals.csv")?;
-        Ok((Self::with_writers(dir, frames, signals, &header.iface, record_every)?, cleared))
+        Ok((Self::with_writers(dir, frames, signals, &header.iface, record_every), cleared))
     }
 
     /// A recorder over any writers (tests use failing ones).
@@ -273,7 +273,7 @@ impl Evidence {
         signals: Box<dyn Write>,
         iface: &str,
         record_every: u64,
-    ) -> Result<Self, BenchError> {
+    ) -> Self {
         let mut e = Self {
             dir: dir.to_path_buf(),
             frames: frames.map(|w| BufWriter::with_capacity(STREAM_BUFFER, w)),
@@ -289,7 +289,7 @@ impl Evidence {
         let header: Vec<&str> = Column::ALL.iter().map(|c| c.name()).collect();
         e.row.push_str(&header.join(","));
         e.row.push('\n');
-        Ok(e)
+        e
     }
 
     fn drain_line(&mut self, force: bool) -> Result<(), BenchError> {
