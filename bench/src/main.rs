@@ -28,6 +28,8 @@ enum Command {
     Decode(cmd::decode::Args),
     /// Run a scenario against a controller and write its evidence.
     Run(cmd::run::Args),
+    /// Watch a bus: per message its rate, last values and E2E status (terminal, or --live).
+    Monitor(cmd::monitor::Args),
     /// List the shipped scenarios.
     List(cmd::list::Args),
     /// Run a scenario over a grid of parameters (or `sweep merge` shard tables).
@@ -49,6 +51,7 @@ fn main() -> ExitCode {
         Command::Decode(args) => cmd::decode::run(&args),
         Command::Run(args) => cmd::run::main(&args),
         Command::List(args) => cmd::list::main(&args),
+        Command::Monitor(args) => cmd::monitor::main(&args),
         Command::Reproduce(args) => cmd::reproduce::main(&args),
         Command::Sweep(args) => match cmd::sweep::main(&args) {
             Ok(code) => Ok(code),

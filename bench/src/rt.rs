@@ -106,12 +106,14 @@ pub struct Pacer {
     pub lateness: Histogram,
     /// Deadlines missed.
     pub overruns: u64,
+    /// The last wake-up's lateness, µs.
+    pub last_late_us: u32,
 }
 
 impl Pacer {
     /// A pacer of `period`, starting now.
     pub fn new(period: Duration) -> Self {
-        Self { start: Instant::now(), period, next: 0, lateness: Histogram::default(), overruns: 0 }
+        Self { start: Instant::now(), period, next: 0, lateness: Histogram::default(), overruns: 0, last_late_us: 0 }
     }
 
     /// Waits for the next deadline and records how late the wake-up was.
@@ -123,7 +125,8 @@ impl Pacer {
         }
         let woke = Instant::now();
         let late = woke.saturating_duration_since(due);
-        self.lateness.add(late.as_micros().min(u128::from(u32::MAX)) as u32);
+        self.last_late_us = late.as_micros().min(u128::from(u32::MAX)) as u32;
+        self.lateness.add(self.last_late_us);
         let behind = (late.as_nanos() / self.period.as_nanos().max(1)) as u64;
         if behind >= 1 {
             self.overruns += behind;

@@ -98,6 +98,23 @@ impl StopFlag {
     }
 }
 
+/// Link and timing health after a step, for observers that show a run as it happens.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Health {
+    /// This step's wake-up lateness, µs (real time only).
+    pub latency_us: Option<u32>,
+    /// Deadlines missed so far (real time only).
+    pub overruns: u64,
+    /// Judged steps so far whose EcuFast did not arrive.
+    pub late_commands: u64,
+    /// The plant's supervision of controller frames so far.
+    pub plant_rx: ErrorCounters,
+    /// The builtin controller's supervision of plant frames so far.
+    pub controller_rx: Option<ErrorCounters>,
+    /// What the fault injector did so far.
+    pub injected: FaultCounts,
+}
+
 /// Consumes what a run produces.
 pub trait Observer {
     /// A frame on the bus as the plant sees it (sent or received), at `now_us`.
@@ -107,6 +124,35 @@ pub trait Observer {
     /// A step's record.
     fn on_step(&mut self, _r: &StepRecord) -> Result<(), BenchError> {
         Ok(())
+    }
+    /// Whether [`Observer::on_health`] should be called (asked once, before the first step).
+    fn wants_health(&self) -> bool {
+        false
+    }
+    /// The link and timing health after a step, right after its [`Observer::on_step`].
+    fn on_health(&mut self, _h: &Health) -> Result<(), BenchError> {
+        Ok(())
+    }
+}
+
+/// Two observers, in order: both see everything.
+pub struct Tee<'a>(pub &'a mut dyn Observer, pub &'a mut dyn Observer);
+
+impl Observer for Tee<'_> {
+    fn on_frame(&mut self, now_us: u64, frame: &Frame) -> Result<(), BenchError> {
+        self.0.on_frame(now_us, frame)?;
+        self.1.on_frame(now_us, frame)
+    }
+    fn on_step(&mut self, r: &StepRecord) -> Result<(), BenchError> {
+        self.0.on_step(r)?;
+        self.1.on_step(r)
+    }
+    fn wants_health(&self) -> bool {
+        self.0.wants_health() || self.1.wants_health()
+    }
+    fn on_health(&mut self, h: &Health) -> Result<(), BenchError> {
+        self.0.on_health(h)?;
+        self.1.on_health(h)
     }
 }
 
@@ -395,6 +441,7 @@ pub fn run(
     stop: &StopFlag,
 ) -> Result<RunResult, BenchError> {
     let mut r = Runner::new(scn, opts)?;
+    r.health = obs.wants_health();
     let mut status = Status::Completed;
     for k in 0..r.steps {
         if let Some(sig) = stop.requested() {
@@ -434,6 +481,7 @@ struct Runner<'s> {
     progress_next: f64,
     steps_done: u64,
     link_errors_seen: u64,
+    health: bool,
 }
 
 /// Frame lists reused every step (allocated once).
@@ -492,6 +540,7 @@ impl<'s> Runner<'s> {
             progress_next: 0.0,
             steps_done: 0,
             link_errors_seen: 0,
+            health: false,
         })
     }
 
@@ -604,6 +653,17 @@ impl<'s> Runner<'s> {
         self.tracker.command(now_us, got_fast, self.adapter.last_command_us(), fault_active);
         self.steps_done = k + 1;
         obs.on_step(&rec).map_err(|e| Status::OutputFailed(e.to_string()))?;
+        if self.health {
+            let h = Health {
+                latency_us: self.pacer.as_ref().map(|p| p.last_late_us),
+                overruns: self.pacer.as_ref().map_or(0, |p| p.overruns),
+                late_commands: self.tracker.late_commands,
+                plant_rx: self.adapter.link_counters(),
+                controller_rx: port.controller_rx(),
+                injected: self.injector.counts(),
+            };
+            obs.on_health(&h).map_err(|e| Status::OutputFailed(e.to_string()))?;
+        }
         if self.opts.progress && t >= self.progress_next {
             let duration = self.steps as f64 * dt;
             eprint!("\rhilbench: {t:5.1} / {duration:.1} s");

@@ -155,5 +155,27 @@ wait_for "the real-time run to be under way" 120 grown "$O/killed_rt/frames.log"
 kill -9 $ecu; wait $ecu 2>/dev/null
 if wait $bench; then pass "regen-ecu killed in real time: plant safe state reached, car stopped"; else fail "regen-ecu killed in real time" "$O/killed_rt.log"; fi
 
+# 7. hilbench monitor on vcan1 sees what canplayer replays: every message's count and a clean E2E
+#    column. It says it is monitoring once its socket is bound; the SIGINT after canplayer exits
+#    ends it after it has read every frame already queued.
+$B/hilbench monitor --bus socketcan:vcan1 > "$O/monitor.txt" 2> "$O/monitor.err" & mon=$!
+wait_for "hilbench monitor to bind its socket" 120 has_line "$O/monitor.err" "monitoring socketcan:vcan1"
+canplayer -I "$O/replay_src/frames.log" vcan1=vbus0
+stop $mon
+if python3 - "$O/replay_src/frames.log" "$O/monitor.txt" > "$O/monitor_check.log" 2>&1 <<'PY'
+import sys
+from collections import Counter
+logged = Counter(int(l.split()[2].split("#")[0], 16) for l in open(sys.argv[1]) if l.strip())
+rows = {}
+for line in open(sys.argv[2]):
+    f = line.split()
+    if len(f) >= 5 and f[0].startswith("0x"):
+        rows[int(f[0], 16)] = (int(f[2]), " ".join(f[4:]))
+bad = [(hex(i), n, rows.get(i)) for i, n in logged.items() if rows.get(i, (0, ""))[0] != n or not rows[i][1].startswith("ok ")]
+print(f"{sum(logged.values())} frames replayed in {len(logged)} messages; {len(rows)} rows; mismatches {bad[:5]}")
+sys.exit(1 if bad or len(rows) != len(logged) else 0)
+PY
+then pass "hilbench monitor on vcan1: $(cat "$O/monitor_check.log")"; else fail "hilbench monitor on vcan1" "$O/monitor_check.log" "$O/monitor.txt" "$O/monitor.err"; fi
+
 echo "$failures SocketCAN check(s) failed"
 [ $failures = 0 ]

@@ -3,6 +3,7 @@
 pub mod dbc_check;
 pub mod decode;
 pub mod list;
+pub mod monitor;
 pub mod reproduce;
 pub mod run;
 pub mod sweep;

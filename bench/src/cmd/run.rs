@@ -13,9 +13,10 @@ use std::process::ExitCode;
 use bench::BenchError;
 use bench::evidence::{Evidence, RunHeader, Summary, write_atomic};
 use bench::expect::{Source, fmt_value};
+use bench::live::{FINAL_WAIT, LiveServer};
 use bench::metrics::{Metric, Metrics};
 use bench::port::{BuiltinVirtual, DEFAULT_BITRATE_BPS, EcuPort, calibration};
-use bench::run::{RunOptions, Status, StopFlag, run};
+use bench::run::{RunOptions, Status, StopFlag, Tee, run};
 use bench::scenario::{Scenario, StrategyName};
 
 /// lockstep or realtime.
@@ -111,6 +112,12 @@ pub struct Args {
     /// Lockstep over SocketCAN: how long a step may wait for the controller's answer, s.
     #[arg(long, default_value_t = bench::port::STEP_TIMEOUT.as_secs_f64())]
     pub step_timeout: f64,
+    /// Serve a live view of the run at ADDR (default 127.0.0.1 on a free port; the URL is printed).
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:0")]
+    pub live: Option<std::net::SocketAddr>,
+    /// With --live in lockstep: simulated seconds per wall second, for watching (0: as fast as it runs).
+    #[arg(long, value_name = "FACTOR", default_value_t = 1.0)]
+    pub live_pace: f64,
 }
 
 /// The outcome of a run, for `run` and `sweep`.
@@ -231,7 +238,22 @@ pub fn execute(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag) -> Res
         eprintln!("hilbench: running; evidence streams to {}", out.display());
     }
     let opts = RunOptions { lockstep, seed, rate_hz, progress: !quiet && std::io::stderr().is_terminal() };
-    let result = match run(scn, &opts, port.as_mut(), &mut evidence, stop) {
+    let mut live = match args.live {
+        None => None,
+        Some(addr) => {
+            if !(args.live_pace.is_finite() && args.live_pace >= 0.0) {
+                return Err(BenchError::Input(format!("--live-pace {}: expected a factor ≥ 0", args.live_pace)));
+            }
+            let (server, feed) = LiveServer::start(addr, live_meta(scn, &header, args.mode))?;
+            eprintln!("hilbench: live view at {}", server.url());
+            Some((server, feed.pace(lockstep.then_some(args.live_pace))))
+        }
+    };
+    let outcome = match live.as_mut() {
+        Some((_, feed)) => run(scn, &opts, port.as_mut(), &mut Tee(&mut evidence, feed), stop),
+        None => run(scn, &opts, port.as_mut(), &mut evidence, stop),
+    };
+    let result = match outcome {
         Ok(r) => r,
         Err(e) => {
             // The run could not start: say so in the folder, with no verdict.
@@ -242,16 +264,30 @@ pub fn execute(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag) -> Res
             .to_string();
             s.push('\n');
             let _ = write_atomic(&out, "summary.json", s.as_bytes());
+            if let Some((server, _)) = live {
+                server.finish(None, serde_json::json!({"verdict": "NO VERDICT", "text": e.to_string()}), FINAL_WAIT);
+            }
             return Err(e);
         }
     };
-    let summary = evidence.finish(scn, &header, &result)?;
+    let summary = evidence.finish(scn, &header, &result);
     let code = match &result.status {
         Status::Completed if result.passed() => 0,
         Status::Completed => 1,
         Status::Interrupted(sig) if *sig == SIGINT => 130,
         _ => 2,
     };
+    if let Some((server, feed)) = live {
+        let dropped = feed.dropped();
+        let verdict = live_verdict(&result, summary.as_ref().err(), &out, dropped);
+        server.finish(Some(feed), verdict, FINAL_WAIT);
+        if dropped > 0 && !quiet && !lockstep {
+            eprintln!(
+                "hilbench: the live view missed {dropped} steps (its queue was full; the run and its evidence did not)"
+            );
+        }
+    }
+    let summary = summary?;
     if !quiet {
         for o in &result.outcomes {
             eprintln!("  {} {}: {}", if o.pass { "pass" } else { "FAIL" }, o.name, o.detail);
@@ -306,6 +342,58 @@ pub fn execute(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag) -> Res
         }
     }
     Ok(Done { summary, metrics: result.metrics, code })
+}
+
+fn live_meta(scn: &Scenario, header: &RunHeader, mode: Mode) -> serde_json::Value {
+    let windows: Vec<serde_json::Value> = scn
+        .faults
+        .iter()
+        .map(|f| {
+            serde_json::json!({"label": f.label(), "from_s": f.from_s, "until_s": f.until_s.unwrap_or(scn.duration_s())})
+        })
+        .collect();
+    serde_json::json!({
+        "kind": "run",
+        "scenario": scn.name,
+        "file": scn.file,
+        "mode": mode.name(),
+        "bus": header.bus,
+        "controller": header.controller,
+        "seed": header.seed,
+        "rate_hz": header.rate_hz,
+        "duration_s": scn.duration_s(),
+        "fault_windows": windows,
+    })
+}
+
+fn live_verdict(
+    result: &bench::run::RunResult,
+    write_error: Option<&BenchError>,
+    out: &std::path::Path,
+    dropped: u64,
+) -> serde_json::Value {
+    let failed = result.outcomes.iter().filter(|o| !o.pass).count();
+    let (verdict, text) = match (&result.status, write_error) {
+        (_, Some(e)) => ("NO VERDICT", format!("the evidence could not be written: {e}")),
+        (Status::Completed, None) if failed == 0 => {
+            ("PASS", format!("{} verdicts held; evidence in {}", result.outcomes.len(), out.display()))
+        }
+        (Status::Completed, None) => {
+            ("FAIL", format!("{failed} of {} verdicts failed; evidence in {}", result.outcomes.len(), out.display()))
+        }
+        (s, None) => {
+            ("NO VERDICT", format!("the run did not complete ({}): {}", s.name(), s.reason().unwrap_or_default()))
+        }
+    };
+    let outcomes: Vec<serde_json::Value> = result
+        .outcomes
+        .iter()
+        .map(|o| serde_json::json!({"name": o.name, "pass": o.pass, "detail": o.detail}))
+        .collect();
+    serde_json::json!({
+        "verdict": verdict, "text": text, "status": result.status.name(), "outcomes": outcomes,
+        "live_dropped_steps": dropped,
+    })
 }
 
 /// SIGINT's number.

@@ -244,6 +244,8 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
                         no_frames: true,
                         bitrate: bench::port::DEFAULT_BITRATE_BPS,
                         step_timeout: bench::port::STEP_TIMEOUT.as_secs_f64(),
+                        live: None,
+                        live_pace: 0.0,
                     };
                     match run_cmd::execute(&run_args, scn, true, &stop) {
                         Ok(d) if d.code <= 1 => {
