@@ -75,3 +75,40 @@ fn decode_prints_one_json_object_per_frame_and_skips_malformed_lines() {
     assert!(err.contains("t.log:3: skipped: timestamp \"not\": expected (seconds.micros)"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn decode_reads_what_candump_x_writes_and_only_the_active_mux_branch() {
+    let dir = std::env::temp_dir().join(format!("hilbench-decode-x-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let log = dir.join("x.log");
+    let mut text = b"(1.0) can0 100#0110000700000000 R\n".to_vec();
+    text.extend_from_slice(b"(1.1) can0 100#02FE000700000000 T\n");
+    text.extend_from_slice(b"\xff\xfe not utf-8\n");
+    text.extend_from_slice(b"(1.2) can0 200#FFFFFFFFFFFFFFFF\n");
+    text.extend_from_slice(b"(1.3) can0 20000004#0004000000000000\n");
+    text.extend_from_slice(b"(1.4) can0 123#R\n");
+    std::fs::write(&log, text).expect("write log");
+    let o = hilbench(&["decode", "--dbc", &fixture("mux.dbc"), &log.display().to_string()]);
+    assert_eq!(o.status.code(), Some(0));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("x.log:3: skipped: not UTF-8"), "{err}");
+    let lines: Vec<serde_json::Value> = stdout(&o).lines().map(|l| serde_json::from_str(l).expect("json")).collect();
+    assert_eq!(lines.len(), 5, "{}", stdout(&o));
+    let keys = |v: &serde_json::Value| -> Vec<String> {
+        v["signals"].as_object().map(|m| m.keys().cloned().collect()).unwrap_or_default()
+    };
+    assert_eq!(keys(&lines[0]), ["Always", "Speed", "Switch"]);
+    assert_eq!(lines[0]["signals"]["Speed"], 1.6);
+    assert_eq!(lines[0]["units"]["Speed"], "km/h");
+    assert_eq!(keys(&lines[1]), ["Always", "Switch", "Temp"]);
+    assert_eq!(lines[1]["signals"]["Temp"].as_i64(), Some(-2));
+    assert_eq!(lines[2]["signals"]["Big"].as_u64(), Some(u64::MAX), "{}", lines[2]);
+    assert_eq!(lines[3]["error_frame"], true);
+    assert_eq!(lines[3]["id_hex"], "0x004");
+    assert_eq!(lines[4]["remote"], true);
+    let o = hilbench(&["decode", "--format", "table", "--dbc", &fixture("mux.dbc"), &log.display().to_string()]);
+    let table = stdout(&o);
+    assert!(table.contains("(1.000000) can0 0x100 [8] 01 10 00 07 00 00 00 00 ::\nMuxed(\n    Switch: 1,\n    Speed: 1.6 km/h,\n    Always: 7\n)"), "{table}");
+    assert!(table.contains(":: error frame"), "{table}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

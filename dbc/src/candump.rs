@@ -17,6 +17,8 @@ pub struct LogFrame {
     pub extended: bool,
     /// Remote-transmission request.
     pub remote: bool,
+    /// An error frame (`2000xxxx#…`, CAN_ERR_FLAG): `id` holds the error class bits.
+    pub error: bool,
     /// Payload (empty for a remote frame).
     pub data: Vec<u8>,
 }
@@ -33,9 +35,17 @@ fn err<T>(what: impl Into<String>) -> Result<T, ParseError> {
 /// Parses one log line.
 pub fn parse_line(line: &str) -> Result<LogFrame, ParseError> {
     let mut parts = line.split_whitespace();
-    let (Some(ts), Some(iface), Some(frame), None) = (parts.next(), parts.next(), parts.next(), parts.next()) else {
-        return err("expected three fields: (timestamp) interface id#data");
+    let (Some(ts), Some(iface), Some(frame), extra, None) =
+        (parts.next(), parts.next(), parts.next(), parts.next(), parts.next())
+    else {
+        return err("expected three fields: (timestamp) interface id#data, and R or T from candump -x");
     };
+    // candump -L -x appends the direction: R received, T transmitted.
+    if let Some(x) = extra
+        && !matches!(x, "R" | "T")
+    {
+        return err(format!("{x:?} after the frame: expected R or T (candump -x) or nothing"));
+    }
     let Some(ts) = ts.strip_prefix('(').and_then(|t| t.strip_suffix(')')) else {
         return err(format!("timestamp {ts:?}: expected (seconds.micros)"));
     };
@@ -60,14 +70,17 @@ pub fn parse_line(line: &str) -> Result<LogFrame, ParseError> {
     else {
         return err(format!("id {id_text:?}: not hexadecimal"));
     };
-    if (!extended && id > 0x7FF) || id > 0x1FFF_FFFF {
+    const CAN_ERR_FLAG: u32 = 0x2000_0000;
+    let error = extended && id & CAN_ERR_FLAG != 0 && id & 0xC000_0000 == 0;
+    let (id, extended) = if error { (id & !CAN_ERR_FLAG, false) } else { (id, extended) };
+    if !error && ((!extended && id > 0x7FF) || id > 0x1FFF_FFFF) {
         return err(format!("id {id_text:?}: out of range"));
     }
     if let Some(dlc) = rest.strip_prefix('R') {
         if !dlc.is_empty() && !matches!(dlc, "0" | "1" | "2" | "3" | "4" | "5" | "6" | "7" | "8") {
             return err(format!("remote frame length {dlc:?}: expected 0..8"));
         }
-        return Ok(LogFrame { time_s, iface: iface.to_string(), id, extended, remote: true, data: Vec::new() });
+        return Ok(LogFrame { time_s, iface: iface.to_string(), id, extended, remote: true, error, data: Vec::new() });
     }
     let hex = rest.replace('.', "");
     if !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
@@ -83,7 +96,7 @@ pub fn parse_line(line: &str) -> Result<LogFrame, ParseError> {
             Err(_) => return err(format!("data {rest:?}: not hexadecimal")),
         }
     }
-    Ok(LogFrame { time_s, iface: iface.to_string(), id, extended, remote: false, data })
+    Ok(LogFrame { time_s, iface: iface.to_string(), id, extended, remote: false, error, data })
 }
 
 /// Appends one log line (with a trailing newline) for a frame at `time_us` microseconds.
@@ -143,6 +156,19 @@ pub fn write_line(out: &mut String, time_us: u64, iface: &str, id: u32, extended
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn candump_x_directions_and_error_frames_parse() {
+        let f = parse_line("(1.000000) can0 123#11 R").unwrap();
+        assert_eq!((f.id, f.data.as_slice(), f.error), (0x123, &[0x11][..], false));
+        assert!(parse_line("(1.000000) can0 123#11 T").is_ok());
+        assert!(parse_line("(1.000000) can0 123#11 X").unwrap_err().to_string().contains("R or T"));
+        let e = parse_line("(1.000000) can0 20000080#0000000000000000").unwrap();
+        assert!(e.error && !e.extended && !e.remote);
+        assert_eq!(e.id, 0x80);
+        assert_eq!(e.data.len(), 8);
+        assert!(parse_line("(1.0) can0 40000001#00").is_err(), "other flag bits are not a frame");
+    }
 
     #[test]
     fn parses_standard_extended_and_remote_frames() {

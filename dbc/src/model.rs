@@ -33,6 +33,19 @@ impl fmt::Display for LoadError {
 
 impl std::error::Error for LoadError {}
 
+/// A signal's role in a multiplexed message (`M`, `m3`, `m3M` in the DBC).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Mux {
+    /// Always present.
+    Plain,
+    /// The multiplexer switch.
+    Switch,
+    /// Present when the switch's raw value is this.
+    When(u64),
+    /// Present when the switch is this, and itself a switch (extended multiplexing).
+    SwitchWhen(u64),
+}
+
 /// One signal of a message.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Signal {
@@ -54,6 +67,8 @@ pub struct Signal {
     pub comment: Option<String>,
     /// Part of a multiplexed group (not supported by the generated codec).
     pub multiplexed: bool,
+    /// Its role in multiplexing: plain, the switch, or present when the switch has a value.
+    pub mux: Mux,
     /// 1-based line of its `SG_` in the file.
     pub line: usize,
 }
@@ -258,6 +273,12 @@ impl Database {
                     values,
                     comment: dbc.signal_comment(m.id, &s.name).map(str::to_string),
                     multiplexed: !matches!(s.multiplexer_indicator, can_dbc::MultiplexIndicator::Plain),
+                    mux: match s.multiplexer_indicator {
+                        can_dbc::MultiplexIndicator::Plain => Mux::Plain,
+                        can_dbc::MultiplexIndicator::Multiplexor => Mux::Switch,
+                        can_dbc::MultiplexIndicator::MultiplexedSignal(v) => Mux::When(v),
+                        can_dbc::MultiplexIndicator::MultiplexorAndMultiplexedSignal(v) => Mux::SwitchWhen(v),
+                    },
                     line,
                 });
             }

@@ -8,6 +8,7 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use crate::bits;
+use crate::model::Mux;
 use crate::model::{Database, LoadError, Message};
 
 /// The text of `regen.dbc` this crate was built from.
@@ -114,15 +115,33 @@ impl Decoder {
                 actual: data.len(),
             });
         }
+        // The switch's raw value picks the multiplexed signals present (the first switch: simple
+        // multiplexing, and the top level of extended multiplexing).
+        let switch = message
+            .signals
+            .iter()
+            .find(|s| matches!(s.mux, Mux::Switch))
+            .map(|s| bits::extract(data, &s.layout) as u64 & bits_mask(u32::from(s.layout.len)));
         let signals = message
             .signals
             .iter()
+            .filter(|s| match s.mux {
+                Mux::Plain | Mux::Switch => true,
+                Mux::When(v) | Mux::SwitchWhen(v) => switch == Some(v),
+            })
             .map(|s| {
                 let raw = bits::extract(data, &s.layout);
+                // An unsigned 64-bit signal's raw value does not fit i64: read it as u64.
+                let unsigned = !s.layout.signed && raw < 0;
+                let value = if unsigned {
+                    raw as u64 as f64 * s.layout.factor + s.layout.offset
+                } else {
+                    s.layout.to_physical(raw)
+                };
                 DecodedSignal {
                     name: &s.name,
                     raw,
-                    value: s.layout.to_physical(raw),
+                    value,
                     label: s.values.iter().find(|(r, _)| *r == raw).map(|(_, l)| l.as_str()),
                 }
             })
@@ -131,10 +150,55 @@ impl Decoder {
     }
 }
 
+fn bits_mask(len: u32) -> u64 {
+    if len >= 64 { u64::MAX } else { (1u64 << len) - 1 }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::messages::{EcuFast, EcuFastMode, PlantFast};
+
+    const MUX_DBC: &str = r#"VERSION ""
+NS_ :
+BS_:
+BU_: A
+BO_ 256 Muxed: 8 A
+ SG_ Switch M : 0|8@1+ (1,0) [0|255] "-" A
+ SG_ Speed m1 : 8|16@1+ (0.1,0) [0|6553.5] "km/h" A
+ SG_ Temp m2 : 8|8@1- (1,0) [-128|127] "degC" A
+ SG_ Always : 24|8@1+ (1,0) [0|255] "-" A
+BO_ 512 Wide: 8 A
+ SG_ Big : 0|64@1+ (1,0) [0|18446744073709551615] "-" A
+"#;
+
+    fn mux_decoder() -> Decoder {
+        let dir = std::env::temp_dir().join(format!("dbc-mux-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("mux.dbc");
+        std::fs::write(&p, MUX_DBC).unwrap();
+        Decoder::from_file(&p).unwrap()
+    }
+
+    #[test]
+    fn only_the_active_multiplexed_branch_is_decoded() {
+        let d = mux_decoder();
+        let names = |data: &[u8]| -> Vec<String> {
+            d.decode(256, false, data).unwrap().signals.iter().map(|s| s.name.to_string()).collect()
+        };
+        assert_eq!(names(&[1, 0x10, 0, 7, 0, 0, 0, 0]), ["Switch", "Speed", "Always"]);
+        assert_eq!(names(&[2, 0xFE, 0, 7, 0, 0, 0, 0]), ["Switch", "Temp", "Always"]);
+        assert_eq!(names(&[9, 0, 0, 7, 0, 0, 0, 0]), ["Switch", "Always"]);
+        let temp = d.decode(256, false, &[2, 0xFE, 0, 7, 0, 0, 0, 0]).unwrap();
+        assert_eq!(temp.signals[1].value, -2.0);
+    }
+
+    #[test]
+    fn unsigned_64_bit_signals_read_as_unsigned() {
+        let d = mux_decoder();
+        let v = d.decode(512, false, &[0xFF; 8]).unwrap().signals[0].value;
+        assert_eq!(v, u64::MAX as f64);
+    }
 
     #[test]
     fn runtime_decoder_reads_what_the_generated_codec_wrote() {

@@ -129,6 +129,23 @@ sys.exit(0 if a == b and a else 1)
 PY
 then pass "canplayer replay read back by hilbench decode ($(head -1 "$O/replay.log"))"; else fail "canplayer replay" "$O/replay.log"; fi
 
+# 4b. can-utils' log2asc reads frames.log right: one header, every frame, times from 0 to the run's
+#     end (a log starting at timestamp 0 made it write a header per frame and shift the times).
+log2asc -I "$O/replay_src/frames.log" -O "$O/replay_src.asc" vbus0 2> "$O/log2asc.err"
+if python3 - "$O/replay_src/frames.log" "$O/replay_src.asc" "$O/replay_src/summary.json" > "$O/log2asc.log" 2>&1 <<'PY'
+import json, sys
+log = [l for l in open(sys.argv[1]) if l.strip()]
+asc = open(sys.argv[2]).read().splitlines()
+frames = [l for l in asc if l.strip() and l.split()[0].replace(".", "").isdigit()]
+times = [float(l.split()[0]) for l in frames]
+sim = json.load(open(sys.argv[3]))["sim_time_s"]
+headers = sum(l.startswith("date ") for l in asc)
+print(f"{headers} header, {len(frames)} of {len(log)} frames, t {times[0]:.6f}..{times[-1]:.6f} s of {sim:.3f} s")
+ok = headers == 1 and len(frames) == len(log) and times[0] == 0 and times == sorted(times) and abs(times[-1] - sim) < 0.002
+sys.exit(0 if ok else 1)
+PY
+then pass "log2asc converts frames.log: $(cat "$O/log2asc.log")"; else fail "log2asc converts frames.log" "$O/log2asc.log" "$O/log2asc.err"; fi
+
 # 5. A short real-time run with regen-ecu free-running completes and reports its timing (the bench
 #    waits for regen-ecu's heartbeat before it starts; the scenario's budget is the emulator's).
 $B/regen-ecu --iface vcan0 > "$O/ecu_rt.log" 2>&1 & ecu=$!

@@ -1,7 +1,11 @@
-//! `hilbench decode`: a candump `-L` log as JSON lines, decoded with any DBC.
+//! `hilbench decode`: a candump `-L` log (with or without `-x`'s R/T) decoded with any DBC, as
+//! JSON lines or as a table people read (`--format table`, like `cantools decode`).
 //!
-//! One object per frame on stdout; a malformed line is reported on stderr with its line number and
-//! skipped, so one bad line never loses the rest of a capture.
+//! One object (or block) per frame on stdout. A malformed line, or one that is not UTF-8, is
+//! reported on stderr with its line number and skipped, so one bad line never loses the rest of a
+//! capture. Error frames are reported as error frames, remote frames as remote frames. Only the
+//! active branch of a multiplexed message is decoded; unsigned 64-bit signals stay unsigned;
+//! integer values print as integers.
 
 use std::io::{BufRead, BufWriter, Write};
 use std::path::PathBuf;
@@ -17,8 +21,29 @@ pub struct Args {
     /// DBC file (default: the embedded dbc/regen.dbc).
     #[arg(long)]
     dbc: Option<PathBuf>,
+    /// Output: one JSON object per line, or a table.
+    #[arg(long, value_enum, default_value_t = Format::Json)]
+    format: Format,
     /// candump -L log file ("-" for standard input).
     log: PathBuf,
+}
+
+/// Output format.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Format {
+    /// JSON lines.
+    Json,
+    /// A human-readable table, like `cantools decode`.
+    Table,
+}
+
+fn id_text(id: u32, extended: bool) -> String {
+    if extended { format!("0x{id:08X}") } else { format!("0x{id:03X}") }
+}
+
+/// An integer-valued number as an integer (5, not 5.0).
+fn value_text(v: f64) -> String {
+    if v.fract() == 0.0 && v.abs() < 9.0e15 { format!("{v:.0}") } else { format!("{v}") }
 }
 
 fn hex(data: &[u8]) -> String {
@@ -26,6 +51,12 @@ fn hex(data: &[u8]) -> String {
 }
 
 fn number(v: f64) -> Value {
+    if v.fract() == 0.0 && v.abs() < 9.0e15 {
+        return json!(v as i64);
+    }
+    if v.fract() == 0.0 && v >= 9.0e15 && v <= u64::MAX as f64 {
+        return json!(v as u64);
+    }
     serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number)
 }
 
@@ -53,36 +84,60 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     };
     let stdout = std::io::stdout();
     let mut out = BufWriter::new(stdout.lock());
-    for (i, line) in reader.lines().enumerate() {
+    for (i, line) in reader.split(b'\n').enumerate() {
         let line = line.with_context(|| format!("{name}: reading line {}", i + 1))?;
+        let Ok(line) = std::str::from_utf8(&line) else {
+            eprintln!("{name}:{}: skipped: not UTF-8", i + 1);
+            continue;
+        };
         if line.trim().is_empty() {
             continue;
         }
-        let frame = match candump::parse_line(&line) {
+        let frame = match candump::parse_line(line) {
             Ok(f) => f,
             Err(e) => {
                 eprintln!("{name}:{}: skipped: {e}", i + 1);
                 continue;
             }
         };
+        if args.format == Format::Table {
+            table(&mut out, &decoder, &frame, &name, i + 1)?;
+            continue;
+        }
         let mut obj = Map::new();
-        obj.insert("t".into(), number(frame.time_s));
+        obj.insert("t".into(), serde_json::Number::from_f64(frame.time_s).map_or(Value::Null, Value::Number));
         obj.insert("iface".into(), json!(frame.iface));
         obj.insert("id".into(), json!(frame.id));
+        obj.insert("id_hex".into(), json!(id_text(frame.id, frame.extended)));
+        if frame.error {
+            obj.insert("error_frame".into(), json!(true));
+            obj.insert("message".into(), Value::Null);
+            obj.insert("data".into(), json!(hex(&frame.data)));
+            serde_json::to_writer(&mut out, &Value::Object(obj))?;
+            out.write_all(b"\n")?;
+            continue;
+        }
         match decoder.decode(frame.id, frame.extended, &frame.data) {
             Ok(d) if !frame.remote => {
                 obj.insert("message".into(), json!(d.message.name));
                 let mut signals = Map::new();
                 let mut labels = Map::new();
+                let mut units = Map::new();
                 for s in &d.signals {
                     signals.insert(s.name.to_string(), number(s.value));
                     if let Some(l) = s.label {
                         labels.insert(s.name.to_string(), json!(l));
                     }
+                    if let Some(u) = unit_of(d.message, s.name) {
+                        units.insert(s.name.to_string(), json!(u));
+                    }
                 }
                 obj.insert("signals".into(), Value::Object(signals));
                 if !labels.is_empty() {
                     obj.insert("labels".into(), Value::Object(labels));
+                }
+                if !units.is_empty() {
+                    obj.insert("units".into(), Value::Object(units));
                 }
             }
             Ok(_) | Err(dbc::runtime::DecodeError::UnknownId { .. }) => {
@@ -110,4 +165,57 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
     out.flush()?;
     Ok(ExitCode::SUCCESS)
+}
+
+/// A signal's unit, if it has one that says something ("" and "-" do not).
+fn unit_of<'a>(m: &'a dbc::model::Message, signal: &str) -> Option<&'a str> {
+    m.signals.iter().find(|s| s.name == signal).map(|s| s.unit.as_str()).filter(|u| !u.is_empty() && *u != "-")
+}
+
+/// One frame as `cantools decode` prints it: the frame, then the message with its signals.
+fn table(
+    out: &mut impl Write,
+    decoder: &dbc::runtime::Decoder,
+    frame: &candump::LogFrame,
+    name: &str,
+    line: usize,
+) -> anyhow::Result<()> {
+    let bytes: Vec<String> = frame.data.iter().map(|b| format!("{b:02X}")).collect();
+    let head = format!(
+        "({:.6}) {} {} [{}] {}",
+        frame.time_s,
+        frame.iface,
+        id_text(frame.id, frame.extended),
+        frame.data.len(),
+        bytes.join(" ")
+    );
+    if frame.error {
+        writeln!(out, "{head} :: error frame (class bits {:#010X})", frame.id)?;
+        return Ok(());
+    }
+    if frame.remote {
+        writeln!(out, "{head} :: remote request")?;
+        return Ok(());
+    }
+    match decoder.decode(frame.id, frame.extended, &frame.data) {
+        Ok(d) => {
+            writeln!(out, "{head} ::\n{}(", d.message.name)?;
+            for (k, s) in d.signals.iter().enumerate() {
+                let value = match s.label {
+                    Some(l) => format!("'{l}'"),
+                    None => value_text(s.value),
+                };
+                let unit = unit_of(d.message, s.name).map(|u| format!(" {u}")).unwrap_or_default();
+                let comma = if k + 1 < d.signals.len() { "," } else { "" };
+                writeln!(out, "    {}: {value}{unit}{comma}", s.name)?;
+            }
+            writeln!(out, ")")?;
+        }
+        Err(dbc::runtime::DecodeError::UnknownId { .. }) => writeln!(out, "{head} :: Unknown frame id")?,
+        Err(e) => {
+            eprintln!("{name}:{line}: {e}");
+            writeln!(out, "{head} :: {e}")?;
+        }
+    }
+    Ok(())
 }

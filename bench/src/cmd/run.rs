@@ -112,6 +112,10 @@ pub struct Args {
     /// Lockstep over SocketCAN: how long a step may wait for the controller's answer, s.
     #[arg(long, default_value_t = bench::port::STEP_TIMEOUT.as_secs_f64())]
     pub step_timeout: f64,
+    /// frames.log's time base, s since the Unix epoch (default: 2026-01-01T00:00:00Z in lockstep,
+    /// so logs are reproducible; the wall clock at the start in real time).
+    #[arg(long, value_name = "S")]
+    pub log_epoch: Option<f64>,
     /// Serve a live view of the run at ADDR (default 127.0.0.1 on a free port; the URL is printed).
     #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:0")]
     pub live: Option<std::net::SocketAddr>,
@@ -205,6 +209,11 @@ pub fn execute(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag) -> Res
     if !(rate_hz.is_finite() && (1.0..=10.0).contains(&ms_per_step) && ms_per_step.fract() == 0.0) {
         return Err(BenchError::Input(format!("--rate {rate_hz}: expected 1000, 500, 250, 200, 125 or 100 Hz")));
     }
+    if let Some(e) = args.log_epoch
+        && !(e.is_finite() && (0.0..=4.0e9).contains(&e))
+    {
+        return Err(BenchError::Input(format!("--log-epoch {e}: expected seconds since 1970 (0 to 4e9)")));
+    }
     let seed = args.seed.unwrap_or(scn.seed);
     let strategy = args.strategy.unwrap_or(scn.run.strategy);
     let step_us = (1e6 / rate_hz).round() as u64;
@@ -220,6 +229,7 @@ pub fn execute(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag) -> Res
         seed,
         iface,
         rate_hz,
+        log_epoch_us: bench::evidence::log_epoch_us(args.log_epoch, lockstep),
     };
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&scn.name));
     let record_every = ((0.01 * rate_hz).round() as u64).max(1);

@@ -244,6 +244,7 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
                         no_frames: true,
                         bitrate: bench::port::DEFAULT_BITRATE_BPS,
                         step_timeout: bench::port::STEP_TIMEOUT.as_secs_f64(),
+                        log_epoch: None,
                         live: None,
                         live_pace: 0.0,
                     };

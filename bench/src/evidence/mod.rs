@@ -70,6 +70,25 @@ pub struct RunHeader {
     pub iface: String,
     /// Loop rate, Hz.
     pub rate_hz: f64,
+    /// What frames.log's timestamps count from: µs since the Unix epoch ([`log_epoch_us`]).
+    pub log_epoch_us: u64,
+}
+
+/// frames.log's time base in lockstep unless told otherwise: 2026-01-01T00:00:00Z. Fixed, so a
+/// lockstep run's log stays byte-identical run after run; real, so tools that take a timestamp of
+/// 0 for "no start time" (can-utils' log2asc writes a header per frame then) read it right.
+pub const LOCKSTEP_LOG_EPOCH_S: u64 = 1_767_225_600;
+
+/// The time base of frames.log: `given` (s since the Unix epoch), else the fixed
+/// [`LOCKSTEP_LOG_EPOCH_S`] in lockstep and the wall clock at the start in real time.
+pub fn log_epoch_us(given_s: Option<f64>, lockstep: bool) -> u64 {
+    match given_s {
+        Some(s) => (s * 1e6).round().max(0.0) as u64,
+        None if lockstep => LOCKSTEP_LOG_EPOCH_S * 1_000_000,
+        None => std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(LOCKSTEP_LOG_EPOCH_S * 1_000_000, |d| d.as_micros() as u64),
+    }
 }
 
 /// The scenario in the summary.
@@ -124,6 +143,8 @@ pub struct Summary {
     pub strategy: String,
     /// Loop rate, Hz.
     pub rate_hz: f64,
+    /// frames.log's timestamps are this many s since the Unix epoch at simulated time 0.
+    pub frames_log_epoch_s: f64,
     /// Bus and controller as the port describes them.
     pub port: Option<String>,
     /// Versions.
@@ -162,6 +183,7 @@ impl Summary {
             controller: h.controller.clone(),
             strategy: h.strategy.clone(),
             rate_hz: h.rate_hz,
+            frames_log_epoch_s: h.log_epoch_us as f64 * 1e-6,
             port: None,
             versions: Versions {
                 bench: env!("CARGO_PKG_VERSION"),
@@ -211,6 +233,7 @@ pub struct Evidence {
     line: String,
     row: String,
     iface: String,
+    epoch_us: u64,
     record_every: u64,
     plot: SignalTable,
     plot_stride: u64,
@@ -263,7 +286,9 @@ impl Evidence {
         };
         let frames = if record_frames { Some(open("frames.log")?) } else { None };
         let signals = open("signals.csv")?;
-        Ok((Self::with_writers(dir, frames, signals, &header.iface, record_every), cleared))
+        let mut e = Self::with_writers(dir, frames, signals, &header.iface, record_every);
+        e.epoch_us = header.log_epoch_us;
+        Ok((e, cleared))
     }
 
     /// A recorder over any writers (tests use failing ones).
@@ -281,6 +306,7 @@ impl Evidence {
             line: String::with_capacity(STREAM_BUFFER + 128),
             row: String::with_capacity(STREAM_BUFFER + 1024),
             iface: iface.to_string(),
+            epoch_us: 0,
             record_every: record_every.max(1),
             plot: SignalTable::default(),
             plot_stride: 1,
@@ -351,7 +377,7 @@ fn summary_bytes(s: &Summary) -> Vec<u8> {
 impl Observer for Evidence {
     fn on_frame(&mut self, now_us: u64, f: &Frame) -> Result<(), BenchError> {
         if self.frames.is_some() {
-            candump::write_line(&mut self.line, now_us, &self.iface, f.id, f.extended, f.data());
+            candump::write_line(&mut self.line, self.epoch_us + now_us, &self.iface, f.id, f.extended, f.data());
             self.drain_line(false)?;
         }
         Ok(())
