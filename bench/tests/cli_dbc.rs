@@ -30,8 +30,29 @@ fn dbc_check_exits_1_on_problems_with_file_and_line() {
     let o = hilbench(&["dbc", "check", "--dbc", &fixture("broken.dbc")]);
     assert_eq!(o.status.code(), Some(1));
     let out = stdout(&o);
-    assert!(out.contains("broken.dbc:11: First.Overlap: overlaps Speed"), "{out}");
-    assert!(out.contains("6 problem(s)"), "{out}");
+    assert!(out.contains("error: ") && out.contains("broken.dbc:11: First.Overlap: overlaps Speed"), "{out}");
+    assert!(out.contains("lint: ") && out.contains("broken.dbc:13: First.NoUnit: no unit"), "{out}");
+    assert!(out.contains("3 error(s), 3 lint(s)"), "{out}");
+}
+
+#[test]
+fn dbc_check_tells_a_broken_dbc_from_one_that_breaks_our_contract() {
+    // Valid, but multiplexed and without units or cycle times: lints, which fail only --strict.
+    let o = hilbench(&["dbc", "check", "--dbc", &fixture("mux.dbc")]);
+    assert_eq!(o.status.code(), Some(0), "{}", stdout(&o));
+    assert!(stdout(&o).contains("ok: no errors; 8 lint(s)"), "{}", stdout(&o));
+    let o = hilbench(&["dbc", "check", "--strict", "--dbc", &fixture("mux.dbc")]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stdout(&o).contains("0 error(s), 8 lint(s) (strict: lints fail)"), "{}", stdout(&o));
+    // A file with no messages is not a message set.
+    let dir = std::env::temp_dir().join(format!("hilbench-empty-dbc-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    let empty = dir.join("empty.dbc");
+    std::fs::write(&empty, "VERSION \"\"\nNS_ :\nBS_:\nBU_: A\n").expect("write");
+    let o = hilbench(&["dbc", "check", "--dbc", &empty.display().to_string()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stdout(&o).contains("no messages (BO_): expected at least one"), "{}", stdout(&o));
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

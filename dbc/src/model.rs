@@ -120,6 +120,18 @@ pub struct Database {
     pub comment: Option<String>,
 }
 
+/// How bad a [`Problem`] is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Severity {
+    /// The DBC is broken: frames would decode wrong or ambiguously (duplicate ids, overlapping
+    /// or out-of-frame signals, a zero factor, no messages at all).
+    Error,
+    /// The DBC is valid but breaks this project's contract: every signal has a unit, every
+    /// message a cycle time, ranges fit their raw bits, no multiplexing, the E2E layout. The
+    /// generated codec and `hilbench dbc check --strict` require these; other DBCs need not.
+    Lint,
+}
+
 /// Something wrong with a DBC that still parsed.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Problem {
@@ -129,6 +141,8 @@ pub struct Problem {
     pub place: String,
     /// What is wrong and what was expected.
     pub text: String,
+    /// Error or lint.
+    pub severity: Severity,
 }
 
 impl fmt::Display for Problem {
@@ -325,30 +339,49 @@ impl Database {
         let mut by_name: BTreeMap<&str, &Message> = BTreeMap::new();
         for m in &self.messages {
             let place = m.name.clone();
-            let mut problem = |line: usize, place: String, text: String| out.push(Problem { line, place, text });
+            let mut problem = |severity: Severity, line: usize, place: String, text: String| {
+                out.push(Problem { line, place, text, severity })
+            };
             if let Some(first) = by_id.insert((m.id, m.extended), m) {
                 problem(
+                    Severity::Error,
                     m.line,
                     place.clone(),
                     format!("id {:#x} is also used by {} (line {})", m.id, first.name, first.line),
                 );
             }
             if let Some(first) = by_name.insert(&m.name, m) {
-                problem(m.line, place.clone(), format!("name is also used by the message on line {}", first.line));
+                problem(
+                    Severity::Error,
+                    m.line,
+                    place.clone(),
+                    format!("name is also used by the message on line {}", first.line),
+                );
             }
             let id_limit = if m.extended { 0x1FFF_FFFF } else { 0x7FF };
             if m.id > id_limit {
                 problem(
+                    Severity::Error,
                     m.line,
                     place.clone(),
                     format!("id {:#x} does not fit an {} id", m.id, if m.extended { "29-bit" } else { "11-bit" }),
                 );
             }
             if m.size > 8 {
-                problem(m.line, place.clone(), format!("DLC {} exceeds classical CAN's 8 bytes", m.size));
+                problem(
+                    Severity::Error,
+                    m.line,
+                    place.clone(),
+                    format!("DLC {} exceeds classical CAN's 8 bytes", m.size),
+                );
             }
             if m.cycle_time_ms.is_none() {
-                problem(m.line, place.clone(), "no GenMsgCycleTime: expected a cycle time in ms".into());
+                problem(
+                    Severity::Lint,
+                    m.line,
+                    place.clone(),
+                    "no GenMsgCycleTime: expected a cycle time in ms".into(),
+                );
             }
             let mut used = 0u64;
             let mut owner: Vec<(u64, &str)> = Vec::new();
@@ -356,39 +389,56 @@ impl Database {
             for s in &m.signals {
                 let place = format!("{}.{}", m.name, s.name);
                 if let Some(first) = names.insert(&s.name, s.line) {
-                    problem(s.line, place.clone(), format!("signal name repeats the one on line {first}"));
+                    problem(
+                        Severity::Error,
+                        s.line,
+                        place.clone(),
+                        format!("signal name repeats the one on line {first}"),
+                    );
                 }
                 if s.multiplexed {
-                    problem(s.line, place.clone(), "multiplexed signals are not supported by this codec".into());
+                    problem(
+                        Severity::Lint,
+                        s.line,
+                        place.clone(),
+                        "multiplexed signals are not supported by this codec".into(),
+                    );
                 }
                 match s.layout.occupied_bits() {
                     Some(mask) if s.layout.fits_in(m.size) => {
                         if used & mask != 0 && !s.multiplexed {
                             let other =
                                 owner.iter().find(|(om, _)| om & mask != 0).map_or("another signal", |(_, n)| n);
-                            problem(s.line, place.clone(), format!("overlaps {other}"));
+                            problem(Severity::Error, s.line, place.clone(), format!("overlaps {other}"));
                         }
                         used |= mask;
                         owner.push((mask, &s.name));
                     }
                     _ => problem(
+                        Severity::Error,
                         s.line,
                         place.clone(),
                         format!("bits {}|{} lie outside the {}-byte frame", s.layout.start_bit, s.layout.len, m.size),
                     ),
                 }
                 if s.layout.factor == 0.0 || !s.layout.factor.is_finite() || !s.layout.offset.is_finite() {
-                    problem(s.line, place.clone(), "factor must be finite and non-zero, offset finite".into());
+                    problem(
+                        Severity::Error,
+                        s.line,
+                        place.clone(),
+                        "factor must be finite and non-zero, offset finite".into(),
+                    );
                     continue;
                 }
                 if s.min > s.max {
-                    problem(s.line, place.clone(), format!("min {} is above max {}", s.min, s.max));
+                    problem(Severity::Error, s.line, place.clone(), format!("min {} is above max {}", s.min, s.max));
                 }
                 let (lo, hi) = (s.layout.raw_of(s.min), s.layout.raw_of(s.max));
                 let (lo, hi) = if lo <= hi { (lo, hi) } else { (hi, lo) };
                 let (rmin, rmax) = (s.layout.raw_min() as f64, s.layout.raw_max() as f64);
                 if lo < rmin - 0.5 || hi > rmax + 0.5 {
                     problem(
+                        Severity::Lint,
                         s.line,
                         place.clone(),
                         format!(
@@ -405,7 +455,12 @@ impl Database {
                     );
                 }
                 if s.unit.trim().is_empty() {
-                    problem(s.line, place.clone(), "no unit: expected a unit (\"-\" for dimensionless)".into());
+                    problem(
+                        Severity::Lint,
+                        s.line,
+                        place.clone(),
+                        "no unit: expected a unit (\"-\" for dimensionless)".into(),
+                    );
                 }
             }
             if m.e2e {
@@ -423,12 +478,21 @@ impl Database {
                 });
                 if !ok_crc || !ok_ctr {
                     problem(
+                        Severity::Lint,
                         m.line,
                         place.clone(),
                         "E2EProtected needs an unsigned Intel signal Crc at 0|8 and AliveCounter at 8|4".into(),
                     );
                 }
             }
+        }
+        if self.messages.is_empty() {
+            out.push(Problem {
+                line: 1,
+                place: self.file.clone(),
+                text: "no messages (BO_): expected at least one".into(),
+                severity: Severity::Error,
+            });
         }
         out.sort_by_key(|p| p.line);
         out

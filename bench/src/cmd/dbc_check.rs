@@ -1,8 +1,16 @@
 //! `hilbench dbc check`: the checks the codec generator applies, on any DBC, and the bus-load
 //! table of its cyclic schedule at worst-case bit stuffing.
+//!
+//! Problems come in two kinds. Errors mean the DBC is broken (duplicate ids, overlapping or
+//! out-of-frame signals, a zero factor, no messages): exit 1 always. Lints are this project's
+//! contract (units, cycle times, ranges that fit their raw bits, no multiplexing, the E2E layout,
+//! bus load ≤ 50 %): printed, and exit 1 only with `--strict`, which is the default for the
+//! embedded regen.dbc. Most public DBCs (opendbc's) are valid and break our lints.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
+
+use dbc::model::Severity;
 
 /// Bus load above this share fails the check (engineering practice; see docs/reference/can-and-rt.md).
 const MAX_BUS_LOAD: f64 = 0.5;
@@ -16,6 +24,9 @@ pub struct Args {
     /// Bitrate for the bus-load table, bit/s.
     #[arg(long, default_value_t = 1_000_000)]
     bitrate: u32,
+    /// Lints (the project's contract) fail the check too; the default without --dbc.
+    #[arg(long)]
+    strict: bool,
 }
 
 /// Runs the check: exit 0 valid, 1 problems found, 2 unreadable input.
@@ -50,23 +61,33 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         );
     }
     println!("{:<14} {:>6} {:>4} {:>9} {:>10} {:>8.3}", "total", "", "", "", "", load.total * 100.0 + 0.0);
-    let mut failed = !problems.is_empty();
+    let strict = args.strict || args.dbc.is_none();
     println!();
     for p in &problems {
-        println!("problem: {}:{p}", db.file);
+        let kind = match p.severity {
+            Severity::Error => "error",
+            Severity::Lint => "lint",
+        };
+        println!("{kind}: {}:{p}", db.file);
     }
-    if load.total > MAX_BUS_LOAD {
-        failed = true;
+    let overloaded = load.total > MAX_BUS_LOAD;
+    if overloaded {
         println!(
-            "problem: bus load {:.1} % exceeds {:.0} % at {} bit/s",
+            "lint: bus load {:.1} % exceeds {:.0} % at {} bit/s",
             load.total * 100.0,
             MAX_BUS_LOAD * 100.0,
             args.bitrate
         );
     }
-    if failed {
-        println!("{} problem(s)", problems.len() + usize::from(load.total > MAX_BUS_LOAD));
+    let errors = problems.iter().filter(|p| p.severity == Severity::Error).count();
+    let lints = problems.len() - errors + usize::from(overloaded);
+    let mode = if strict { "strict: lints fail" } else { "lints do not fail without --strict" };
+    if errors > 0 || (strict && lints > 0) {
+        println!("{errors} error(s), {lints} lint(s) ({mode})");
         Ok(ExitCode::from(1))
+    } else if lints > 0 {
+        println!("ok: no errors; {lints} lint(s) ({mode}), bus load {:.1} %", load.total * 100.0 + 0.0);
+        Ok(ExitCode::SUCCESS)
     } else {
         println!("ok: no problems, bus load {:.1} % (limit {:.0} %)", load.total * 100.0, MAX_BUS_LOAD * 100.0);
         Ok(ExitCode::SUCCESS)
