@@ -437,3 +437,21 @@ fn on_the_modelled_1_mbit_bus_babble_starves_lower_priority_frames() {
     let o = hilbench(&["run", &s, "--mode", "realtime", "--bitrate", "0", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1), "without a bitrate nothing is blocked:\n{}", stderr(&o));
 }
+
+#[test]
+fn shipped_scenarios_run_by_name_from_any_folder() {
+    let elsewhere = tmp("by-name");
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_hilbench")).args(args).current_dir(&elsewhere).output().unwrap()
+    };
+    let o = run(&["list"]);
+    assert_eq!(o.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&o.stdout).lines().any(|l| l.starts_with("downhill_high_soc ")));
+    // The CSV cycle it names is shipped with it.
+    let o = run(&["run", "downhill_high_soc", "--no-frames", "--out", "out"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(elsewhere.join("out/summary.json").exists());
+    let o = run(&["run", "no_such_scenario"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("no such file, and no shipped scenario of that name"), "{}", stderr(&o));
+}

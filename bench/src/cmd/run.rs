@@ -80,7 +80,7 @@ impl std::fmt::Display for Bus {
 /// Arguments.
 #[derive(clap::Args, Clone)]
 pub struct Args {
-    /// Scenario file.
+    /// Scenario file, or the name of a shipped scenario (`hilbench list`).
     pub scenario: PathBuf,
     /// virtual, or socketcan:IFACE.
     #[arg(long, default_value = "virtual")]
@@ -424,7 +424,7 @@ pub fn stop_on_signals() -> StopFlag {
 
 /// `hilbench run`: see the module's exit codes.
 pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
-    let scn = match Scenario::load(&args.scenario) {
+    let scn = match bench::scenario::shipped::resolve(&args.scenario) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("{e}");

@@ -190,10 +190,25 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
         bail!("sweep: give at least one --param NAME=FROM..TO:N");
     }
     let (shard, shards) = args.shard.as_deref().map(parse_shard).transpose()?.unwrap_or((0, 1));
-    let text = std::fs::read_to_string(file).with_context(|| format!("{}", file.display()))?;
+    // A file, or a shipped scenario by name.
+    let shipped_text = (!file.exists() && file.components().count() == 1)
+        .then(|| {
+            let name = file.to_string_lossy();
+            bench::scenario::shipped::file(&format!("{}.toml", name.strip_suffix(".toml").unwrap_or(&name)))
+        })
+        .flatten();
+    let (text, file_name, dir) = match shipped_text {
+        Some(t) => {
+            (t.to_string(), format!("{} (shipped)", file.display()), PathBuf::from(bench::scenario::shipped::DIR))
+        }
+        None => (
+            std::fs::read_to_string(file).with_context(|| format!("{}", file.display()))?,
+            file.display().to_string(),
+            file.parent().unwrap_or(Path::new(".")).to_path_buf(),
+        ),
+    };
     // The file itself must be valid before any grid point is built from it.
-    Scenario::parse(&text, &file.display().to_string(), file.parent().unwrap_or(Path::new(".")))?;
-    let dir = file.parent().unwrap_or(Path::new(".")).to_path_buf();
+    Scenario::parse(&text, &file_name, &dir)?;
     let grid: usize = params.iter().map(|p| p.values.len()).product();
     let names: Vec<String> = params.iter().map(|p| p.path.clone()).collect();
     // Build and validate every point of this shard before running any.
@@ -208,7 +223,7 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
             overrides.push((p.path.clone(), v));
             values.insert(p.path.clone(), json!(v));
         }
-        let scn = Scenario::parse_with(&text, &file.display().to_string(), &dir, &overrides)
+        let scn = Scenario::parse_with(&text, &file_name, &dir, &overrides)
             .map_err(|e| anyhow!("grid point {index} ({}):\n{e}", fmt_point(&overrides)))?;
         points.push((index, values, scn));
     }

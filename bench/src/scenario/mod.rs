@@ -12,6 +12,7 @@
 //! [`MAX_EVENTS`] events and [`MAX_FAULTS`] faults, files of at most [`MAX_FILE_BYTES`], so
 //! nothing a scenario can say makes a run hang or exhaust memory.
 
+pub mod shipped;
 pub mod spans;
 
 use std::io::Read as _;
@@ -753,7 +754,14 @@ impl Scenario {
             DriverSpec::Cycle(b) => Some(Profile::Cycle(b.cycle())),
             DriverSpec::Csv(csv) => {
                 let p = dir.join(csv);
-                match read_limited(&p, MAX_CYCLE_BYTES) {
+                let text = if dir == Path::new(shipped::DIR) {
+                    shipped::file(&csv.display().to_string())
+                        .map(str::to_string)
+                        .ok_or_else(|| format!("{}: not a shipped file", csv.display()))
+                } else {
+                    read_limited(&p, MAX_CYCLE_BYTES)
+                };
+                match text {
                     Err(e) => {
                         c.bad("driver.csv", e);
                         None
