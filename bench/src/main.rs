@@ -13,8 +13,33 @@ mod cmd;
 #[derive(Parser)]
 #[command(name = "hilbench", version, about = "Hardware-in-the-loop bench for regenerative-braking controllers")]
 struct Cli {
+    /// More log output on stderr (-v info, -vv debug, -vvv trace); RUST_LOG overrides.
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    verbose: u8,
+    /// Only errors in the log (the report lines and verdicts still print).
+    #[arg(short, long, global = true, conflicts_with = "verbose")]
+    quiet: bool,
     #[command(subcommand)]
     command: Command,
+}
+
+/// Log events (start-up, transport states, faults injected, safe states, missed deadlines) go to
+/// stderr through tracing; the level comes from RUST_LOG if set, else -v/-q (default: warnings).
+fn init_logging(verbose: u8, quiet: bool) {
+    let level = match (quiet, verbose) {
+        (true, _) => "error",
+        (false, 0) => "warn",
+        (false, 1) => "info",
+        (false, 2) => "debug",
+        _ => "trace",
+    };
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new(level));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .try_init();
 }
 
 #[derive(Subcommand)]
@@ -46,6 +71,7 @@ enum DbcCommand {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    init_logging(cli.verbose, cli.quiet);
     let result = match cli.command {
         Command::Dbc { command: DbcCommand::Check(args) } => cmd::dbc_check::run(&args),
         Command::Decode(args) => cmd::decode::run(&args),

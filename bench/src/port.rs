@@ -215,6 +215,7 @@ mod socketcan_port {
                 }
                 None => None,
             };
+            tracing::info!(iface, builtin = builtin.is_some(), "SocketCAN interface open");
             Ok(Self { rt, iface: iface.to_string(), tx, rx, builtin, step_timeout: STEP_TIMEOUT, early: Vec::new() })
         }
 
@@ -243,6 +244,7 @@ mod socketcan_port {
                         Ok(Ok(env)) => {
                             early.push(env);
                             if env.frame.id == EcuStatus::ID {
+                                tracing::info!(iface = %iface, "controller heartbeat seen: the run can start");
                                 return Ok(());
                             }
                         }

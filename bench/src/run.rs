@@ -482,6 +482,17 @@ struct Runner<'s> {
     steps_done: u64,
     link_errors_seen: u64,
     health: bool,
+    /// For the log: what was true after the previous step.
+    was: Was,
+}
+
+/// The previous step's states, so the log says when each changes (not every step).
+#[derive(Default)]
+struct Was {
+    plant_safe: bool,
+    controller_safe: bool,
+    overruns: u64,
+    faults_open: Vec<bool>,
 }
 
 /// Frame lists reused every step (allocated once).
@@ -541,6 +552,7 @@ impl<'s> Runner<'s> {
             steps_done: 0,
             link_errors_seen: 0,
             health: false,
+            was: Was { faults_open: vec![false; scn.faults.len()], ..Was::default() },
         })
     }
 
@@ -649,7 +661,11 @@ impl<'s> Runner<'s> {
         let sign = |c: ErrorCounters| c.errors() + c.lost_frames;
         let link_errors = sign(self.adapter.link_counters()) + port.controller_rx().map_or(0, sign);
         self.tracker.observe(&rec, now_us, link_errors > self.link_errors_seen);
+        if link_errors > self.link_errors_seen {
+            tracing::debug!(step = k, t_s = %format_args!("{t:.3}"), link_errors, "link supervision flagged frames");
+        }
         self.link_errors_seen = link_errors;
+        self.log_changes(k, t, &rec);
         self.tracker.command(now_us, got_fast, self.adapter.last_command_us(), fault_active);
         self.steps_done = k + 1;
         obs.on_step(&rec).map_err(|e| Status::OutputFailed(e.to_string()))?;
@@ -670,6 +686,51 @@ impl<'s> Runner<'s> {
             self.progress_next = t + duration / 50.0;
         }
         Ok(())
+    }
+
+    /// Logs what changed this step: fault windows, safe states, missed deadlines.
+    fn log_changes(&mut self, k: u64, t: f64, rec: &StepRecord) {
+        for (i, f) in self.scn.faults.iter().enumerate() {
+            let open = t + 1e-9 >= f.from_s && f.until_s.is_none_or(|u| t < u);
+            if open != self.was.faults_open[i] {
+                if open {
+                    tracing::info!(step = k, t_s = %format_args!("{t:.3}"), fault = %f.label(), "fault window opens");
+                } else {
+                    tracing::info!(step = k, t_s = %format_args!("{t:.3}"), fault = %f.label(), "fault window closes");
+                }
+                self.was.faults_open[i] = open;
+            }
+        }
+        if rec.plant_safe != self.was.plant_safe {
+            if rec.plant_safe {
+                tracing::warn!(step = k, t_s = %format_args!("{t:.3}"), "plant enters its safe state (controller commands stale or invalid)");
+            } else {
+                tracing::info!(step = k, t_s = %format_args!("{t:.3}"), "plant leaves its safe state");
+            }
+            self.was.plant_safe = rec.plant_safe;
+        }
+        let ctl = rec.controller.safe_state();
+        if ctl != self.was.controller_safe {
+            if ctl {
+                tracing::warn!(step = k, t_s = %format_args!("{t:.3}"), faults = ?rec.controller.faults, "controller reports its safe state");
+            } else {
+                tracing::info!(step = k, t_s = %format_args!("{t:.3}"), "controller leaves its safe state");
+            }
+            self.was.controller_safe = ctl;
+        }
+        if let Some(p) = &self.pacer
+            && p.overruns > self.was.overruns
+        {
+            tracing::warn!(
+                step = k,
+                t_s = %format_args!("{t:.3}"),
+                late_us = p.last_late_us,
+                missed = p.overruns - self.was.overruns,
+                total = p.overruns,
+                "real-time deadline missed"
+            );
+            self.was.overruns = p.overruns;
+        }
     }
 
     /// The run's result: metrics, verdicts, counters, timing.

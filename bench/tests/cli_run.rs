@@ -455,3 +455,22 @@ fn shipped_scenarios_run_by_name_from_any_folder() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("no such file, and no shipped scenario of that name"), "{}", stderr(&o));
 }
+
+#[test]
+fn the_log_says_when_faults_open_and_safe_states_begin() {
+    let out = tmp("log");
+    let o = hilbench(&["-v", "run", "scenarios/ecu_silence.toml", "--no-frames", "--out", out.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert!(err.contains("INFO") && err.contains("run starts") && err.contains("scenario=ecu_silence"), "{err}");
+    assert!(err.contains("fault window opens") && err.contains("t_s=20.000"), "{err}");
+    assert!(err.contains("WARN") && err.contains("plant enters its safe state"), "{err}");
+    let o = hilbench(&["-q", "run", "scenarios/ecu_silence.toml", "--no-frames", "--out", out.to_str().unwrap()]);
+    assert!(!stderr(&o).contains("WARN"), "{}", stderr(&o));
+    let o = Command::new(env!("CARGO_BIN_EXE_hilbench"))
+        .args(["run", "scenarios/ecu_silence.toml", "--no-frames", "--out", out.to_str().unwrap()])
+        .env("RUST_LOG", "bench::run=debug")
+        .current_dir(root())
+        .output()
+        .unwrap();
+    assert!(stderr(&o).contains("DEBUG") && stderr(&o).contains("link supervision flagged frames"), "{}", stderr(&o));
+}

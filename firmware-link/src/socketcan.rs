@@ -162,6 +162,7 @@ impl SocketCanRx {
                 let err = e.into_error();
                 let mut state = self.shared.state();
                 if err.is_bus_off() {
+                    tracing::error!(iface = %self.shared.iface, "bus-off");
                     *state = BusState::BusOff;
                     return Err(LinkError::BusOff);
                 }
@@ -180,6 +181,7 @@ impl SocketCanRx {
                 if err.is_restarted() {
                     *state = BusState::ErrorActive;
                 }
+                tracing::warn!(iface = %self.shared.iface, state = ?*state, error = ?err, "CAN error frame");
                 Ok(None)
             }
         }

@@ -247,6 +247,7 @@ pub fn execute(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag) -> Res
         }
         eprintln!("hilbench: running; evidence streams to {}", out.display());
     }
+    tracing::info!(scenario = %scn.name, seed, mode = args.mode.name(), rate_hz, port = %port.describe(), out = %out.display(), "run starts");
     let opts = RunOptions { lockstep, seed, rate_hz, progress: !quiet && std::io::stderr().is_terminal() };
     let mut live = match args.live {
         None => None,

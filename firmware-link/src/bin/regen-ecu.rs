@@ -45,6 +45,10 @@ fn parse_strategy(s: &str) -> Result<Strategy, String> {
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    // Log events (CAN error frames, bus-off) on stderr; RUST_LOG sets the level (default warn).
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("warn"));
+    let _ = tracing_subscriber::fmt().with_env_filter(filter).with_writer(std::io::stderr).try_init();
     let rt = match tokio::runtime::Builder::new_current_thread().enable_all().build() {
         Ok(rt) => rt,
         Err(e) => {
