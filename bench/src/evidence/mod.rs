@@ -462,13 +462,16 @@ fn utc_timestamp() -> String {
 /// different runs does not collide.
 pub fn junit(scn: &Scenario, h: &RunHeader, summary: &Summary, r: &RunResult) -> String {
     let mut s = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
-    let failures = r.outcomes.iter().filter(|o| !o.pass).count();
-    let errors = usize::from(r.status != Status::Completed);
+    // A run that did not complete is one error; its verdicts were never judged: skipped.
+    let completed = r.status == Status::Completed;
+    let failures = if completed { r.outcomes.iter().filter(|o| !o.pass).count() } else { 0 };
+    let errors = usize::from(!completed);
+    let skipped = if completed { 0 } else { r.outcomes.len() };
     let suite = format!("{}.{}.seed{}", scn.name, h.strategy, h.seed);
     let per_case = r.timing.wall_s / (r.outcomes.len() + 1) as f64;
     let _ = writeln!(
         s,
-        "<testsuite name=\"{}\" tests=\"{}\" failures=\"{failures}\" errors=\"{errors}\" skipped=\"0\" time=\"{:.3}\" timestamp=\"{}\" hostname=\"{}\">",
+        "<testsuite name=\"{}\" tests=\"{}\" failures=\"{failures}\" errors=\"{errors}\" skipped=\"{skipped}\" time=\"{:.3}\" timestamp=\"{}\" hostname=\"{}\">",
         xml(&suite),
         r.outcomes.len() + 1,
         r.timing.wall_s,
@@ -505,7 +508,9 @@ pub fn junit(scn: &Scenario, h: &RunHeader, summary: &Summary, r: &RunResult) ->
     for o in &r.outcomes {
         let _ =
             write!(s, "  <testcase classname=\"{}\" name=\"{}\" time=\"{per_case:.3}\">", xml(&suite), xml(&o.name));
-        if !o.pass {
+        if !completed {
+            s.push_str("<skipped message=\"not judged: the run did not complete\"/>");
+        } else if !o.pass {
             let kind = match o.source {
                 Source::Scenario => "expectation",
                 Source::HardwareLimit => "hardware_limit",
@@ -515,6 +520,15 @@ pub fn junit(scn: &Scenario, h: &RunHeader, summary: &Summary, r: &RunResult) ->
         }
         s.push_str("</testcase>\n");
     }
+    // The schema's two required closing elements: the run's verdict line, and nothing on stderr.
+    let _ = writeln!(
+        s,
+        "  <system-out>{}: status {}, {} of {} verdicts failed</system-out>\n  <system-err/>",
+        xml(&suite),
+        r.status.name(),
+        failures,
+        r.outcomes.len()
+    );
     s.push_str("</testsuite>\n");
     s
 }
