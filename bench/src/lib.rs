@@ -27,6 +27,7 @@
 //! ```
 
 pub mod adapter;
+pub mod convert;
 pub mod evidence;
 pub mod expect;
 pub mod faults;

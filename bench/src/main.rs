@@ -49,6 +49,8 @@ enum Command {
         #[command(subcommand)]
         command: DbcCommand,
     },
+    /// Convert a candump -L log (frames.log) to Vector ASC or BLF.
+    Convert(cmd::convert::Args),
     /// Decode a candump -L log into one JSON object per frame.
     Decode(cmd::decode::Args),
     /// Run a scenario against a controller and write its evidence.
@@ -74,6 +76,7 @@ fn main() -> ExitCode {
     init_logging(cli.verbose, cli.quiet);
     let result = match cli.command {
         Command::Dbc { command: DbcCommand::Check(args) } => cmd::dbc_check::run(&args),
+        Command::Convert(args) => cmd::convert::main(&args),
         Command::Decode(args) => cmd::decode::run(&args),
         Command::Run(args) => cmd::run::main(&args),
         Command::List(args) => cmd::list::main(&args),

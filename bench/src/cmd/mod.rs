@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub mod convert;
 pub mod dbc_check;
 pub mod decode;
 pub mod list;
