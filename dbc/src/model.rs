@@ -118,6 +118,8 @@ pub struct Database {
     pub messages: Vec<Message>,
     /// Database comment.
     pub comment: Option<String>,
+    /// What loading found that the model does not keep (VAL_ tables of no signal).
+    pub load_problems: Vec<Problem>,
 }
 
 /// How bad a [`Problem`] is.
@@ -196,6 +198,16 @@ fn attribute_number(v: &can_dbc::AttributeValue) -> Option<f64> {
 
 /// 1-based line of the first line that starts (after blanks) with `prefix`, searching from line
 /// `from` (1-based); `from` itself when nothing matches.
+/// The id a `BO_ ID NAME:` line writes for message `name` (without bit 31, the extended flag).
+fn written_id(lines: &[&str], name: &str) -> Option<u32> {
+    lines.iter().find_map(|l| {
+        let mut t = l.trim_start().strip_prefix("BO_ ")?.split_whitespace();
+        let id: u64 = t.next()?.parse().ok()?;
+        let n = t.next()?.trim_end_matches(':');
+        (n == name).then_some((id & 0x7FFF_FFFF) as u32)
+    })
+}
+
 fn find_line(lines: &[&str], from: usize, prefix: &str) -> usize {
     lines
         .iter()
@@ -232,11 +244,27 @@ impl Database {
         let cycle_default = dbc.attribute_default("GenMsgCycleTime").and_then(attribute_number);
         let mut messages = Vec::with_capacity(dbc.messages.len());
         for m in &dbc.messages {
-            let (id, extended) = match m.id {
+            // Vector's tools park signals that belong to no message in this pseudo-message (id
+            // 0xC0000000, DLC 0); it is not a frame, and cantools drops it too.
+            if m.name == "VECTOR__INDEPENDENT_SIG_MSG" {
+                continue;
+            }
+            let (mut id, extended) = match m.id {
                 can_dbc::MessageId::Standard(id) => (u32::from(id), false),
                 can_dbc::MessageId::Extended(id) => (id, true),
             };
-            let msg_line = find_line(&lines, 1, &format!("BO_ {} {}", m.id.raw(), m.name));
+            // can-dbc keeps a standard id in 16 bits: a DBC that writes an over-long standard id
+            // (no bit 31) would silently decode under a truncated one. Take the id from the text.
+            let written = written_id(&lines, &m.name);
+            if let Some(w) = written
+                && !extended
+            {
+                id = w;
+            }
+            let msg_line = written.map_or_else(
+                || find_line(&lines, 1, &format!("BO_ {} {}", m.id.raw(), m.name)),
+                |_| find_line(&lines, 1, &format!("BO_ {} {}", if extended { id | 0x8000_0000 } else { id }, m.name)),
+            );
             let cycle = dbc
                 .message_attribute(m.id, "GenMsgCycleTime")
                 .and_then(attribute_number)
@@ -313,12 +341,29 @@ impl Database {
             can_dbc::Comment::Plain { comment } => Some(comment.clone()),
             _ => None,
         });
+        let mut load_problems = Vec::new();
+        for vd in &dbc.value_descriptions {
+            if let can_dbc::ValueDescription::Signal { message_id, name, .. } = vd {
+                let known =
+                    dbc.messages.iter().any(|m| m.id == *message_id && m.signals.iter().any(|s| s.name == *name));
+                if !known {
+                    load_problems.push(Problem {
+                        line: find_line(&lines, 1, &format!("VAL_ {} {name}", message_id.raw())),
+                        place: format!("VAL_ {} {name}", message_id.raw()),
+                        text: "a value table for a signal this message does not have (cantools refuses the file)"
+                            .into(),
+                        severity: Severity::Lint,
+                    });
+                }
+            }
+        }
         Ok(Database {
             file: file.to_string(),
             version: dbc.version.0.clone(),
             nodes: dbc.nodes.iter().map(|n| n.0.clone()).collect(),
             messages,
             comment,
+            load_problems,
         })
     }
 
@@ -334,7 +379,7 @@ impl Database {
 
     /// Everything that would make the codec wrong or the schedule unknowable.
     pub fn problems(&self) -> Vec<Problem> {
-        let mut out = Vec::new();
+        let mut out = self.load_problems.clone();
         let mut by_id: BTreeMap<(u32, bool), &Message> = BTreeMap::new();
         let mut by_name: BTreeMap<&str, &Message> = BTreeMap::new();
         for m in &self.messages {
@@ -431,7 +476,7 @@ impl Database {
                     continue;
                 }
                 if s.min > s.max {
-                    problem(Severity::Error, s.line, place.clone(), format!("min {} is above max {}", s.min, s.max));
+                    problem(Severity::Lint, s.line, place.clone(), format!("min {} is above max {}", s.min, s.max));
                 }
                 let (lo, hi) = (s.layout.raw_of(s.min), s.layout.raw_of(s.max));
                 let (lo, hi) = if lo <= hi { (lo, hi) } else { (hi, lo) };
