@@ -36,6 +36,7 @@ pub mod live;
 pub mod metrics;
 pub mod monitor;
 pub mod plot;
+pub mod png;
 pub mod port;
 pub mod record;
 pub mod reproduce;

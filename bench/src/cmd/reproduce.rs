@@ -1,7 +1,7 @@
 //! `hilbench reproduce [--out DIR] [--quick]`: the paper's and the report's results beside ours.
 
 use std::path::PathBuf;
-use std::process::{Command, ExitCode};
+use std::process::ExitCode;
 
 use anyhow::Context;
 use bench::reproduce::{markdown, reproduce};
@@ -33,16 +33,10 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
     for f in &figures {
         let svg = args.out.join(format!("{}.svg", f.name));
         std::fs::write(&svg, &f.svg)?;
-        if png_missing.is_none() {
-            let png = args.out.join(format!("{}.png", f.name));
-            match Command::new("rsvg-convert").arg("-w").arg("900").arg(&svg).arg("-o").arg(&png).status() {
-                Ok(s) if s.success() => {}
-                Ok(s) => png_missing = Some(format!("rsvg-convert failed ({s})")),
-                Err(e) => {
-                    png_missing =
-                        Some(format!("rsvg-convert not available ({e}); install librsvg2-bin for PNG figures"))
-                }
-            }
+        // Rasterised in-process (resvg): no external program, no system fonts.
+        match bench::png::svg_to_png(&f.svg, 900) {
+            Ok(png) => std::fs::write(args.out.join(format!("{}.png", f.name)), png)?,
+            Err(e) => png_missing = Some(format!("{}: {e}", f.name)),
         }
     }
     if let Some(why) = &png_missing {
