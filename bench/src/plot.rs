@@ -94,13 +94,22 @@ pub fn chart(title: &str, x_label: &str, y_label: &str, x: &[f64], series: &[Ser
     );
     let step = (x.len() / 1500).max(1);
     for (i, se) in series.iter().enumerate() {
+        // One polyline per run of finite values: a gap (NaN) is drawn as a gap, not bridged.
         let mut pts = String::new();
+        let flush = |pts: &mut String, s: &mut String| {
+            if !pts.is_empty() {
+                let _ = write!(s, r#"<polyline fill="none" stroke="{}" stroke-width="1.4" points="{pts}"/>"#, se.color);
+                pts.clear();
+            }
+        };
         for (k, (xv, yv)) in x.iter().zip(&se.y).enumerate() {
-            if k % step == 0 && yv.is_finite() {
+            if !yv.is_finite() {
+                flush(&mut pts, &mut s);
+            } else if k % step == 0 {
                 let _ = write!(pts, "{:.1},{:.1} ", sx(*xv), sy(*yv));
             }
         }
-        let _ = write!(s, r#"<polyline fill="none" stroke="{}" stroke-width="1.4" points="{pts}"/>"#, se.color);
+        flush(&mut pts, &mut s);
         let ly = t + 12.0 + i as f64 * 16.0;
         let _ = write!(
             s,
@@ -115,6 +124,16 @@ pub fn chart(title: &str, x_label: &str, y_label: &str, x: &[f64], series: &[Ser
     }
     s.push_str("</svg>");
     s
+}
+
+/// A chart-sized panel that says there is nothing to plot, and why.
+pub fn empty_chart(title: &str, note: &str) -> String {
+    let (w, h) = (720.0, 70.0);
+    format!(
+        r##"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="11"><rect width="{w}" height="{h}" fill="#fff"/><text x="60" y="18" font-size="13" font-weight="bold">{}</text><text x="60" y="48" fill="#555">{}</text></svg>"##,
+        esc(title),
+        esc(note)
+    )
 }
 
 fn trim(v: f64) -> String {

@@ -39,7 +39,7 @@ use crate::timing::Timing;
 pub const FILES: &[&str] = &["summary.json", "frames.log", "signals.csv", "junit.xml", "report.html"];
 
 /// The plots' file stems.
-pub const PLOTS: &[&str] = &["speed", "braking_force", "soc", "current", "duty", "slip", "faults"];
+pub const PLOTS: &[&str] = &["speed", "braking_force", "soc", "current", "duty", "slip", "adhesion", "faults"];
 
 /// The version of the `summary.json` schema.
 pub const SUMMARY_SCHEMA: &str = "hilbench.summary/2";

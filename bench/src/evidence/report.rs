@@ -15,6 +15,12 @@ use super::{Summary, xml};
 pub fn plots(table: &SignalTable) -> Vec<(&'static str, String)> {
     let col = |c: Column| table.col(c);
     let t = col(Column::TS);
+    // Braking forces while the car moves: at standstill the brake hold would dominate the axis.
+    let moving: Vec<bool> = col(Column::SpeedKph).iter().map(|v| *v > 0.1).collect();
+    let while_moving =
+        |c: Column| -> Vec<f64> { col(c).iter().zip(&moving).map(|(v, m)| if *m { *v } else { f64::NAN }).collect() };
+    let fault_cols = [Column::FaultActive, Column::PlantSafeState, Column::ControllerSafeState];
+    let any_fault = fault_cols.iter().any(|c| col(*c).iter().any(|v| *v != 0.0));
     vec![
         (
             "speed",
@@ -22,27 +28,36 @@ pub fn plots(table: &SignalTable) -> Vec<(&'static str, String)> {
                 "Vehicle speed",
                 "km/h",
                 &t,
+                // The reference first, so the measured speed is drawn over it.
                 &[
-                    Series { label: "speed", y: col(Column::SpeedKph), color: "#1f77b4" },
                     Series { label: "reference", y: col(Column::RefSpeedKph), color: "#999" },
+                    Series { label: "speed", y: col(Column::SpeedKph), color: "#1f77b4" },
                 ],
             ),
         ),
         (
             "braking_force",
             line_chart(
-                "Braking force by source",
+                "Braking force by source, while moving",
                 "N",
                 &t,
                 &[
-                    Series { label: "demand", y: col(Column::DemandForceN), color: "#000" },
-                    Series { label: "regen", y: col(Column::RegenForceN), color: "#2ca02c" },
-                    Series { label: "friction front", y: col(Column::FrictionForceFrontN), color: "#d62728" },
-                    Series { label: "friction rear", y: col(Column::FrictionForceRearN), color: "#ff7f0e" },
+                    Series { label: "demand", y: while_moving(Column::DemandForceN), color: "#000" },
+                    Series { label: "regen", y: while_moving(Column::RegenForceN), color: "#2ca02c" },
+                    Series { label: "friction front", y: while_moving(Column::FrictionForceFrontN), color: "#d62728" },
+                    Series { label: "friction rear", y: while_moving(Column::FrictionForceRearN), color: "#ff7f0e" },
                 ],
             ),
         ),
-        ("soc", line_chart("Battery SOC", "-", &t, &[Series { label: "SOC", y: col(Column::Soc), color: "#9467bd" }])),
+        (
+            "soc",
+            line_chart(
+                "Battery SOC",
+                "state of charge",
+                &t,
+                &[Series { label: "SOC", y: col(Column::Soc), color: "#9467bd" }],
+            ),
+        ),
         (
             "current",
             line_chart(
@@ -67,41 +82,61 @@ pub fn plots(table: &SignalTable) -> Vec<(&'static str, String)> {
         ),
         (
             "duty",
-            line_chart("Boost duty", "-", &t, &[Series { label: "duty", y: col(Column::BoostDuty), color: "#7f7f7f" }]),
+            line_chart(
+                "Boost duty",
+                "duty cycle",
+                &t,
+                &[Series { label: "duty", y: col(Column::BoostDuty), color: "#7f7f7f" }],
+            ),
         ),
         (
             "slip",
             line_chart(
                 "Wheel slip",
-                "-",
+                "slip ratio",
                 &t,
                 &[
                     Series { label: "front", y: col(Column::FrontSlip), color: "#d62728" },
                     Series { label: "rear", y: col(Column::RearSlip), color: "#1f77b4" },
-                    Series { label: "surface μ", y: col(Column::SurfaceMu), color: "#aaa" },
                 ],
             ),
         ),
         (
-            "faults",
+            "adhesion",
             line_chart(
-                "Fault timeline",
-                "0/1",
+                "Road adhesion",
+                "peak μ",
                 &t,
-                &[
-                    Series { label: "fault injected", y: col(Column::FaultActive), color: "#d62728" },
-                    Series {
-                        label: "plant safe state",
-                        y: col(Column::PlantSafeState).iter().map(|x| x * 0.8).collect(),
-                        color: "#ff7f0e",
-                    },
-                    Series {
-                        label: "ctrl safe (×0.6)",
-                        y: col(Column::ControllerSafeState).iter().map(|s| s * 0.6).collect(),
-                        color: "#1f77b4",
-                    },
-                ],
+                &[Series { label: "surface μ", y: col(Column::SurfaceMu), color: "#555" }],
             ),
+        ),
+        (
+            "faults",
+            if !any_fault {
+                crate::plot::empty_chart(
+                    "Fault timeline",
+                    "No fault injected, and neither the plant nor the controller entered its safe state.",
+                )
+            } else {
+                line_chart(
+                    "Fault timeline",
+                    "on / off",
+                    &t,
+                    &[
+                        Series { label: "fault injected", y: col(Column::FaultActive), color: "#d62728" },
+                        Series {
+                            label: "plant safe state",
+                            y: col(Column::PlantSafeState).iter().map(|x| x * 0.8).collect(),
+                            color: "#ff7f0e",
+                        },
+                        Series {
+                            label: "ctrl safe (×0.6)",
+                            y: col(Column::ControllerSafeState).iter().map(|s| s * 0.6).collect(),
+                            color: "#1f77b4",
+                        },
+                    ],
+                )
+            },
         ),
     ]
 }
