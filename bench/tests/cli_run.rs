@@ -451,6 +451,9 @@ fn shipped_scenarios_run_by_name_from_any_folder() {
     let o = run(&["run", "downhill_high_soc", "--no-frames", "--out", "out"]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(elsewhere.join("out/summary.json").exists());
+    // The README's path, typed in another folder, finds the shipped copy too.
+    let o = run(&["run", "scenarios/brake_30kph_z03.toml", "--no-frames", "--out", "out2"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     let o = run(&["run", "no_such_scenario"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("no such file, and no shipped scenario of that name"), "{}", stderr(&o));

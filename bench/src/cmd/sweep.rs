@@ -191,9 +191,10 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
     }
     let (shard, shards) = args.shard.as_deref().map(parse_shard).transpose()?.unwrap_or((0, 1));
     // A file, or a shipped scenario by name.
-    let shipped_text = (!file.exists() && file.components().count() == 1)
+    let in_scenarios = file.parent().is_some_and(|p| p.as_os_str().is_empty() || p.ends_with("scenarios"));
+    let shipped_text = (!file.exists() && in_scenarios)
         .then(|| {
-            let name = file.to_string_lossy();
+            let name = file.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_default();
             bench::scenario::shipped::file(&format!("{}.toml", name.strip_suffix(".toml").unwrap_or(&name)))
         })
         .flatten();

@@ -34,8 +34,11 @@ pub fn resolve(arg: &Path) -> Result<Scenario, ScenarioError> {
         return Scenario::load(arg);
     }
     let name = arg.to_string_lossy();
-    if arg.components().count() == 1
-        && let Some(s) = load(&name)
+    // `ece15`, `ece15.toml`, or the README's `scenarios/ece15.toml` typed in another folder.
+    let in_scenarios = arg.parent().is_some_and(|p| p.as_os_str().is_empty() || p.ends_with("scenarios"));
+    if in_scenarios
+        && let Some(stem) = arg.file_name().map(|f| f.to_string_lossy())
+        && let Some(s) = load(&stem)
     {
         return s;
     }
