@@ -2,7 +2,7 @@
 //! format), for `hilbench convert`.
 //!
 //! Why here and not only `python -m can.logconvert`: a HIL engineer hands frames.log to CANoe or
-//! CANalyzer, and the bench should not need Python for that. The layouts follow python-can 4.5's
+//! CANalyzer, and the bench should not need Python for that. The layouts follow python-can 4.6's
 //! ASCWriter and BLFWriter (their readers check this in `tests/interop/convert.py`): ASC with
 //! absolute timestamps in seconds from the first frame and the start time in the header; BLF with
 //! a 144-byte `LOGG` header (start and stop as SYSTEMTIME, UTC), uncompressed `LOG_CONTAINER`
