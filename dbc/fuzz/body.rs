@@ -47,7 +47,9 @@ fn fuzz_one(decoder: &dbc::runtime::Decoder, input: &[u8]) -> bool {
         && let Ok(frame) = dbc::candump::parse_line(text)
     {
         assert!(frame.data.len() <= 8);
-        assert!(frame.id <= if frame.extended { 0x1FFF_FFFF } else { 0x7FF });
+        // An error frame's id holds its class bits (CAN_ERR_MASK, 29 bits), not an 11-bit id.
+        assert!(frame.id <= if frame.extended || frame.error { 0x1FFF_FFFF } else { 0x7FF });
+        assert!(!(frame.error && (frame.extended || frame.remote)));
     }
     ok
 }
