@@ -76,6 +76,9 @@ pub fn parse_line(line: &str) -> Result<LogFrame, ParseError> {
     if !error && ((!extended && id > 0x7FF) || id > 0x1FFF_FFFF) {
         return err(format!("id {id_text:?}: out of range"));
     }
+    if error && rest.starts_with('R') {
+        return err(format!("frame {frame:?}: an error frame (CAN_ERR_FLAG) is not a remote request"));
+    }
     if let Some(dlc) = rest.strip_prefix('R') {
         if !dlc.is_empty() && !matches!(dlc, "0" | "1" | "2" | "3" | "4" | "5" | "6" | "7" | "8") {
             return err(format!("remote frame length {dlc:?}: expected 0..8"));

@@ -24,8 +24,15 @@ fn fuzz_body_holds_on_seeded_random_inputs() {
         decoded += u32::from(fuzz_one(&decoder, &input));
     }
     assert!(decoded > 5_000, "only {decoded} inputs reached the decode path");
-    // The last: libFuzzer's find after error frames were parsed (an error class above 0x7FF).
-    for line in ["(1.0) vcan0 080#0011223344556677", "(1.0) vcan0 1FFFFFFF#", "(1e308) x 7FF#R", "  (4)\x0b[\n25550554#"] {
+    // The last two: libFuzzer's finds after error frames were parsed (an error class above 0x7FF;
+    // an error frame written as a remote request).
+    for line in [
+        "(1.0) vcan0 080#0011223344556677",
+        "(1.0) vcan0 1FFFFFFF#",
+        "(1e308) x 7FF#R",
+        "  (4)\x0b[\n25550554#",
+        "(2)\n'\n340eee17#R",
+    ] {
         let _ = fuzz_one(&decoder, line.as_bytes());
     }
 }
