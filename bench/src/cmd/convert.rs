@@ -2,11 +2,9 @@
 //! or BLF, for CANoe and CANalyzer. A malformed line is reported with its number and skipped.
 //! Exit 0 written, 2 unreadable input or an unwritable output.
 
-use std::io::{BufRead, BufWriter, Write};
+use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
-
-use dbc::candump;
 
 /// Target format.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -41,24 +39,13 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
         }
     };
     let mut frames = Vec::new();
-    for (i, line) in std::io::BufReader::new(file).split(b'\n').enumerate() {
-        let line = match line {
-            Ok(l) => l,
+    for item in super::log_frames(std::io::BufReader::new(file), &name) {
+        match item {
+            Ok((_, f)) => frames.push(f),
             Err(e) => {
-                eprintln!("hilbench: {name}: reading line {}: {e}", i + 1);
+                eprintln!("hilbench: {e}");
                 return Ok(ExitCode::from(2));
             }
-        };
-        let Ok(text) = std::str::from_utf8(&line) else {
-            eprintln!("{name}:{}: skipped: not UTF-8", i + 1);
-            continue;
-        };
-        if text.trim().is_empty() {
-            continue;
-        }
-        match candump::parse_line(text) {
-            Ok(f) => frames.push(f),
-            Err(e) => eprintln!("{name}:{}: skipped: {e}", i + 1),
         }
     }
     let ext = match args.to {

@@ -11,7 +11,6 @@ use std::io::{BufRead, BufWriter, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use anyhow::Context;
 use dbc::candump;
 use serde_json::{Map, Value, json};
 
@@ -84,24 +83,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     };
     let stdout = std::io::stdout();
     let mut out = BufWriter::new(stdout.lock());
-    for (i, line) in reader.split(b'\n').enumerate() {
-        let line = line.with_context(|| format!("{name}: reading line {}", i + 1))?;
-        let Ok(line) = std::str::from_utf8(&line) else {
-            eprintln!("{name}:{}: skipped: not UTF-8", i + 1);
-            continue;
-        };
-        if line.trim().is_empty() {
-            continue;
-        }
-        let frame = match candump::parse_line(line) {
-            Ok(f) => f,
-            Err(e) => {
-                eprintln!("{name}:{}: skipped: {e}", i + 1);
-                continue;
-            }
-        };
+    for item in super::log_frames(reader, &name) {
+        let (line_no, frame) = item?;
         if args.format == Format::Table {
-            table(&mut out, &decoder, &frame, &name, i + 1)?;
+            table(&mut out, &decoder, &frame, &name, line_no)?;
             continue;
         }
         let mut obj = Map::new();
@@ -148,7 +133,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 }
             }
             Err(e) => {
-                eprintln!("{name}:{}: {e}", i + 1);
+                eprintln!("{name}:{line_no}: {e}");
                 obj.insert(
                     "message".into(),
                     decoder.message(frame.id, frame.extended).map_or(Value::Null, |m| json!(m.name)),

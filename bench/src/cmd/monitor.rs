@@ -7,7 +7,7 @@
 //! four times a second when stdout is a terminal; the final table is always printed at the end.
 //! Exit codes: 0 it ran; 2 bad input (an unreadable DBC or log, a missing interface).
 
-use std::io::{BufRead, IsTerminal, Write};
+use std::io::{IsTerminal, Write};
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -15,7 +15,6 @@ use std::time::{Duration, Instant};
 
 use bench::live::{FINAL_WAIT, LiveServer};
 use bench::monitor::Monitor;
-use dbc::candump;
 use firmware_link::frame::{Envelope, Frame};
 use firmware_link::transport::CanRx;
 use firmware_link::vbus::VirtualBus;
@@ -114,25 +113,17 @@ fn read_log(path: &std::path::Path) -> Result<Vec<(u64, Frame)>, String> {
     let file = std::fs::File::open(path).map_err(|e| format!("{name}: cannot open: {e}"))?;
     let mut frames = Vec::new();
     let mut t0 = None;
-    for (i, line) in std::io::BufReader::new(file).split(b'\n').enumerate() {
-        let line = line.map_err(|e| format!("{name}: reading line {}: {e}", i + 1))?;
-        let Ok(text) = std::str::from_utf8(&line) else {
-            eprintln!("{name}:{}: skipped: not UTF-8", i + 1);
-            continue;
-        };
-        if text.trim().is_empty() {
+    for item in super::log_frames(std::io::BufReader::new(file), &name) {
+        let (line, f) = item.map_err(|e| e.to_string())?;
+        if f.remote || f.error {
             continue;
         }
-        match candump::parse_line(text) {
-            Ok(f) if f.remote => {}
-            Ok(f) => match Frame::new(f.id, f.extended, &f.data) {
-                Some(frame) => {
-                    let t0 = *t0.get_or_insert(f.time_s);
-                    frames.push((((f.time_s - t0).max(0.0) * 1e6).round() as u64, frame));
-                }
-                None => eprintln!("{name}:{}: skipped: not a CAN frame", i + 1),
-            },
-            Err(e) => eprintln!("{name}:{}: skipped: {e}", i + 1),
+        match Frame::new(f.id, f.extended, &f.data) {
+            Some(frame) => {
+                let t0 = *t0.get_or_insert(f.time_s);
+                frames.push((((f.time_s - t0).max(0.0) * 1e6).round() as u64, frame));
+            }
+            None => eprintln!("{name}:{line}: skipped: not a CAN frame"),
         }
     }
     Ok(frames)
