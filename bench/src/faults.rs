@@ -164,7 +164,12 @@ impl Injector {
         self.faults.iter().map(|f| f.from_us).min()
     }
 
-    /// Whether any fault is in its window.
+    /// Each fault of the scenario, in order, and whether its window is open at `now_us`.
+    pub fn windows_open(&self, now_us: u64) -> impl Iterator<Item = (&Fault, bool)> + '_ {
+        self.faults.iter().map(move |a| (&a.fault, a.open(now_us)))
+    }
+
+    /// Whether any fault's window is open at `now_us`.
     pub fn any_active(&self, now_us: u64) -> bool {
         self.faults.iter().any(|f| f.open(now_us))
     }

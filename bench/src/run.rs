@@ -426,6 +426,12 @@ impl Tracker {
     }
 }
 
+/// The scenario's fault windows (label, start, end) in s, open windows closed at `end_s`: for the
+/// report's timeline and the live page's.
+pub fn fault_windows(scn: &Scenario, end_s: f64) -> Vec<(String, f64, f64)> {
+    scn.faults.iter().map(|f| (f.label(), f.from_s, f.until_s.unwrap_or(end_s).min(end_s.max(f.from_s)))).collect()
+}
+
 /// The EcuFast timeout the plant's supervisor applies, ms.
 pub fn command_timeout_ms() -> f64 {
     f64::from(EcuFast::CYCLE_TIME_MS * SupervisorConfig::default().timeout_cycles)
@@ -690,15 +696,16 @@ impl<'s> Runner<'s> {
 
     /// Logs what changed this step: fault windows, safe states, missed deadlines.
     fn log_changes(&mut self, k: u64, t: f64, rec: &StepRecord) {
-        for (i, f) in self.scn.faults.iter().enumerate() {
-            let open = t + 1e-9 >= f.from_s && f.until_s.is_none_or(|u| t < u);
-            if open != self.was.faults_open[i] {
+        // The injector's own windows, so the log and the injection never disagree on an edge.
+        let now_us = k * self.dt_us;
+        for ((f, open), was) in self.injector.windows_open(now_us).zip(self.was.faults_open.iter_mut()) {
+            if open != *was {
                 if open {
                     tracing::info!(step = k, t_s = %format_args!("{t:.3}"), fault = %f.label(), "fault window opens");
                 } else {
                     tracing::info!(step = k, t_s = %format_args!("{t:.3}"), fault = %f.label(), "fault window closes");
                 }
-                self.was.faults_open[i] = open;
+                *was = open;
             }
         }
         if rec.plant_safe != self.was.plant_safe {
@@ -819,12 +826,7 @@ impl<'s> Runner<'s> {
         let mut outcomes = expect::scenario_outcomes(&self.scn.expects, &tracker.watches, &metrics);
         outcomes.extend(expect::hardware_outcomes(&self.scn.expects, &metrics));
         outcomes.extend(timing::judge(&timing));
-        let fault_windows = self
-            .scn
-            .faults
-            .iter()
-            .map(|f| (f.label(), f.from_s, f.until_s.unwrap_or(sim_s).min(sim_s.max(f.from_s))))
-            .collect();
+        let fault_windows = fault_windows(self.scn, sim_s);
         RunResult {
             metrics,
             outcomes,

@@ -356,12 +356,9 @@ pub fn execute(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag) -> Res
 }
 
 fn live_meta(scn: &Scenario, header: &RunHeader, mode: Mode) -> serde_json::Value {
-    let windows: Vec<serde_json::Value> = scn
-        .faults
-        .iter()
-        .map(|f| {
-            serde_json::json!({"label": f.label(), "from_s": f.from_s, "until_s": f.until_s.unwrap_or(scn.duration_s())})
-        })
+    let windows: Vec<serde_json::Value> = bench::run::fault_windows(scn, scn.duration_s())
+        .into_iter()
+        .map(|(label, from_s, until_s)| serde_json::json!({"label": label, "from_s": from_s, "until_s": until_s}))
         .collect();
     serde_json::json!({
         "kind": "run",
