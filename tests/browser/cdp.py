@@ -88,22 +88,34 @@ class Browser:
             raise Failure(f"{expression}: {r['exceptionDetails']}")
         return r["result"].get("value")
 
-    def wait_for(self, expression, what, timeout):
-        """Evaluates `expression` until it is truthy; fails saying `what` was awaited."""
+    def navigate(self, url, timeout=60):
+        """Opens url and returns once the page's load event has fired (an event, not a delay)."""
+        self.events = [e for e in self.events if e.get("method") != "Page.loadEventFired"]
+        self.call("Page.navigate", session=True, url=url)
         deadline = time.monotonic() + timeout
-        guarded = f"(() => {{ try {{ return ({expression}); }} catch (e) {{ return null; }} }})()"
-        while True:
-            value = self.eval(guarded)
-            if value:
-                return value
-            if time.monotonic() > deadline:
-                raise Failure(f"waited {timeout} s for {what}; last value {value!r}")
-            # Let events arrive between polls (a DOM condition has no event to block on).
-            try:
-                self._read(time.monotonic() + 0.1)
-            except Failure as e:
-                if "in time" not in str(e):
-                    raise
+        while not any(e.get("method") == "Page.loadEventFired" for e in self.events):
+            self.events.append(self._read(deadline))
+
+    def wait_for(self, expression, what, timeout):
+        """Resolves when `expression` is truthy, re-checked in the page on every DOM change (a
+        MutationObserver: the page's own updates are the events); fails saying `what` was awaited."""
+        js = f"""new Promise((resolve) => {{
+            const test = () => {{ try {{ return ({expression}); }} catch (e) {{ return null; }} }};
+            const done = (v) => {{ observer.disconnect(); clearTimeout(deadline); resolve(v); }};
+            const observer = new MutationObserver(() => {{ const v = test(); if (v) done({{ok: true, value: v}}); }});
+            const deadline = setTimeout(() => done({{ok: false, value: test()}}), {int(timeout * 1000)});
+            observer.observe(document, {{subtree: true, childList: true, attributes: true, characterData: true}});
+            const v = test();
+            if (v) done({{ok: true, value: v}});
+        }})"""
+        r = self.call("Runtime.evaluate", session=True, expression=js, awaitPromise=True, returnByValue=True,
+                      timeout=timeout + 30)
+        if "exceptionDetails" in r:
+            raise Failure(f"waiting for {what}: {r['exceptionDetails']}")
+        result = r["result"].get("value") or {}
+        if not result.get("ok"):
+            raise Failure(f"waited {timeout} s for {what}; last value {result.get('value')!r}")
+        return result["value"]
 
     def screenshot(self, path):
         data = self.call("Page.captureScreenshot", session=True, format="png")["data"]

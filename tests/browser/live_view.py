@@ -44,7 +44,7 @@ def check_run(hilbench, out, mode, scenario, extra):
     proc, url, lines = start(cmd, name)
     browser = Browser()
     try:
-        browser.call("Page.navigate", session=True, url=url)
+        browser.navigate(url)
         browser.wait_for("document.getElementById('conn').textContent === 'live'", "the page to connect", 30)
         drawn = " && ".join(f"+document.getElementById('canvas-{p}').dataset.drawn > 0" for p in PLOTS
                             if not (p == "latency" and mode == "lockstep"))
@@ -92,7 +92,7 @@ def check_monitor(hilbench, out, log):
     proc, url, lines = start(cmd, name)
     browser = Browser()
     try:
-        browser.call("Page.navigate", session=True, url=url)
+        browser.navigate(url)
         count = "+(document.querySelector('#monitor tr[data-id=\"0x100\"] td:nth-child(3)') || {}).textContent"
         first = browser.wait_for(count, "the monitor table to show EcuFast", 30)
         browser.wait_for(f"{count} > {first}", "EcuFast's count to grow", 30)

@@ -24,8 +24,7 @@ def check(hilbench, out, scenario, want_faults):
         raise Failure(f"{scenario}: run exited {res.returncode}: {res.stderr}")
     browser = Browser(width=1100, height=1400)
     try:
-        browser.call("Page.navigate", session=True, url="file://" + os.path.abspath(os.path.join(folder, "report.html")))
-        browser.wait_for("document.readyState === 'complete'", "the report to load", 30)
+        browser.navigate("file://" + os.path.abspath(os.path.join(folder, "report.html")))
         verdict = browser.eval("document.getElementById('verdict').textContent")
         want = "PASSED" if res.returncode == 0 else "FAILED"
         if want not in verdict:
