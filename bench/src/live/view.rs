@@ -208,7 +208,6 @@ impl View {
         };
         let s = &r.sensors;
         let c = &r.controller;
-        let f = &c.faults;
         json!({
             "steps": self.steps,
             "dropped": self.dropped,
@@ -237,12 +236,7 @@ impl View {
                 "heard": c.heard,
                 "state": format!("{:?}", c.state),
                 "fuzzy_ratio": c.fuzzy_ratio,
-                "faults": {
-                    "inputs_stale": f.inputs_stale, "inputs_invalid": f.inputs_invalid,
-                    "slip_front": f.slip_front, "slip_rear": f.slip_rear, "bms_limit": f.bms_limit,
-                    "current_tracking": f.current_tracking, "version_mismatch": f.version_mismatch,
-                    "implausible_input": f.implausible_input,
-                },
+                "faults": serde_json::to_value(c.faults).unwrap_or(Value::Null),
             },
             "link": {
                 "plant_rx": counters(&h.plant_rx.into()),
