@@ -21,27 +21,37 @@ fail() {
 }
 stop() { kill -INT "$1" 2>/dev/null; wait "$1" 2>/dev/null; }
 
-# wait_for WHAT TIMEOUT_S CMD...: polls CMD until it succeeds (the poll interval decides nothing).
-wait_for() {
-    local what=$1 t=$2; shift 2
-    local end=$(( $(date +%s) + t ))
-    until "$@" 2>/dev/null; do
-        if [ "$(date +%s)" -ge "$end" ]; then echo "timed out after ${t} s waiting for $what" >&2; return 1; fi
-        sleep 0.05
-    done
+# watch FILE WHAT TIMEOUT_S AWK_ARGS...: follows FILE (which may not exist yet) from its first line (tail -F, woken by inotify on
+# every write) until the awk program exits 0 on a line it reads. Nothing here waits a fixed time: each
+# new line is the event, and the timeout is only the deadline, failing with what was awaited.
+watch() {
+    local f=$1 what=$2 t=$3 rc fifo tailpid; shift 3
+    # A named pipe, not <(…): the VM's initramfs has no /dev/fd.
+    fifo=$(mktemp -u "${TMPDIR:-/tmp}/watch.XXXXXX") && mkfifo "$fifo" || return 1
+    tail -n +1 -F "$f" > "$fifo" 2>/dev/null & tailpid=$!
+    timeout "$t" "${AWK[@]}" "$@" < "$fifo"
+    rc=$?
+    kill $tailpid 2>/dev/null; wait $tailpid 2>/dev/null; rm -f "$fifo"
+    [ $rc = 0 ] || { echo "timed out after ${t} s waiting for $what" >&2; return 1; }
 }
-has_line() { grep -q -- "$2" "$1"; }
-grown() { [ "$(stat -c %s "$1" 2>/dev/null || echo 0)" -gt "$2" ]; }
-# A candump capture is live once it shows a sentinel sent after it started.
+# Debian's awk is mawk, which reads a pipe in blocks: ask it to read line by line.
+if awk -W interactive 'BEGIN { exit }' 2>/dev/null; then AWK=(awk -W interactive); else AWK=(awk); fi
+# awk programs for watch: a line containing pat; any line at all; want frames captured or dropped
+# (candump -d's DROPCOUNT lines carry its socket's running total; sentinels do not count).
+LINE_WITH='index($0, pat) { ok = 1; exit } END { exit !ok }'
+ANY_LINE='{ ok = 1; exit } END { exit !ok }'
+CAUGHT_UP='/DROPCOUNT/ { if (match($0, /total drops [0-9]+/)) d = substr($0, RSTART + 12, RLENGTH - 12) + 0 }
+/#/ && !/DROPCOUNT/ && !/ 7FE#5E/ { n++ }
+n + d >= want { ok = 1; exit }
+END { exit !ok }'
+# A candump capture is live once it shows a sentinel: cangen repeats one (every 20 ms, its own pace)
+# until candump's file has it, then stops before anything else goes on the bus.
 capture() { # capture IFACE LOG: starts candump (line-buffered), waits until it captures; sets $dump
     stdbuf -oL candump -d -r 33554432 -L "$1" > "$2" 2> "$2.err" & dump=$!
-    wait_for "candump on $1 to capture its start sentinel" 60 sentinel_seen "$1" "$2"
+    cangen "$1" -I 7FE -L 1 -D 5E -g 20 2>/dev/null & local gen=$!
+    watch "$2" "candump on $1 to capture its start sentinel" 60 -v pat=' 7FE#5E' "$LINE_WITH"
+    kill $gen 2>/dev/null; wait $gen 2>/dev/null
 }
-sentinel_seen() { cansend "$1" 7FE#5E 2>/dev/null; grep -q ' 7FE#5E' "$2"; }
-# Frames of LOG that are not sentinels or drop reports.
-frames_of() { grep -v -e ' 7FE#5E' -e DROPCOUNT "$1" | grep -c '#'; }
-drops_of() { grep -o 'total drops [0-9]*' "$1" | tail -1 | grep -o '[0-9]*$' || echo 0; }
-caught_up() { [ $(( $(frames_of "$1") + $(drops_of "$1") )) -ge "$2" ]; }
 
 # 1. The transport conformance body over vcan0.
 if $B/examples/link_conformance --iface vcan0 > "$O/conformance.log" 2>&1; then pass "transport conformance over vcan0"; else fail "transport conformance over vcan0" "$O/conformance.log"; fi
@@ -55,7 +65,7 @@ $B/regen-ecu --iface vcan0 --lockstep > "$O/ecu_lockstep.log" 2>&1 & ecu=$!
 if $B/hilbench run scenarios/ece15.toml --bus socketcan:vcan0 --ecu external --out "$O/ece15_vcan" > "$O/ece15_vcan.log" 2>&1; then rc=0; else rc=$?; fi
 stop $ecu
 logged=$(grep -c '#' "$O/ece15_vcan/frames.log" 2>/dev/null || echo 0)
-wait_for "candump to capture the ${logged} frames of frames.log" 120 caught_up "$O/candump.log" "$logged"
+watch "$O/candump.log" "candump to capture the ${logged} frames of frames.log" 120 -v want="$logged" "$CAUGHT_UP"
 kill $dump 2>/dev/null; wait $dump 2>/dev/null
 if [ $rc = 0 ] && python3 - "$O/ece15_virtual/summary.json" "$O/ece15_vcan/summary.json" > "$O/compare.log" 2>&1 <<'PY'
 import json, sys
@@ -116,7 +126,7 @@ $B/hilbench run scenarios/brake_30kph_z03.toml --out "$O/replay_src" > /dev/null
 capture vcan1 "$O/replayed.log"
 canplayer -I "$O/replay_src/frames.log" vcan1=vbus0
 logged=$(grep -c '#' "$O/replay_src/frames.log")
-wait_for "candump to capture the ${logged} replayed frames" 120 caught_up "$O/replayed.log" "$logged"
+watch "$O/replayed.log" "candump to capture the ${logged} replayed frames" 120 -v want="$logged" "$CAUGHT_UP"
 kill $dump 2>/dev/null; wait $dump 2>/dev/null
 grep -v -e DROPCOUNT -e ' 7FE#5E' "$O/replayed.log" > "$O/replayed_frames.log"
 $B/hilbench decode "$O/replay_src/frames.log" > "$O/replay_src.jsonl" 2>/dev/null
@@ -158,7 +168,7 @@ stop $ecu
 #     once the run is under way (its frames.log has reached the disk).
 $B/regen-ecu --iface vcan0 --lockstep > "$O/ecu_kill.log" 2>&1 & ecu=$!
 $B/hilbench run scenarios/ece15.toml --bus socketcan:vcan0 --ecu external --out "$O/killed" --step-timeout 5 > "$O/killed.log" 2>&1 & bench=$!
-wait_for "the lockstep run to be under way" 120 grown "$O/killed/frames.log" 0
+watch "$O/killed/frames.log" "the lockstep run to be under way" 120 "$ANY_LINE"
 kill -9 $ecu; wait $ecu 2>/dev/null
 wait $bench; rc=$?
 if [ $rc = 2 ] && grep -q "no EcuFast answering step" "$O/killed.log" && python3 -c "import json,sys; s=json.load(open('$O/killed/summary.json')); sys.exit(0 if s['status'] == 'aborted' and s['verdict'] == 'none' and not s['passed'] else 1)"; then
@@ -168,7 +178,7 @@ else fail "regen-ecu killed in lockstep (exit $rc)" "$O/killed.log"; fi
 # 6b. Killed in real time: the plant detects the silence, reaches its safe state, stops the car.
 $B/regen-ecu --iface vcan0 > "$O/ecu_kill_rt.log" 2>&1 & ecu=$!
 $B/hilbench run tests/vcan/kill_realtime.toml --mode realtime --bus socketcan:vcan0 --ecu external --out "$O/killed_rt" > "$O/killed_rt.log" 2>&1 & bench=$!
-wait_for "the real-time run to be under way" 120 grown "$O/killed_rt/frames.log" 0
+watch "$O/killed_rt/frames.log" "the real-time run to be under way" 120 "$ANY_LINE"
 kill -9 $ecu; wait $ecu 2>/dev/null
 if wait $bench; then pass "regen-ecu killed in real time: plant safe state reached, car stopped"; else fail "regen-ecu killed in real time" "$O/killed_rt.log"; fi
 
@@ -176,7 +186,7 @@ if wait $bench; then pass "regen-ecu killed in real time: plant safe state reach
 #    column. It says it is monitoring once its socket is bound; the SIGINT after canplayer exits
 #    ends it after it has read every frame already queued.
 $B/hilbench monitor --bus socketcan:vcan1 > "$O/monitor.txt" 2> "$O/monitor.err" & mon=$!
-wait_for "hilbench monitor to bind its socket" 120 has_line "$O/monitor.err" "monitoring socketcan:vcan1"
+watch "$O/monitor.err" "hilbench monitor to bind its socket" 120 -v pat="monitoring socketcan:vcan1" "$LINE_WITH"
 canplayer -I "$O/replay_src/frames.log" vcan1=vbus0
 stop $mon
 if python3 - "$O/replay_src/frames.log" "$O/monitor.txt" > "$O/monitor_check.log" 2>&1 <<'PY'
