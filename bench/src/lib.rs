@@ -33,6 +33,7 @@ pub mod expect;
 pub mod faults;
 pub mod fuzzing;
 pub mod live;
+pub mod logs;
 pub mod metrics;
 pub mod monitor;
 pub mod plot;

@@ -3,47 +3,18 @@
 pub mod convert;
 pub mod dbc_check;
 pub mod decode;
+pub mod fit;
 pub mod list;
 pub mod monitor;
 pub mod reproduce;
 pub mod run;
 pub mod sweep;
 
-use std::io::BufRead;
 use std::path::Path;
 
-use dbc::candump::{self, LogFrame};
 use dbc::runtime::Decoder;
 
-/// The frames of a candump `-L` log with their 1-based line numbers, for `decode`, `convert` and
-/// `monitor --replay`. A line that is not UTF-8 or not a frame is reported on stderr as
-/// `NAME:LINE: skipped: why` and skipped, so one bad line never loses the rest; only a read error
-/// ends the iteration (as an `Err` naming the line).
-pub fn log_frames<'a>(
-    reader: impl BufRead + 'a,
-    name: &'a str,
-) -> impl Iterator<Item = std::io::Result<(usize, LogFrame)>> + 'a {
-    reader.split(b'\n').enumerate().filter_map(move |(i, line)| {
-        let line = match line {
-            Ok(l) => l,
-            Err(e) => return Some(Err(std::io::Error::new(e.kind(), format!("{name}: reading line {}: {e}", i + 1)))),
-        };
-        let Ok(text) = std::str::from_utf8(&line) else {
-            eprintln!("{name}:{}: skipped: not UTF-8", i + 1);
-            return None;
-        };
-        if text.trim().is_empty() {
-            return None;
-        }
-        match candump::parse_line(text) {
-            Ok(f) => Some(Ok((i + 1, f))),
-            Err(e) => {
-                eprintln!("{name}:{}: skipped: {e}", i + 1);
-                None
-            }
-        }
-    })
-}
+pub use bench::logs::log_frames;
 
 /// The DBC named on the command line, or the embedded `regen.dbc`.
 pub fn load_dbc(path: Option<&Path>) -> Result<Decoder, dbc::model::LoadError> {
