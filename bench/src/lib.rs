@@ -31,6 +31,7 @@ pub mod convert;
 pub mod evidence;
 pub mod expect;
 pub mod faults;
+pub mod fit;
 pub mod fuzzing;
 pub mod live;
 pub mod logs;

@@ -53,6 +53,8 @@ enum Command {
     Convert(cmd::convert::Args),
     /// Decode a candump -L log into one JSON object per frame.
     Decode(cmd::decode::Args),
+    /// Fit the plant's parameters to a recorded run (candump log or CSV).
+    Fit(cmd::fit::Args),
     /// Run a scenario against a controller and write its evidence.
     Run(cmd::run::Args),
     /// Watch a bus: per message its rate, last values and E2E status (terminal, or --live).
@@ -78,6 +80,7 @@ fn main() -> ExitCode {
         Command::Dbc { command: DbcCommand::Check(args) } => cmd::dbc_check::run(&args),
         Command::Convert(args) => cmd::convert::main(&args),
         Command::Decode(args) => cmd::decode::run(&args),
+        Command::Fit(args) => cmd::fit::main(&args),
         Command::Run(args) => cmd::run::main(&args),
         Command::List(args) => cmd::list::main(&args),
         Command::Monitor(args) => cmd::monitor::main(&args),

@@ -5,7 +5,9 @@
 //! (its `PedalMap`): accelerator 100 % = the motor's peak torque at the wheel, brake 100 % = a
 //! deceleration demand of `brake_full_decel_mps2` (1 g by default). At a standstill the driver
 //! holds the brake, as people do. Profiles: a drive cycle, a braking event to a target
-//! deceleration, or a fixed brake pedal from a speed (the paper's light / 50 % / full pedal).
+//! deceleration, a fixed brake pedal from a speed (the paper's light / 50 % / full pedal), or a
+//! pedal script (a rig's test plan: accelerate, coast down, brake — the pedals as written, no
+//! speed loop, so a coast-down really has no pedal).
 
 use crate::cycles::Cycle;
 use crate::params::PlantParams;
@@ -25,6 +27,13 @@ pub enum Profile {
         /// Time before braking starts.
         cruise_s: f64,
     },
+    /// Pedals as scripted: each step holds until the next; the run ends at the last step.
+    Script {
+        /// Speed at the start.
+        initial_speed_mps: f64,
+        /// The steps, sorted by time.
+        steps: Vec<ScriptStep>,
+    },
     /// From `initial_speed_mps`, no pedal until `at_s`, then a fixed brake pedal.
     BrakePedal {
         /// Speed at the start.
@@ -36,14 +45,25 @@ pub enum Profile {
     },
 }
 
+/// One step of a pedal script.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ScriptStep {
+    /// From this time, s.
+    pub at_s: f64,
+    /// Accelerator, percent.
+    pub accel_pct: f64,
+    /// Brake, percent.
+    pub brake_pct: f64,
+}
+
 impl Profile {
     /// Speed at the start of the run.
     pub fn initial_speed_mps(&self) -> f64 {
         match self {
             Profile::Cycle(c) => c.speed_mps.first().copied().unwrap_or(0.0),
-            Profile::Braking { initial_speed_mps, .. } | Profile::BrakePedal { initial_speed_mps, .. } => {
-                *initial_speed_mps
-            }
+            Profile::Braking { initial_speed_mps, .. }
+            | Profile::BrakePedal { initial_speed_mps, .. }
+            | Profile::Script { initial_speed_mps, .. } => *initial_speed_mps,
         }
     }
 
@@ -54,6 +74,7 @@ impl Profile {
             Profile::Braking { initial_speed_mps, deceleration_mps2, cruise_s } => {
                 cruise_s + initial_speed_mps / deceleration_mps2.max(1e-3) + 2.0
             }
+            Profile::Script { steps, .. } => steps.last().map_or(0.0, |s| s.at_s),
             // A light pedal can take a long time; bounded so that a run always ends.
             Profile::BrakePedal { initial_speed_mps, brake_pct, at_s } => {
                 let decel = (brake_pct / 100.0 * 9.81).max(0.1);
@@ -149,6 +170,8 @@ impl Driver {
                 }
             }
             Profile::BrakePedal { initial_speed_mps, .. } => (*initial_speed_mps, 0.0),
+            // A script has no reference speed: the reference is the speed at the start.
+            Profile::Script { initial_speed_mps, .. } => (*initial_speed_mps, 0.0),
         }
     }
 
@@ -160,6 +183,18 @@ impl Driver {
                 Pedals { accel_pct: 0.0, brake_pct: brake_pct.clamp(0.0, 100.0) }
             } else {
                 Pedals::default()
+            };
+        }
+        if let Profile::Script { steps, .. } = &self.profile {
+            // Steps are few and sorted; `hint` remembers where the last call was.
+            while self.hint + 1 < steps.len() && steps[self.hint + 1].at_s <= t {
+                self.hint += 1;
+            }
+            return match steps.get(self.hint) {
+                Some(s) if s.at_s <= t => {
+                    Pedals { accel_pct: s.accel_pct.clamp(0.0, 100.0), brake_pct: s.brake_pct.clamp(0.0, 100.0) }
+                }
+                _ => Pedals::default(),
             };
         }
         let (v_ref, a_ref) = self.reference(t);

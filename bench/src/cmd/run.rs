@@ -91,6 +91,9 @@ pub struct Args {
     /// Where the controller runs.
     #[arg(long, value_enum, default_value_t = Ecu::Builtin)]
     pub ecu: Ecu,
+    /// Fitted plant parameters (`hilbench fit --out`): [plant] tables merged over the scenario's.
+    #[arg(long, value_name = "FIT.toml")]
+    pub plant: Option<PathBuf>,
     /// Strategy of the builtin controller (default: the scenario's).
     #[arg(long, value_enum)]
     pub strategy: Option<StrategyName>,
@@ -422,7 +425,11 @@ pub fn stop_on_signals() -> StopFlag {
 
 /// `hilbench run`: see the module's exit codes.
 pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
-    let scn = match bench::scenario::shipped::resolve(&args.scenario) {
+    let resolved = bench::scenario::shipped::resolve(&args.scenario);
+    let scn = match resolved.and_then(|s| match &args.plant {
+        Some(p) => s.with_plant_file(p),
+        None => Ok(s),
+    }) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("{e}");

@@ -254,6 +254,7 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
                         mode: run_cmd::Mode::Lockstep,
                         ecu: run_cmd::Ecu::Builtin,
                         strategy: args.strategy,
+                        plant: None,
                         rate: None,
                         seed: None,
                         out: Some(args.out.join(format!("point-{index:05}"))),

@@ -100,6 +100,8 @@ pub struct ScenarioInfo {
     pub file: String,
     /// Description.
     pub description: String,
+    /// Fitted `[plant]` tables merged over the scenario's (`--plant`), if any.
+    pub plant_file: Option<String>,
 }
 
 /// Versions that produced the evidence.
@@ -176,6 +178,7 @@ impl Summary {
                 name: scn.name.clone(),
                 file: scn.file.clone(),
                 description: scn.description.clone(),
+                plant_file: scn.plant_file.clone(),
             },
             seed: h.seed,
             mode: h.mode.clone(),

@@ -169,6 +169,7 @@ fn scenario(name: &str, plant: PlantParams, profile: Profile, duration_s: Option
         description: String::new(),
         seed: 1,
         plant,
+        plant_file: None,
         profile,
         run: RunSpec { duration_s, strategy: StrategyName::of(strategy), ..RunSpec::default() },
         events: Vec::new(),

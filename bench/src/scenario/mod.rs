@@ -124,6 +124,8 @@ pub enum DriverSpec {
     Braking(BrakingSpec),
     /// A fixed brake pedal from a speed.
     Pedal(PedalSpec),
+    /// A pedal script.
+    Script(ScriptSpec),
 }
 
 /// `[driver]` as written, so that "two profiles" is an error that says so.
@@ -134,19 +136,21 @@ struct RawDriver {
     csv: Option<PathBuf>,
     braking: Option<BrakingSpec>,
     pedal: Option<PedalSpec>,
+    script: Option<ScriptSpec>,
 }
 
 impl TryFrom<RawDriver> for DriverSpec {
     type Error = String;
     fn try_from(d: RawDriver) -> Result<Self, String> {
-        let given = [d.cycle.is_some(), d.csv.is_some(), d.braking.is_some(), d.pedal.is_some()];
+        let given = [d.cycle.is_some(), d.csv.is_some(), d.braking.is_some(), d.pedal.is_some(), d.script.is_some()];
         let n = given.iter().filter(|g| **g).count();
-        match (d.cycle, d.csv, d.braking, d.pedal) {
-            (Some(c), None, None, None) => Ok(DriverSpec::Cycle(c)),
-            (None, Some(c), None, None) => Ok(DriverSpec::Csv(c)),
-            (None, None, Some(b), None) => Ok(DriverSpec::Braking(b)),
-            (None, None, None, Some(p)) => Ok(DriverSpec::Pedal(p)),
-            _ => Err(format!("[driver]: set exactly one of cycle, csv, braking, pedal ({n} given)")),
+        match (d.cycle, d.csv, d.braking, d.pedal, d.script) {
+            (Some(c), None, None, None, None) => Ok(DriverSpec::Cycle(c)),
+            (None, Some(c), None, None, None) => Ok(DriverSpec::Csv(c)),
+            (None, None, Some(b), None, None) => Ok(DriverSpec::Braking(b)),
+            (None, None, None, Some(p), None) => Ok(DriverSpec::Pedal(p)),
+            (None, None, None, None, Some(s)) => Ok(DriverSpec::Script(s)),
+            _ => Err(format!("[driver]: set exactly one of cycle, csv, braking, pedal, script ({n} given)")),
         }
     }
 }
@@ -182,6 +186,21 @@ pub struct PedalSpec {
     #[serde(default = "default_cruise")]
     pub at_s: f64,
 }
+
+/// A pedal script, a rig's test plan: `steps = [[time_s, accel_pct, brake_pct], …]`, each held
+/// until the next, the run ending at the last.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ScriptSpec {
+    /// Initial speed.
+    #[serde(default)]
+    pub initial_speed_kph: f64,
+    /// `[time_s, accel_pct, brake_pct]` rows.
+    pub steps: Vec<[f64; 3]>,
+}
+
+/// Most steps a pedal script may have.
+const MAX_SCRIPT_STEPS: usize = 10_000;
 
 /// Initial battery state.
 #[derive(Clone, Debug, Default, Deserialize, PartialEq)]
@@ -613,6 +632,8 @@ pub struct Scenario {
     pub seed: u64,
     /// Plant parameters with overrides and initial state applied.
     pub plant: PlantParams,
+    /// A file of fitted `[plant]` tables merged over the scenario's (`hilbench run --plant`).
+    pub plant_file: Option<String>,
     /// Driver profile.
     pub profile: Profile,
     /// Run settings.
@@ -678,6 +699,18 @@ fn message_by_name(name: &str) -> Option<&'static MessageSpec> {
 }
 
 impl Scenario {
+    /// Merges a file of `[plant]` tables (the output of `hilbench fit`) over this scenario's
+    /// plant: what the file names replaces the scenario's value, the rest (including `[initial]`)
+    /// stays. The merged parameters are validated.
+    pub fn with_plant_file(mut self, path: &Path) -> Result<Self, ScenarioError> {
+        let file = path.display().to_string();
+        let text = read_limited(path, MAX_FILE_BYTES).map_err(|e| ScenarioError::whole(&file, e))?;
+        self.plant = crate::fit::merge_plant(&self.plant, &text, &file)
+            .map_err(|e| ScenarioError::whole(&file, e.to_string()))?;
+        self.plant_file = Some(file);
+        Ok(self)
+    }
+
     /// Reads and validates a scenario file (at most [`MAX_FILE_BYTES`]).
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
@@ -812,6 +845,39 @@ impl Scenario {
                     at_s: pd.at_s,
                 })
             }
+            DriverSpec::Script(sc) => {
+                let mut ok = c.within("driver.script.initial_speed_kph", sc.initial_speed_kph, 0.0, 250.0, " km/h");
+                if sc.steps.is_empty() || sc.steps.len() > MAX_SCRIPT_STEPS {
+                    c.bad(
+                        "driver.script.steps",
+                        format!("expected 1 to {MAX_SCRIPT_STEPS} steps, got {}", sc.steps.len()),
+                    );
+                    ok = false;
+                }
+                let mut last = 0.0;
+                for (i, [t, a, b]) in sc.steps.iter().enumerate() {
+                    let field = format!("driver.script.steps[{i}]");
+                    if !(t.is_finite() && *t >= last && *t <= MAX_DURATION_S) {
+                        c.bad(&field, format!("time {t} s: expected at least {last} s (the previous step's) and at most {MAX_DURATION_S} s"));
+                        ok = false;
+                    }
+                    for (what, v) in [("accel_pct", a), ("brake_pct", b)] {
+                        if !(v.is_finite() && (0.0..=100.0).contains(v)) {
+                            c.bad(&field, format!("{what} {v}: expected 0 to 100 %"));
+                            ok = false;
+                        }
+                    }
+                    last = if t.is_finite() { t.max(last) } else { last };
+                }
+                ok.then(|| Profile::Script {
+                    initial_speed_mps: sc.initial_speed_kph / 3.6,
+                    steps: sc
+                        .steps
+                        .iter()
+                        .map(|[t, a, b]| plant::driver::ScriptStep { at_s: *t, accel_pct: *a, brake_pct: *b })
+                        .collect(),
+                })
+            }
         };
 
         let run = raw.run;
@@ -881,6 +947,7 @@ impl Scenario {
             description: raw.description.unwrap_or_default(),
             seed: raw.seed,
             plant,
+            plant_file: None,
             profile,
             run,
             events: raw.event,

@@ -115,7 +115,7 @@ fn unknown_keys_are_errors_everywhere() {
         assert!(e.problems[0].line.is_some(), "{tail}: a line: {msg}");
     }
     let e = parse("[driver]\ncycle = \"ece15\"\nbraking = { initial_speed_kph = 30, z = 0.3 }\n").unwrap_err();
-    assert!(e.to_string().contains("set exactly one of cycle, csv, braking, pedal (2 given)"), "{e}");
+    assert!(e.to_string().contains("set exactly one of cycle, csv, braking, pedal, script (2 given)"), "{e}");
 }
 
 #[test]
@@ -220,4 +220,23 @@ fn mutations_of_every_shipped_scenario_never_panic() {
         }
     }
     assert!(rejected > 1000 && ran > 20, "the mutations exercise both paths: {rejected} rejected, {ran} run");
+}
+
+#[test]
+fn a_pedal_script_is_played_as_written_and_bad_steps_name_themselves() {
+    let s = parse("[driver.script]\ninitial_speed_kph = 10\nsteps = [[0, 50, 0], [2, 0, 0], [3, 0, 40], [4, 0, 0]]\n")
+        .unwrap();
+    assert_eq!(s.duration_s(), 4.0);
+    let mut d =
+        plant::driver::Driver::new(s.profile.clone(), plant::driver::DriverParams::for_plant(&s.plant), &s.plant);
+    let at = |d: &mut plant::driver::Driver, t: f64| d.step(t, 3.0, 1e-3);
+    assert_eq!(at(&mut d, 0.5), plant::driver::Pedals { accel_pct: 50.0, brake_pct: 0.0 });
+    // No speed loop: a coast is no pedal at any speed.
+    assert_eq!(at(&mut d, 2.5), plant::driver::Pedals::default());
+    assert_eq!(at(&mut d, 3.0), plant::driver::Pedals { accel_pct: 0.0, brake_pct: 40.0 });
+    let p = problems("[driver.script]\nsteps = [[0, 50, 0], [5, 120, 0], [4, 0, 0]]\n");
+    let fields: Vec<&str> = p.iter().map(|(_, f, _)| f.as_str()).collect();
+    assert_eq!(fields, ["driver.script.steps[1]", "driver.script.steps[2]"], "{p:?}");
+    assert!(p[0].2.contains("accel_pct 120: expected 0 to 100 %") && p[1].2.contains("expected at least 5 s"), "{p:?}");
+    rejected_at("[driver.script]\nsteps = []\n", "driver.script.steps");
 }
