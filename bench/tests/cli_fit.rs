@@ -144,5 +144,23 @@ fn bad_input_gets_a_clear_error_and_writes_nothing() {
     assert_eq!(o.status.code(), Some(2));
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("motor_speed_rpm: message PlantFast has no signal \"Speed\""), "{err}");
+    // A real run at constant speed: nothing to tell the motor's or the road's parameters by.
+    std::fs::write(dir.join("cruise.csv"), "time_s,speed_kph\n0,50\n40,50\n").unwrap();
+    std::fs::write(dir.join("cruise.toml"), "[driver]\ncsv = \"cruise.csv\"\n").unwrap();
+    let run_dir = dir.join("cruise");
+    let o = hilbench(&["run", dir.join("cruise.toml").to_str().unwrap(), "--out", run_dir.to_str().unwrap(), "-q"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let log = run_dir.join("frames.log");
+    for (what, says) in [
+        ("motor", "the log needs regenerative braking"),
+        ("road-load", "a coast-down needs at least 10 s with no motor current"),
+        ("brakes", "while friction-braking"),
+    ] {
+        let o = hilbench(&["fit", log.to_str().unwrap(), "--what", what, "--out", out.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{what}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(says), "{what}: {err}");
+        assert!(!out.exists());
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }

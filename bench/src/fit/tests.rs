@@ -201,6 +201,15 @@ fn every_model_is_fitted_back_within_its_tolerance() {
                 eprintln!("{} = {} ± {}", e.name, e.value, e.ci95);
             }
         }
+        eprintln!(
+            "{:?}",
+            r.validation.as_ref().map(|v| (
+                v.speed_rms_kph,
+                v.speed_rms_kph_prior,
+                v.pack_current_rms_a,
+                v.pack_current_rms_a_prior
+            ))
+        );
     }
     let m = &truth.motor;
     let ke = get(&r, "motor.ke_vs_per_rad").value;
@@ -304,7 +313,7 @@ fn every_model_is_fitted_back_within_its_tolerance() {
 #[test]
 fn data_without_excitation_get_errors_that_say_what_is_missing() {
     let truth = truth();
-    // Constant-speed driving: no coast-down, no regen, no braking.
+    // Gentle motoring only: no coast-down, no regen, no braking.
     let ds = record(&truth, &[Phase::Drive { torque_nm: 40.0, until_mps: 100.0, s: 20.0 }], 1, RIG_NOISE);
     let e = fit(&ds, What::Motor, &PlantParams::default(), 0.0).unwrap_err();
     assert!(matches!(e, FitError::NotExcited { .. }) && e.to_string().contains("regenerative braking"), "{e}");
