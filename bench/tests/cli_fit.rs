@@ -108,6 +108,30 @@ fn the_shipped_rig_run_is_fitted_back_and_the_fit_drives_a_run() {
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     let summary: Value = serde_json::from_str(&std::fs::read_to_string(run_dir.join("summary.json")).unwrap()).unwrap();
     assert_eq!(summary["scenario"]["plant_file"].as_str(), fit_toml.to_str());
+    // A sweep on the fitted plant; a grid over a parameter the fit sets is refused as ambiguous.
+    let fit_arg = fit_toml.to_str().unwrap();
+    let sweep_dir = dir.join("sweep");
+    let sweep = |param: &str| {
+        hilbench(&[
+            "sweep",
+            "brake_30kph_z03",
+            "--param",
+            param,
+            "--plant",
+            fit_arg,
+            "--out",
+            sweep_dir.to_str().unwrap(),
+        ])
+    };
+    let o = sweep("initial.soc=0.5..0.7:2");
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = sweep("plant.motor.ke_vs_per_rad=0.8..0.9:2");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("conflicts with --plant"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }
 

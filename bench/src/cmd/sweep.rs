@@ -44,6 +44,21 @@ pub struct Args {
     /// Builtin controller strategy (default: the scenario's).
     #[arg(long, value_enum)]
     strategy: Option<StrategyName>,
+    /// Fitted plant parameters (`hilbench fit --out`), merged over every point's plant.
+    #[arg(long, value_name = "FIT.toml")]
+    plant: Option<PathBuf>,
+}
+
+/// Dotted paths of every value under `plant` in a fit file (`plant.motor.ke_vs_per_rad`).
+fn plant_paths(prefix: &str, v: &toml::Value, out: &mut Vec<String>) {
+    match v {
+        toml::Value::Table(t) => {
+            for (k, v) in t {
+                plant_paths(&format!("{prefix}.{k}"), v, out);
+            }
+        }
+        _ => out.push(prefix.to_string()),
+    }
 }
 
 #[derive(clap::Subcommand)]
@@ -189,6 +204,24 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
     if params.is_empty() {
         bail!("sweep: give at least one --param NAME=FROM..TO:N");
     }
+    // A grid value and a fitted value for the same parameter: which one is meant is not clear.
+    if let Some(fit) = &args.plant {
+        let text = std::fs::read_to_string(fit).with_context(|| format!("{}: cannot read", fit.display()))?;
+        let table: toml::Table = toml::from_str(&text).with_context(|| format!("{}", fit.display()))?;
+        let mut fitted = Vec::new();
+        if let Some(v) = table.get("plant") {
+            plant_paths("plant", v, &mut fitted);
+        }
+        if let Some(p) =
+            params.iter().find(|p| fitted.iter().any(|f| f == &p.path || f.starts_with(&format!("{}.", p.path))))
+        {
+            bail!(
+                "--param {} conflicts with --plant {}, which sets it: sweep it in a scenario without the fit, or edit the fit file",
+                p.path,
+                fit.display()
+            );
+        }
+    }
     let (shard, shards) = args.shard.as_deref().map(parse_shard).transpose()?.unwrap_or((0, 1));
     // A file, or a shipped scenario by name.
     let in_scenarios = file.parent().is_some_and(|p| p.as_os_str().is_empty() || p.ends_with("scenarios"));
@@ -225,6 +258,10 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
             values.insert(p.path.clone(), json!(v));
         }
         let scn = Scenario::parse_with(&text, &file_name, &dir, &overrides)
+            .and_then(|s| match &args.plant {
+                Some(p) => s.with_plant_file(p),
+                None => Ok(s),
+            })
             .map_err(|e| anyhow!("grid point {index} ({}):\n{e}", fmt_point(&overrides)))?;
         points.push((index, values, scn));
     }
