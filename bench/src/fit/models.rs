@@ -596,10 +596,16 @@ pub fn battery(ds: &Dataset, prior: &PlantParams) -> Result<(ModelFit, plant::pa
     }
     let span = cap_b.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), s| (lo.min(*s), hi.max(*s)));
     let mut notes = vec![
-        "OCV and resistances are corrected only at the cell table's nodes the log visits (within 5 % of the best-excited \
-         node's weight); the others keep the prior."
-            .to_string(),
-        "Pack values are converted to the cell table with the pack's cells in series and the fitted capacity scale.".into(),
+        format!(
+            "Every cell-table node the log touches is fitted, with the prior table as a Gaussian prior (OCV ± {PRIOR_OCV_V} V \
+             per cell, resistance ± {:.0} %) and a voltage noise of at least {NOISE_FLOOR_V} V; nodes the log never touches \
+             keep the prior. Listed are the nodes with at least 5 % of the best-excited node's weight. Nodes the log sees \
+             only in combination (two temperature rows visited at one temperature) trade against each other: compare \
+             plants at the log's operating points (the held-out run), not node by node.",
+            PRIOR_R_SHARE * 100.0
+        ),
+        "Pack values are converted to the cell table with the pack's cells in series and the fitted capacity scale."
+            .into(),
     ];
     let t_mean = samples.iter().map(|&k| temp_at(k)).sum::<f64>() / samples.len() as f64;
     let cap_prior_ah = row_lerp(&cell.temperature_degc, &cell.capacity_ah, t_mean);
