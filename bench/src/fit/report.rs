@@ -34,13 +34,13 @@ fn chart(t: &Trace) -> String {
         fit.push(t.fitted[k]);
         prior.push(t.prior.as_ref().map_or(f64::NAN, |p| p[k]));
     }
-    let mut series = vec![
-        Series { label: "measured", y: meas, color: "#222" },
-        Series { label: "fitted", y: fit, color: "#d62728" },
-    ];
+    // Drawn in this order, so the measured trace stays visible on top of a fit that matches it.
+    let mut series = Vec::new();
     if t.prior.is_some() {
         series.push(Series { label: "prior", y: prior, color: "#1f77b4" });
     }
+    series.push(Series { label: "fitted", y: fit, color: "#d62728" });
+    series.push(Series { label: "measured", y: meas, color: "#222" });
     line_chart(&t.title, &t.unit, &x, &series)
 }
 
