@@ -15,13 +15,47 @@ pub struct RtSetup {
     pub sched_fifo: bool,
     /// mlockall granted.
     pub memory_locked: bool,
+    /// `/dev/cpu_dma_latency` held at 0 µs for the run.
+    pub cpu_dma_latency_zero: bool,
     /// Lines for the user.
     pub notes: Vec<String>,
 }
 
-/// Asks for SCHED_FIFO (priority 50) and locked memory; reports what was granted.
-pub fn setup() -> RtSetup {
+/// A PM QoS request holding `/dev/cpu_dma_latency` at 0 µs while alive: the CPUs stay out of the
+/// idle states whose exit latency would show up as wake-up lateness (cyclictest holds the same
+/// request; without it the bench's p99 was 1.4–2× cyclictest's on an idle machine, issue 14).
+/// Dropping it closes the file, which withdraws the request.
+#[derive(Debug)]
+pub struct DmaLatency {
+    _file: std::fs::File,
+}
+
+/// Opens `/dev/cpu_dma_latency` and asks for 0 µs (needs write access: root, or a udev rule).
+pub fn hold_cpu_dma_latency() -> std::io::Result<DmaLatency> {
+    use std::io::Write as _;
+    let mut file = std::fs::OpenOptions::new().write(true).open("/dev/cpu_dma_latency")?;
+    file.write_all(&0i32.to_ne_bytes())?;
+    Ok(DmaLatency { _file: file })
+}
+
+/// The 0 µs request, or the line that says why there is none.
+fn dma_request() -> (Option<DmaLatency>, Option<String>) {
+    match hold_cpu_dma_latency() {
+        Ok(d) => (Some(d), None),
+        Err(e) => (
+            None,
+            Some(format!("/dev/cpu_dma_latency not held at 0 ({e}): deep CPU idle states may add wake-up latency")),
+        ),
+    }
+}
+
+/// Asks for SCHED_FIFO (priority 50), locked memory and a 0 µs DMA latency; reports what was
+/// granted. Keep the returned [`DmaLatency`] for as long as the loop runs.
+pub fn setup() -> (RtSetup, Option<DmaLatency>) {
     let mut s = RtSetup::default();
+    let (dma, note) = dma_request();
+    s.notes.extend(note);
+    s.cpu_dma_latency_zero = dma.is_some();
     #[cfg(target_os = "linux")]
     {
         // SAFETY: plain syscalls on the calling process with valid arguments.
@@ -38,7 +72,7 @@ pub fn setup() -> RtSetup {
     if !s.memory_locked {
         s.notes.push("mlockall not permitted: memory may page".into());
     }
-    s
+    (s, dma)
 }
 
 /// Wake-up lateness, µs: a histogram with 1 µs bins up to 100 ms and the exact maximum, so its
@@ -172,6 +206,32 @@ fn sleep_until(due: Instant) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The kernel's current PM QoS DMA latency target, µs (reading the file returns it).
+    fn dma_latency_now() -> Option<i32> {
+        let mut b = [0u8; 4];
+        std::io::Read::read_exact(&mut std::fs::File::open("/dev/cpu_dma_latency").ok()?, &mut b).ok()?;
+        Some(i32::from_ne_bytes(b))
+    }
+
+    #[test]
+    fn the_dma_latency_request_holds_while_alive_and_is_reported_when_refused() {
+        // Not setup() itself: it would make this test thread SCHED_FIFO and lock the harness's memory.
+        match dma_request() {
+            (Some(guard), note) => {
+                assert_eq!(note, None);
+                assert_eq!(dma_latency_now(), Some(0), "held at 0 while the guard lives");
+                drop(guard);
+                // Released: back to whatever other processes ask for (not 0 unless one holds it).
+                eprintln!("after release: {:?} µs", dma_latency_now());
+            }
+            (None, note) => {
+                let note = note.unwrap_or_default();
+                assert!(note.starts_with("/dev/cpu_dma_latency not held at 0 ("), "{note}");
+                eprintln!("not permitted here: {note}");
+            }
+        }
+    }
 
     #[test]
     fn a_stall_counts_overruns_and_does_not_burst() {

@@ -481,6 +481,8 @@ struct Runner<'s> {
     buf: Buffers,
     soc_start: f64,
     rt_setup: Option<rt::RtSetup>,
+    /// The 0 µs PM QoS request, held for as long as the loop lives.
+    _dma_latency: Option<rt::DmaLatency>,
     pacer: Option<Pacer>,
     wall: std::time::Instant,
     compute_ns: u128,
@@ -526,7 +528,10 @@ impl<'s> Runner<'s> {
             .chain(scn.events.iter().filter(|e| e.sensor.is_some()).filter_map(|e| e.at_s).map(|t| (t * 1e6) as u64))
             .min();
         let realtime = !opts.lockstep;
-        let rt_setup = realtime.then(rt::setup);
+        let (rt_setup, dma_latency) = match realtime.then(rt::setup) {
+            Some((s, d)) => (Some(s), d),
+            None => (None, None),
+        };
         if let Some(s) = &rt_setup {
             for n in &s.notes {
                 eprintln!("hilbench: {n}");
@@ -551,6 +556,7 @@ impl<'s> Runner<'s> {
             tracker: Tracker::new(scn, first_fault_us),
             buf: Buffers { out: cap(), bus: cap(), received: Vec::with_capacity(64), ecu: cap(), adapter: cap() },
             rt_setup,
+            _dma_latency: dma_latency,
             pacer: realtime.then(|| Pacer::new(Duration::from_micros(dt_us))),
             wall: std::time::Instant::now(),
             compute_ns: 0,
