@@ -23,7 +23,8 @@ pub struct RtSetup {
 
 /// A PM QoS request holding `/dev/cpu_dma_latency` at 0 µs while alive: the CPUs stay out of the
 /// idle states whose exit latency would show up as wake-up lateness (cyclictest holds the same
-/// request; without it the bench's p99 was 1.4–2× cyclictest's on an idle machine, issue 14).
+/// request; issue 14 measured the bench's p50/p99 at 2.1×/3.6× cyclictest's without it, and
+/// tools/bench-rt 1.17×/1.17× with it).
 /// Dropping it closes the file, which withdraws the request.
 #[derive(Debug)]
 pub struct DmaLatency {

@@ -11,7 +11,9 @@ pub use crate::cell::CellTable;
 use crate::params::BatteryParams;
 
 /// Index and weight for linear interpolation on a strictly increasing grid, clamped at the ends.
-fn locate(grid: &[f64], x: f64) -> (usize, f64) {
+/// Public so that a fit of the cell tables (`bench::fit`) weights their nodes exactly as the plant
+/// interpolates them.
+pub fn locate(grid: &[f64], x: f64) -> (usize, f64) {
     let last = grid.len() - 1;
     if x <= grid[0] {
         return (0, 0.0);
@@ -26,7 +28,8 @@ fn locate(grid: &[f64], x: f64) -> (usize, f64) {
     (i, (x - grid[i]) / (grid[i + 1] - grid[i]))
 }
 
-fn lerp1(v: &[f64], (i, w): (usize, f64)) -> f64 {
+/// Linear interpolation at a [`locate`] result.
+pub fn lerp1(v: &[f64], (i, w): (usize, f64)) -> f64 {
     v[i] + (v[i + 1] - v[i]) * w
 }
 

@@ -187,22 +187,23 @@ pub struct ColumnMap {
 }
 
 impl ColumnMap {
-    /// regen.dbc's signals.
-    pub fn regen() -> Self {
+    /// Every quantity from the source `name` gives it, unscaled.
+    fn every(name: fn(Quantity) -> &'static str) -> Self {
         let sources = Quantity::ALL
             .into_iter()
-            .map(|q| (q, Source { name: q.regen_signal().to_string(), scale: 1.0, offset: 0.0 }))
+            .map(|q| (q, Source { name: name(q).to_string(), scale: 1.0, offset: 0.0 }))
             .collect();
         Self { sources, time_column: "time_s".into() }
     }
 
+    /// regen.dbc's signals.
+    pub fn regen() -> Self {
+        Self::every(Quantity::regen_signal)
+    }
+
     /// A CSV whose headers are the quantity names.
     pub fn csv_default() -> Self {
-        let sources = Quantity::ALL
-            .into_iter()
-            .map(|q| (q, Source { name: q.name().to_string(), scale: 1.0, offset: 0.0 }))
-            .collect();
-        Self { sources, time_column: "time_s".into() }
+        Self::every(Quantity::name)
     }
 
     /// Reads a map file: `quantity = "Message.Signal"` or `quantity = { source = "…", scale = -1 }`,

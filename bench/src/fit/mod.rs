@@ -152,9 +152,6 @@ pub struct FitReport {
     pub validation: Option<Validation>,
     /// Why there is no validation.
     pub validation_skipped: Option<String>,
-    /// Prior parameters.
-    #[serde(skip)]
-    pub prior: PlantParams,
     /// Fitted parameters (the prior with every written estimate applied).
     #[serde(skip)]
     pub fitted: PlantParams,
@@ -272,7 +269,6 @@ pub fn fit(ds: &Dataset, what: What, prior: &PlantParams, holdout: f64) -> Resul
         skipped,
         validation,
         validation_skipped,
-        prior: prior.clone(),
         fitted: p,
     })
 }

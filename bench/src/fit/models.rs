@@ -22,6 +22,7 @@
 
 use nalgebra::{DMatrix, DVector};
 use plant::PlantParams;
+use plant::battery::{lerp1, locate};
 use serde::Serialize;
 
 use super::data::{Dataset, Quantity as Q};
@@ -303,6 +304,18 @@ pub fn effective_mass_kg(p: &PlantParams) -> f64 {
             / (r * r)
 }
 
+/// The plant's road load as f0 + f1·v + f2·v², N, N·s/m, N·s²/m²: rolling resistance, the
+/// motor's iron loss seen at the wheel (G²·c/r²), aerodynamic drag; level road.
+pub fn road_load_coefficients(p: &PlantParams) -> (f64, f64, f64) {
+    let v = &p.vehicle;
+    let (g, r) = (p.motor.gear_ratio, v.wheel_radius_m);
+    (
+        v.rolling_coefficient * v.mass_kg * v.gravity_mps2,
+        g * g * p.motor.iron_loss_w_s2 / (r * r),
+        0.5 * v.air_density_kgpm3 * v.drag_coefficient * v.frontal_area_m2,
+    )
+}
+
 /// Road load f0 + f1·v + f2·v² from coast-downs. `prior` gives the mass, inertias, wheel radius
 /// and gear ratio (use the motor fit's gear ratio in it when there is one).
 pub fn road_load(ds: &Dataset, prior: &PlantParams) -> Result<ModelFit, FitError> {
@@ -399,7 +412,7 @@ pub fn road_load(ds: &Dataset, prior: &PlantParams) -> Result<ModelFit, FitError
     let g = prior.motor.gear_ratio;
     let weight = v.mass_kg * v.gravity_mps2;
     let aero = 0.5 * v.air_density_kgpm3 * v.frontal_area_m2;
-    let f1_prior = g * g * prior.motor.iron_loss_w_s2 / (r * r);
+    let (f0_prior, f1_prior, f2_prior) = road_load_coefficients(prior);
     let (f0, f1, f2) = (s.params[0], s.params[1], s.params[2]);
     let mut notes = vec![
         format!(
@@ -413,9 +426,9 @@ pub fn road_load(ds: &Dataset, prior: &PlantParams) -> Result<ModelFit, FitError
         notes.push(format!("f1 came out negative ({f1:.4} N·s/m); the iron-loss coefficient is written as 0."));
     }
     let estimates = vec![
-        est("road_load.f0_n", f0, s.std_err[0], weight * v.rolling_coefficient, "N", false),
+        est("road_load.f0_n", f0, s.std_err[0], f0_prior, "N", false),
         est("road_load.f1_n_per_mps", f1, s.std_err[1], f1_prior, "N·s/m", false),
-        est("road_load.f2_n_per_mps2", f2, s.std_err[2], aero * v.drag_coefficient, "N·s²/m²", false),
+        est("road_load.f2_n_per_mps2", f2, s.std_err[2], f2_prior, "N·s²/m²", false),
         est("vehicle.rolling_coefficient", f0 / weight, s.std_err[0] / weight, v.rolling_coefficient, "-", true),
         est("vehicle.drag_coefficient", f2 / aero, s.std_err[2] / aero, v.drag_coefficient, "-", true),
         est("motor.iron_loss_w_s2", iron, s.std_err[1] * r * r / (g * g), prior.motor.iron_loss_w_s2, "W·s²", true),
@@ -435,17 +448,6 @@ pub fn road_load(ds: &Dataset, prior: &PlantParams) -> Result<ModelFit, FitError
 
 /// Bilinear weights of the cell table at (soc, t): ((row, col), weight) for up to four nodes.
 fn node_weights(grid_t: &[f64], grid_soc: &[f64], t: f64, soc: f64) -> [((usize, usize), f64); 4] {
-    let locate = |g: &[f64], x: f64| -> (usize, f64) {
-        let last = g.len() - 1;
-        if x <= g[0] {
-            return (0, 0.0);
-        }
-        if x >= g[last] {
-            return (last - 1, 1.0);
-        }
-        let i = g.windows(2).position(|w| x < w[1]).unwrap_or(last - 1);
-        (i, (x - g[i]) / (g[i + 1] - g[i]))
-    };
     let (r, wr) = locate(grid_t, t);
     let (c, wc) = locate(grid_soc, soc);
     [
@@ -458,8 +460,7 @@ fn node_weights(grid_t: &[f64], grid_soc: &[f64], t: f64, soc: f64) -> [((usize,
 
 /// A per-temperature-row value at `t`, interpolated as the plant does (clamped at the ends).
 fn row_lerp(grid: &[f64], values: &[f64], t: f64) -> f64 {
-    let w = node_weights(grid, &[0.0, 1.0], t, 0.0);
-    values[w[0].0.0] * (w[0].1 + w[1].1) + values[w[2].0.0] * (w[2].1 + w[3].1)
+    lerp1(values, locate(grid, t))
 }
 
 /// Battery: OCV and charge/discharge resistance at the table's nodes the log visits, and the
@@ -709,11 +710,8 @@ pub fn brakes(ds: &Dataset, p: &PlantParams) -> Result<ModelFit, FitError> {
     let v = &p.vehicle;
     let r = v.wheel_radius_m;
     let m_eff = effective_mass_kg(p);
-    let road = |speed: f64| {
-        v.rolling_coefficient * v.mass_kg * v.gravity_mps2
-            + p.motor.gear_ratio.powi(2) * p.motor.iron_loss_w_s2 / (r * r) * speed
-            + 0.5 * v.air_density_kgpm3 * v.drag_coefficient * v.frontal_area_m2 * speed * speed
-    };
+    let (f0, f1, f2) = road_load_coefficients(p);
+    let road = |speed: f64| f0 + f1 * speed + f2 * speed * speed;
     let g_ke = p.motor.gear_ratio * p.motor.ke_vs_per_rad;
     let t = &ds.time_s;
     // Rows: accelerometer fresh, moving, no wheel locked or spinning, no drive torque, braking.

@@ -5,11 +5,7 @@
 use std::fmt::Write as _;
 
 use super::{FitReport, Trace};
-use crate::plot::{Series, line_chart};
-
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
-}
+use crate::plot::{Series, esc, line_chart};
 
 /// The JSON report.
 pub fn json(r: &FitReport) -> String {
