@@ -24,23 +24,8 @@ fn mask(len: u8) -> u64 {
     if len >= 64 { u64::MAX } else { (1u64 << len) - 1 }
 }
 
-/// Shift that brings a signal's least significant bit to bit 0 of the word its byte order loads,
-/// or `None` if the layout does not fit an 8-byte frame.
 fn shift(layout: &Layout) -> Option<u32> {
-    let len = u32::from(layout.len);
-    let start = u32::from(layout.start_bit);
-    if len == 0 || len > 64 || start > 63 {
-        return None;
-    }
-    match layout.byte_order {
-        ByteOrder::LittleEndian => (start + len <= 64).then_some(start),
-        ByteOrder::BigEndian => {
-            // Position of the MSB counted from the most significant bit of the big-endian word.
-            let msb_from_top = (start / 8) * 8 + (7 - start % 8);
-            let lsb_from_top = msb_from_top + len - 1;
-            (lsb_from_top <= 63).then(|| 63 - lsb_from_top)
-        }
-    }
+    layout.word_shift()
 }
 
 /// The raw value of a signal, sign-extended when the signal is signed. A layout that does not fit

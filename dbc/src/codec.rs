@@ -79,13 +79,21 @@ pub fn get_physical(data: &[u8], spec: &SignalSpec) -> f64 {
 }
 
 /// Rounds half away from zero without libm (core has no `f64::round`); `value` is finite and
-/// within the raw range here, so the cast does not saturate.
-fn round(value: f64) -> i64 {
+/// within the raw range here, so the cast does not saturate. Generated setters call it too.
+#[inline]
+pub fn round(value: f64) -> i64 {
     if value >= 0.0 { (value + 0.5) as i64 } else { (value - 0.5) as i64 }
 }
 
 fn range_error(spec: &SignalSpec, value: f64) -> CodecError {
     CodecError::OutOfRange { signal: spec.name, value, min: spec.min, max: spec.max }
+}
+
+/// Why `value` was refused by a signal whose range test it failed: not finite, or out of range.
+/// Generated setters call it only on that (cold) path.
+#[cold]
+pub fn refusal(spec: &SignalSpec, value: f64) -> CodecError {
+    if value.is_finite() { range_error(spec, value) } else { CodecError::NotFinite { signal: spec.name } }
 }
 
 /// Raw value for a physical one, or an error if it is not finite, outside `[min, max]`, or does

@@ -3,8 +3,14 @@
 //! Why our own generator rather than dbc-codegen: we need the E2E helpers on every protected
 //! message, saturating setters beside the range-checked ones, a static `MessageSpec` table that
 //! the link's supervisor and the bus-load model read, units in every accessor name, and one
-//! validator shared with `hilbench dbc check`. The generated code is thin: every accessor calls the
-//! hand-written, tested functions of `codec` and `bits` with a constant layout.
+//! validator shared with `hilbench dbc check`.
+//!
+//! Every typed accessor is resolved at generation time: a constant shift and mask on the message's
+//! 64-bit word, the range test and the scale as literals, no 128-bit maths and no copy per signal
+//! (the cost of a setter is then close to what `cantools generate_c_source` emits; tools/bench-codec
+//! measures both). The arithmetic is the run-time `codec`'s, written out, so the two cannot round
+//! differently, and generated tests check each accessor against the run-time decoder. Name-based
+//! access (`signal`, `set_signal`) goes through the shared `codec` functions.
 
 use std::fmt::Write as _;
 
@@ -124,6 +130,113 @@ pub fn generate(db: &Database) -> Result<(String, String), String> {
         }
     }
     Ok((messages_source(db), tests_source(db)))
+}
+
+/// A signal's place in the 64-bit word its message loads, resolved at generation time so that
+/// every accessor is a constant shift and mask (no layout read at run time, no 128-bit maths, no
+/// copy per signal).
+struct Packing {
+    /// `le` or `be`: which word helper of the message the accessor uses.
+    word: &'static str,
+    /// Bit 0 of the signal in that word.
+    shift: u32,
+    /// Width in bits.
+    len: u32,
+    /// Low `len` bits set.
+    mask: u64,
+}
+
+fn packing(s: &Signal) -> Packing {
+    // `Database::problems` has already rejected layouts that do not fit, so the shift exists.
+    let shift = s.layout.word_shift().unwrap_or(0);
+    let len = u32::from(s.layout.len);
+    let mask = if len >= 64 { u64::MAX } else { (1u64 << len) - 1 };
+    let word = match s.layout.byte_order {
+        crate::spec::ByteOrder::LittleEndian => "le",
+        crate::spec::ByteOrder::BigEndian => "be",
+    };
+    Packing { word, shift, len, mask }
+}
+
+/// Expression reading the raw value of `s` as `raw_ty` (sign-extended when signed).
+fn extract_expr(s: &Signal, raw_ty: &str) -> String {
+    let p = packing(s);
+    if s.layout.signed {
+        let left = 64 - p.shift - p.len;
+        let right = 64 - p.len;
+        format!("((self.{}_word() << {left}) as i64 >> {right}) as {raw_ty}", p.word)
+    } else if p.len >= 64 {
+        format!("(self.{}_word() >> {}) as {raw_ty}", p.word, p.shift)
+    } else {
+        format!("((self.{}_word() >> {}) & {:#x}) as {raw_ty}", p.word, p.shift, p.mask)
+    }
+}
+
+/// Statements writing the `i64` expression `raw` (its low bits) into `s`'s place.
+fn insert_stmts(s: &Signal, raw: &str) -> String {
+    let p = packing(s);
+    let keep = !(p.mask << p.shift);
+    format!(
+        "let word = (self.{w}_word() & {keep:#x}) | (({raw} as u64 & {mask:#x}) << {sh});\n        self.set_{w}_word(word);",
+        w = p.word,
+        mask = p.mask,
+        sh = p.shift
+    )
+}
+
+/// The raw range the bits can hold, as `i64` (what encoding clamps into after rounding).
+fn raw_bounds(s: &Signal) -> (i64, i64) {
+    let lo = s.layout.raw_min().max(i128::from(i64::MIN)) as i64;
+    let hi = s.layout.raw_max().min(i128::from(i64::MAX)) as i64;
+    (lo, hi)
+}
+
+/// The raw value of a finite, in-range physical `value`, as the run-time `codec::encode` computes it.
+fn raw_of_expr(s: &Signal) -> String {
+    let (lo, hi) = raw_bounds(s);
+    let scaled = if s.layout.offset == 0.0 {
+        format!("value / {}", f(s.layout.factor))
+    } else {
+        format!("(value - {}) / {}", f(s.layout.offset), f(s.layout.factor))
+    };
+    format!("codec::round({scaled}).clamp({lo}, {hi})")
+}
+
+/// `value` outside `[min, max]` (NaN included); infinite bounds need an explicit finiteness test.
+fn refused_cond(s: &Signal) -> String {
+    let range = format!("!(value >= {} && value <= {})", f(s.min), f(s.max));
+    if s.min.is_finite() && s.max.is_finite() { range } else { format!("!value.is_finite() || {range}") }
+}
+
+fn word_helpers(out: &mut String, m: &Message) {
+    let n = m.size;
+    for (w, order, used) in [
+        ("le", "le", m.signals.iter().any(|s| packing(s).word == "le")),
+        ("be", "be", m.signals.iter().any(|s| packing(s).word == "be")),
+    ] {
+        if !used {
+            continue;
+        }
+        if n >= 8 {
+            let _ = writeln!(
+                out,
+                "    #[inline(always)]\n    const fn {w}_word(&self) -> u64 {{\n        u64::from_{order}_bytes(self.raw)\n    }}\n"
+            );
+            let _ = writeln!(
+                out,
+                "    #[inline(always)]\n    fn set_{w}_word(&mut self, word: u64) {{\n        self.raw = word.to_{order}_bytes();\n    }}\n"
+            );
+        } else {
+            let _ = writeln!(
+                out,
+                "    #[inline(always)]\n    fn {w}_word(&self) -> u64 {{\n        let mut b = [0u8; 8];\n        b[..{n}].copy_from_slice(&self.raw);\n        u64::from_{order}_bytes(b)\n    }}\n"
+            );
+            let _ = writeln!(
+                out,
+                "    #[inline(always)]\n    fn set_{w}_word(&mut self, word: u64) {{\n        self.raw.copy_from_slice(&word.to_{order}_bytes()[..{n}]);\n    }}\n"
+            );
+        }
+    }
 }
 
 fn accessor_name(s: &Signal) -> String {
@@ -325,11 +438,11 @@ fn message_source(out: &mut String, m: &Message) {
             "    pub fn check_e2e(&self) -> crate::e2e::E2eCheck {{\n        crate::e2e::check(Self::ID as u16, &self.raw)\n    }}\n"
         );
     }
+    word_helpers(out, m);
     for (i, s) in m.signals.iter().enumerate() {
         let acc = accessor_name(s);
         let raw_ty = raw_type(s);
         let spec_val = format!("{up}_SIGNALS[{i}]");
-        let spec = format!("&{spec_val}");
         let mut d = format!("`{}`", s.name);
         if let Some(c) = &s.comment {
             d.push_str(": ");
@@ -337,17 +450,27 @@ fn message_source(out: &mut String, m: &Message) {
         }
         let range =
             format!("{} ..= {} {}, factor {}, offset {}", s.min, s.max, s.unit, s.layout.factor, s.layout.offset);
+        let physical = format!("raw as f64 * {} + {}", f(s.layout.factor), f(s.layout.offset));
+        let (lo, hi) = raw_bounds(s);
+        let slack = s.layout.factor.abs() * 0.5;
         let _ = writeln!(out, "    /// Raw value of {d}");
         let _ = writeln!(
             out,
-            "    pub fn {}_raw(&self) -> {raw_ty} {{\n        codec::get_raw(&self.raw, {spec}) as {raw_ty}\n    }}\n",
-            snake(&s.name)
+            "    #[inline]\n    pub fn {}_raw(&self) -> {raw_ty} {{\n        {}\n    }}\n",
+            snake(&s.name),
+            extract_expr(s, raw_ty)
         );
         let _ = writeln!(out, "    /// Sets the raw value of `{}`, checked against {range}.", s.name);
         let _ = writeln!(
             out,
-            "    pub fn set_{}_raw(&mut self, raw: {raw_ty}) -> Result<&mut Self, CodecError> {{\n        codec::set_raw(&mut self.raw, {spec}, i64::from(raw))?;\n        Ok(self)\n    }}\n",
-            snake(&s.name)
+            "    #[inline]\n    pub fn set_{sn}_raw(&mut self, raw: {raw_ty}) -> Result<&mut Self, CodecError> {{\n        let raw = i64::from(raw);\n        let value = {physical};\n        if !(raw >= {lo} && raw <= {hi} && value >= {min} && value <= {max}) {{\n            return Err(CodecError::OutOfRange {{ signal: \"{name}\", value, min: {smin}, max: {smax} }});\n        }}\n        {ins}\n        Ok(self)\n    }}\n",
+            sn = snake(&s.name),
+            min = f(s.min - slack),
+            max = f(s.max + slack),
+            name = s.name,
+            smin = f(s.min),
+            smax = f(s.max),
+            ins = insert_stmts(s, "raw"),
         );
         match kind(s) {
             Kind::Enum => {
@@ -355,42 +478,63 @@ fn message_source(out: &mut String, m: &Message) {
                 let _ = writeln!(out, "    /// {d}");
                 let _ = writeln!(
                     out,
-                    "    pub fn {acc}(&self) -> Result<{en}, CodecError> {{\n        let raw = codec::get_raw(&self.raw, {spec});\n        {en}::from_raw(raw).ok_or(CodecError::UnknownEnumValue {{ signal: \"{}\", raw }})\n    }}\n",
-                    s.name
+                    "    #[inline]\n    pub fn {acc}(&self) -> Result<{en}, CodecError> {{\n        let raw = i64::from(self.{sn}_raw());\n        {en}::from_raw(raw).ok_or(CodecError::UnknownEnumValue {{ signal: \"{}\", raw }})\n    }}\n",
+                    s.name,
+                    sn = snake(&s.name)
                 );
                 let _ = writeln!(out, "    /// Sets `{}`.", s.name);
                 let _ = writeln!(
                     out,
-                    "    pub fn set_{acc}(&mut self, value: {en}) -> &mut Self {{\n        crate::bits::insert(&mut self.raw, &{spec_val}.layout, value as i64);\n        self\n    }}\n"
+                    "    #[inline]\n    pub fn set_{acc}(&mut self, value: {en}) -> &mut Self {{\n        {}\n        self\n    }}\n",
+                    insert_stmts(s, "(value as i64)")
                 );
             }
             Kind::Flag => {
                 let _ = writeln!(out, "    /// {d}");
                 let _ = writeln!(
                     out,
-                    "    pub fn {acc}(&self) -> bool {{\n        codec::get_raw(&self.raw, {spec}) != 0\n    }}\n"
+                    "    #[inline]\n    pub fn {acc}(&self) -> bool {{\n        self.{}_raw() != 0\n    }}\n",
+                    snake(&s.name)
                 );
                 let _ = writeln!(out, "    /// Sets `{}`.", s.name);
                 let _ = writeln!(
                     out,
-                    "    pub fn set_{acc}(&mut self, value: bool) -> &mut Self {{\n        crate::bits::insert(&mut self.raw, &{spec_val}.layout, i64::from(value));\n        self\n    }}\n"
+                    "    #[inline]\n    pub fn set_{acc}(&mut self, value: bool) -> &mut Self {{\n        {}\n        self\n    }}\n",
+                    insert_stmts(s, "i64::from(value)")
                 );
             }
             Kind::Number => {
                 let _ = writeln!(out, "    /// {d} ({range}).");
                 let _ = writeln!(
                     out,
-                    "    pub fn {acc}(&self) -> f64 {{\n        codec::get_physical(&self.raw, {spec})\n    }}\n"
+                    "    #[inline]\n    pub fn {acc}(&self) -> f64 {{\n        let raw = self.{}_raw();\n        {physical}\n    }}\n",
+                    snake(&s.name)
                 );
                 let _ = writeln!(out, "    /// Sets `{}`; outside {range} is an error.", s.name);
                 let _ = writeln!(
                     out,
-                    "    pub fn set_{acc}(&mut self, value: f64) -> Result<&mut Self, CodecError> {{\n        codec::set_physical(&mut self.raw, {spec}, value)?;\n        Ok(self)\n    }}\n"
+                    "    #[inline]\n    pub fn set_{acc}(&mut self, value: f64) -> Result<&mut Self, CodecError> {{\n        if {} {{\n            return Err(codec::refusal(&{spec_val}, value));\n        }}\n        let raw = {};\n        {}\n        Ok(self)\n    }}\n",
+                    refused_cond(s),
+                    raw_of_expr(s),
+                    insert_stmts(s, "raw")
                 );
+                let bounds_check = if s.min.is_finite() && s.max.is_finite() {
+                    String::new()
+                } else {
+                    format!(
+                        "\n        if !value.is_finite() {{\n            return Err(CodecError::NotFinite {{ signal: \"{}\" }});\n        }}",
+                        s.name
+                    )
+                };
                 let _ = writeln!(out, "    /// Sets `{}` clamped into its range; NaN is an error.", s.name);
                 let _ = writeln!(
                     out,
-                    "    pub fn set_{acc}_saturating(&mut self, value: f64) -> Result<&mut Self, CodecError> {{\n        codec::set_physical_saturating(&mut self.raw, {spec}, value)?;\n        Ok(self)\n    }}\n"
+                    "    #[inline]\n    pub fn set_{acc}_saturating(&mut self, value: f64) -> Result<&mut Self, CodecError> {{\n        if value.is_nan() {{\n            return Err(CodecError::NotFinite {{ signal: \"{}\" }});\n        }}\n        let value = value.clamp({}, {});{bounds_check}\n        let raw = {};\n        {}\n        Ok(self)\n    }}\n",
+                    s.name,
+                    f(s.min),
+                    f(s.max),
+                    raw_of_expr(s),
+                    insert_stmts(s, "raw")
                 );
             }
         }
@@ -512,6 +656,57 @@ fn tests_source(db: &Database) -> String {
             m.name
         );
         let _ = writeln!(out, "    }}\n}}\n");
+        setters_test(&mut out, m);
     }
     out
+}
+
+/// Property test: every generated physical and raw setter accepts, refuses and writes exactly as the
+/// run-time `codec` does with the same spec, for values in and far outside the range, NaN and ±inf.
+fn setters_test(out: &mut String, m: &Message) {
+    let up = upper(&m.name);
+    let numbers: Vec<(usize, &Signal)> =
+        m.signals.iter().enumerate().filter(|(_, s)| matches!(kind(s), Kind::Number)).collect();
+    if numbers.is_empty() {
+        return;
+    }
+    let args: Vec<String> = numbers
+        .iter()
+        .map(|(_, s)| {
+            let span = (s.max - s.min).abs().max(1.0);
+            format!(
+                "{} in proptest::prop_oneof![proptest::num::f64::ANY, {}..{}]",
+                snake(&s.name),
+                f(s.min - span),
+                f(s.max + span)
+            )
+        })
+        .collect();
+    let _ = writeln!(out, "proptest::proptest! {{");
+    let _ = writeln!(
+        out,
+        "    #[test]\n    fn {}_typed_setters_agree_with_the_runtime_codec({}) {{",
+        snake(&m.name),
+        args.join(", ")
+    );
+    let _ = writeln!(out, "        let mut msg = {}::new();\n        let mut want = [0u8; {}];", m.name, m.size);
+    for (i, s) in &numbers {
+        let sn = snake(&s.name);
+        let acc = accessor_name(s);
+        let spec = format!("{up}_SIGNALS[{i}]");
+        let raw_ty = raw_type(s);
+        let _ = writeln!(
+            out,
+            "        let got = msg.set_{acc}({sn}).map(|_| ());\n        proptest::prop_assert_eq!(got, crate::codec::set_physical(&mut want, &{spec}, {sn}));\n        proptest::prop_assert_eq!(msg.bytes(), &want);"
+        );
+        let _ = writeln!(
+            out,
+            "        let got = msg.set_{acc}_saturating(-{sn}).map(|_| ());\n        proptest::prop_assert_eq!(got, crate::codec::set_physical_saturating(&mut want, &{spec}, -{sn}));\n        proptest::prop_assert_eq!(msg.bytes(), &want);"
+        );
+        let _ = writeln!(
+            out,
+            "        let raw = {sn}.to_bits() as {raw_ty};\n        let got = msg.set_{sn}_raw(raw).map(|_| ());\n        proptest::prop_assert_eq!(got, crate::codec::set_raw(&mut want, &{spec}, i64::from(raw)));\n        proptest::prop_assert_eq!(msg.bytes(), &want);"
+        );
+    }
+    let _ = writeln!(out, "    }}\n}}\n");
 }

@@ -37,7 +37,15 @@ pub mod e2e;
 pub mod spec;
 
 /// The codec generated from `regen.dbc`.
-#[allow(clippy::too_many_lines, clippy::cast_possible_truncation, clippy::unreadable_literal)]
+#[allow(
+    clippy::too_many_lines,
+    clippy::cast_possible_truncation,
+    clippy::unreadable_literal,
+    // Generated accessors write every shift, scale and range test out, even the trivial ones
+    // (`>> 0`, `* 1.0`): one template for every signal.
+    clippy::identity_op,
+    clippy::manual_range_contains
+)]
 pub mod messages {
     include!(concat!(env!("OUT_DIR"), "/messages.rs"));
 

@@ -52,6 +52,34 @@ impl Layout {
         (physical - self.offset) / self.factor
     }
 
+    /// Shift that brings the signal's least significant bit to bit 0 of the 64-bit word its byte
+    /// order loads from the payload (little-endian: `u64::from_le_bytes`, big-endian:
+    /// `u64::from_be_bytes`, the payload in the first bytes either way), or `None` if the layout
+    /// does not fit an 8-byte frame. The run-time packer and the code generator both use it, so
+    /// generated accessors carry the same constant the packer computes.
+    pub const fn word_shift(&self) -> Option<u32> {
+        let len = self.len as u32;
+        let start = self.start_bit as u32;
+        if len == 0 || len > 64 || start > 63 {
+            return None;
+        }
+        match self.byte_order {
+            ByteOrder::LittleEndian => {
+                if start + len <= 64 {
+                    Some(start)
+                } else {
+                    None
+                }
+            }
+            ByteOrder::BigEndian => {
+                // Position of the MSB counted from the most significant bit of the big-endian word.
+                let msb_from_top = (start / 8) * 8 + (7 - start % 8);
+                let lsb_from_top = msb_from_top + len - 1;
+                if lsb_from_top <= 63 { Some(63 - lsb_from_top) } else { None }
+            }
+        }
+    }
+
     /// The bits the signal occupies, as a mask over the frame image where bit `8·i + j` is bit
     /// `j` of byte `i`; `None` when the signal leaves an 8-byte frame.
     pub fn occupied_bits(&self) -> Option<u64> {
