@@ -170,6 +170,9 @@ macro_rules! columns {
             /// Every column, in file order.
             pub const ALL: &'static [Column] = &[$(Column::$variant,)*];
 
+            /// How many columns there are.
+            pub const COUNT: usize = Self::ALL.len();
+
             /// The header name.
             pub const fn name(self) -> &'static str {
                 match self { $(Column::$variant => $name,)* }

@@ -103,57 +103,128 @@ pub fn parse_line(line: &str) -> Result<LogFrame, ParseError> {
 }
 
 /// Appends one log line (with a trailing newline) for a frame at `time_us` microseconds.
-/// Table-driven: the bench writes a line per frame, hundreds of thousands per run.
 pub fn write_line(out: &mut String, time_us: u64, iface: &str, id: u32, extended: bool, data: &[u8]) {
-    const HEX: &[u8; 16] = b"0123456789ABCDEF";
-    let mut buf = [0u8; 96];
-    let mut n = 0;
-    let mut push = |b: u8| {
-        if n < buf.len() {
-            buf[n] = b;
-            n += 1;
+    let mut bytes = Vec::with_capacity(64);
+    LineWriter::new(iface).write(&mut bytes, time_us, id, extended, data);
+    // Every byte written is ASCII but the interface name, which came in as a `str`.
+    out.push_str(core::str::from_utf8(&bytes).unwrap_or_default());
+}
+
+const HEX: &[u8; 16] = b"0123456789ABCDEF";
+
+/// `"00".."99"`, two ASCII digits per entry.
+const DIGIT_PAIRS: [[u8; 2]; 100] = {
+    let mut t = [[0u8; 2]; 100];
+    let mut i = 0;
+    while i < 100 {
+        t[i] = [b'0' + (i / 10) as u8, b'0' + (i % 10) as u8];
+        i += 1;
+    }
+    t
+};
+
+/// Two upper-case hex digits per byte value.
+const HEX_PAIRS: [[u8; 2]; 256] = {
+    let mut t = [[0u8; 2]; 256];
+    let mut i = 0;
+    while i < 256 {
+        t[i] = [HEX[i >> 4], HEX[i & 0xF]];
+        i += 1;
+    }
+    t
+};
+
+/// Writes candump `-L` lines for one interface into a byte buffer.
+///
+/// Built for the bench's frame log, which writes a line per frame, hundreds of thousands per run:
+/// the `(seconds.micros) iface ` prefix is formatted once per distinct timestamp (every frame of a
+/// step shares it), digits and hex come from pair tables, and a line reaches `out` in one copy.
+#[derive(Debug, Clone)]
+pub struct LineWriter {
+    prefix: Vec<u8>,
+    /// Length of the `(seconds.micros) ` part of `prefix`; the interface and a space follow.
+    stamp_len: usize,
+    time_us: Option<u64>,
+}
+
+impl LineWriter {
+    /// A writer for frames seen on `iface`.
+    pub fn new(iface: &str) -> Self {
+        let mut prefix = Vec::with_capacity(32 + iface.len());
+        prefix.extend_from_slice(b"(0.000000) ");
+        let stamp_len = prefix.len();
+        prefix.extend_from_slice(iface.as_bytes());
+        prefix.push(b' ');
+        Self { prefix, stamp_len, time_us: None }
+    }
+
+    /// Re-formats the timestamp part of the prefix.
+    fn stamp(&mut self, time_us: u64) {
+        let mut secs = time_us / 1_000_000;
+        let micros = (time_us % 1_000_000) as usize;
+        // Seconds: at most 20 digits, written backwards two at a time.
+        let mut digits = [0u8; 20];
+        let mut i = digits.len();
+        while secs >= 100 {
+            i -= 2;
+            digits[i..i + 2].copy_from_slice(&DIGIT_PAIRS[(secs % 100) as usize]);
+            secs /= 100;
         }
-    };
-    push(b'(');
-    let secs = time_us / 1_000_000;
-    let mut digits = [0u8; 20];
-    let mut d = 0;
-    let mut v = secs;
-    loop {
-        digits[d] = b'0' + (v % 10) as u8;
-        d += 1;
-        v /= 10;
-        if v == 0 {
-            break;
+        if secs >= 10 {
+            i -= 2;
+            digits[i..i + 2].copy_from_slice(&DIGIT_PAIRS[secs as usize]);
+        } else {
+            i -= 1;
+            digits[i] = b'0' + secs as u8;
         }
+        let mut stamp = [0u8; 30];
+        stamp[0] = b'(';
+        let n = digits.len() - i;
+        stamp[1..1 + n].copy_from_slice(&digits[i..]);
+        let m = 1 + n;
+        stamp[m] = b'.';
+        stamp[m + 1..m + 3].copy_from_slice(&DIGIT_PAIRS[micros / 10_000]);
+        stamp[m + 3..m + 5].copy_from_slice(&DIGIT_PAIRS[micros / 100 % 100]);
+        stamp[m + 5..m + 7].copy_from_slice(&DIGIT_PAIRS[micros % 100]);
+        stamp[m + 7] = b')';
+        stamp[m + 8] = b' ';
+        let len = m + 9;
+        self.prefix.splice(..self.stamp_len, stamp[..len].iter().copied());
+        self.stamp_len = len;
+        self.time_us = Some(time_us);
     }
-    for i in (0..d).rev() {
-        push(digits[i]);
+
+    /// Appends the line (with its newline) of a frame at `time_us` microseconds. A payload longer
+    /// than 8 bytes is written up to its 8th byte (classical CAN).
+    pub fn write(&mut self, out: &mut Vec<u8>, time_us: u64, id: u32, extended: bool, data: &[u8]) {
+        if self.time_us != Some(time_us) {
+            self.stamp(time_us);
+        }
+        // id (at most 8 hex digits), '#', at most 16 hex digits, '\n'.
+        let mut tail = [0u8; 26];
+        let mut n = if extended {
+            for (i, slot) in tail[..8].iter_mut().enumerate() {
+                *slot = HEX[((id >> (4 * (7 - i))) & 0xF) as usize];
+            }
+            8
+        } else {
+            tail[0] = HEX[((id >> 8) & 0xF) as usize];
+            tail[1] = HEX[((id >> 4) & 0xF) as usize];
+            tail[2] = HEX[(id & 0xF) as usize];
+            3
+        };
+        tail[n] = b'#';
+        n += 1;
+        for &b in data.iter().take(8) {
+            tail[n..n + 2].copy_from_slice(&HEX_PAIRS[usize::from(b)]);
+            n += 2;
+        }
+        tail[n] = b'\n';
+        n += 1;
+        out.reserve(self.prefix.len() + n);
+        out.extend_from_slice(&self.prefix);
+        out.extend_from_slice(&tail[..n]);
     }
-    push(b'.');
-    let micros = time_us % 1_000_000;
-    for p in [100_000, 10_000, 1_000, 100, 10, 1] {
-        push(b'0' + ((micros / p) % 10) as u8);
-    }
-    push(b')');
-    push(b' ');
-    let idw = if extended { 8 } else { 3 };
-    let mut idbuf = [0u8; 8];
-    for (i, slot) in idbuf[..idw].iter_mut().enumerate() {
-        *slot = HEX[((id >> (4 * (idw - 1 - i))) & 0xF) as usize];
-    }
-    // The interface name is copied as is; it is ASCII for every real interface.
-    out.reserve(n + iface.len() + idw + 2 + 2 * data.len() + 1);
-    out.push_str(core::str::from_utf8(&buf[..n]).unwrap_or_default());
-    out.push_str(iface);
-    out.push(' ');
-    out.push_str(core::str::from_utf8(&idbuf[..idw]).unwrap_or_default());
-    out.push('#');
-    for b in data {
-        out.push(HEX[usize::from(b >> 4)] as char);
-        out.push(HEX[usize::from(b & 0xF)] as char);
-    }
-    out.push('\n');
 }
 
 #[cfg(test)]
@@ -218,5 +289,34 @@ mod tests {
         assert_eq!(s, "(12.000345) vcan0 080#0102AB\n");
         let f = parse_line(s.trim_end()).unwrap();
         assert_eq!((f.id, f.data), (0x80, vec![1, 2, 0xAB]));
+    }
+
+    /// The fast writer against a plain `format!` of the same line, over timestamps of every digit
+    /// count (the prefix is re-formatted only when the time changes, so times repeat here),
+    /// standard and extended ids and every payload length.
+    #[test]
+    fn line_writer_matches_a_plain_formatter() {
+        let mut w = LineWriter::new("can_long0");
+        let mut out = Vec::new();
+        let mut want = String::new();
+        let mut x = 0x9E37_79B9_7F4A_7C15u64;
+        for k in 0..4000u64 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            let time_us = if k % 3 == 0 { x >> (x % 64) } else { k / 2 * 1000 + 1_767_225_600_000_000 };
+            let extended = k % 5 == 0;
+            let id = if extended { (x >> 3) as u32 & 0x1FFF_FFFF } else { (x >> 5) as u32 & 0x7FF };
+            let data: Vec<u8> = (0..(k % 9) as usize).map(|i| (x >> (i * 7)) as u8).collect();
+            w.write(&mut out, time_us, id, extended, &data);
+            let hex: String = data.iter().map(|b| format!("{b:02X}")).collect();
+            let idw = if extended { 8 } else { 3 };
+            want.push_str(&format!(
+                "({}.{:06}) can_long0 {id:0idw$X}#{hex}\n",
+                time_us / 1_000_000,
+                time_us % 1_000_000
+            ));
+        }
+        assert_eq!(String::from_utf8(out).unwrap(), want);
     }
 }

@@ -7,9 +7,11 @@
 //!    missing parent, a read-only or full disk), removes the files a previous run left under the
 //!    bench's own names (and says which), and writes a `summary.json` whose status is `running`
 //!    and which claims no verdict.
-//! 2. During the run `frames.log` (candump -L) and `signals.csv` (every 10 ms) are streamed
-//!    through fixed buffers that are written out in whole lines, so however the process ends the
-//!    files hold a valid prefix, and memory does not grow with the run.
+//! 2. During the run `frames.log` (candump -L) and `signals.csv` (every 10 ms) are streamed: the
+//!    loop hands binary records to a writer thread through bounded rings ([`stream`]), which
+//!    writes the text out in whole lines, so however the process ends the files hold a valid
+//!    prefix, memory does not grow with the run, and the loop neither formats text nor makes
+//!    `write` calls.
 //! 3. [`Evidence::finish`] flushes the streams and writes `junit.xml`, `report.html`, the SVG
 //!    plots and last `summary.json`, each to a temporary name renamed into place: a reader never
 //!    sees half a file, and a summary with a verdict exists only once everything else does.
@@ -17,10 +19,12 @@
 //! The schema of `summary.json` is [`Summary`], documented in `docs/summary.md`.
 
 pub mod report;
+mod stream;
+mod text;
 
 use std::fmt::Write as _;
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use dbc::candump;
@@ -161,6 +165,9 @@ pub struct Summary {
     pub faults_injected: Option<FaultCounts>,
     /// Timing.
     pub timing: Option<Timing>,
+    /// Times the loop found a recording ring full and waited for the writer thread (null while
+    /// running). Nothing is dropped when it waits; in a real-time run the wait shows in the latency.
+    pub evidence_writer_waits: Option<u64>,
     /// The files of this folder.
     pub files: Vec<String>,
 }
@@ -202,6 +209,7 @@ impl Summary {
             link: None,
             faults_injected: None,
             timing: None,
+            evidence_writer_waits: None,
             files: Vec::new(),
         }
     }
@@ -231,11 +239,7 @@ impl Summary {
 /// An output folder being written.
 pub struct Evidence {
     dir: PathBuf,
-    frames: Option<BufWriter<Box<dyn Write>>>,
-    signals: BufWriter<Box<dyn Write>>,
-    line: String,
-    row: String,
-    iface: String,
+    streams: stream::Streams,
     epoch_us: u64,
     record_every: u64,
     plot: SignalTable,
@@ -284,7 +288,7 @@ impl Evidence {
         }
         let summary = Summary::running(scn, header);
         write_atomic(dir, "summary.json", &summary_bytes(&summary))?;
-        let open = |name: &str| -> Result<Box<dyn Write>, BenchError> {
+        let open = |name: &str| -> Result<stream::Sink, BenchError> {
             Ok(Box::new(File::create(dir.join(name)).map_err(|e| io_err(dir, name, e))?))
         };
         let frames = if record_frames { Some(open("frames.log")?) } else { None };
@@ -297,46 +301,25 @@ impl Evidence {
     /// A recorder over any writers (tests use failing ones).
     pub fn with_writers(
         dir: &Path,
-        frames: Option<Box<dyn Write>>,
-        signals: Box<dyn Write>,
+        frames: Option<stream::Sink>,
+        signals: stream::Sink,
         iface: &str,
         record_every: u64,
     ) -> Self {
-        let mut e = Self {
+        let header: Vec<&str> = Column::ALL.iter().map(|c| c.name()).collect();
+        let mut row = Vec::with_capacity(STREAM_BUFFER + 1024);
+        row.extend_from_slice(header.join(",").as_bytes());
+        row.push(b'\n');
+        let streams = stream::Streams::start(dir.to_path_buf(), frames, signals, candump::LineWriter::new(iface), row);
+        Self {
             dir: dir.to_path_buf(),
-            frames: frames.map(|w| BufWriter::with_capacity(STREAM_BUFFER, w)),
-            signals: BufWriter::with_capacity(STREAM_BUFFER, signals),
-            line: String::with_capacity(STREAM_BUFFER + 128),
-            row: String::with_capacity(STREAM_BUFFER + 1024),
-            iface: iface.to_string(),
+            streams,
             epoch_us: 0,
             record_every: record_every.max(1),
             plot: SignalTable::default(),
             plot_stride: 1,
             recorded: 0,
-        };
-        let header: Vec<&str> = Column::ALL.iter().map(|c| c.name()).collect();
-        e.row.push_str(&header.join(","));
-        e.row.push('\n');
-        e
-    }
-
-    fn drain_line(&mut self, force: bool) -> Result<(), BenchError> {
-        if let Some(w) = self.frames.as_mut()
-            && (force || self.line.len() >= STREAM_BUFFER)
-        {
-            w.write_all(self.line.as_bytes()).map_err(|e| io_err(&self.dir, "frames.log", e))?;
-            self.line.clear();
         }
-        Ok(())
-    }
-
-    fn drain_row(&mut self, force: bool) -> Result<(), BenchError> {
-        if force || self.row.len() >= STREAM_BUFFER {
-            self.signals.write_all(self.row.as_bytes()).map_err(|e| io_err(&self.dir, "signals.csv", e))?;
-            self.row.clear();
-        }
-        Ok(())
     }
 
     /// The plot buffer (bounded: at most [`PLOT_ROWS`] rows).
@@ -346,14 +329,10 @@ impl Evidence {
 
     /// Flushes the streams and writes the final files; returns the summary written.
     pub fn finish(mut self, scn: &Scenario, header: &RunHeader, r: &RunResult) -> Result<Summary, BenchError> {
-        self.drain_line(true)?;
-        self.drain_row(true)?;
-        if let Some(w) = self.frames.as_mut() {
-            w.flush().map_err(|e| io_err(&self.dir, "frames.log", e))?;
-        }
-        self.signals.flush().map_err(|e| io_err(&self.dir, "signals.csv", e))?;
+        self.streams.close()?;
         let dir = self.dir.clone();
         let mut summary = Summary::of(scn, header, r);
+        summary.evidence_writer_waits = Some(self.streams.waits());
         let plots = report::plots(&self.plot);
         write_atomic(&dir, "junit.xml", junit(scn, header, &summary, r).as_bytes())?;
         for (name, svg) in &plots {
@@ -362,7 +341,7 @@ impl Evidence {
         write_atomic(&dir, "report.html", report::report_html(scn, &summary, r, &plots).as_bytes())?;
         summary.files = FILES
             .iter()
-            .filter(|f| **f != "frames.log" || self.frames.is_some())
+            .filter(|f| **f != "frames.log" || self.streams.records_frames())
             .map(|f| f.to_string())
             .chain(plots.iter().map(|(n, _)| format!("{n}.svg")))
             .collect();
@@ -379,25 +358,18 @@ fn summary_bytes(s: &Summary) -> Vec<u8> {
 
 impl Observer for Evidence {
     fn on_frame(&mut self, now_us: u64, f: &Frame) -> Result<(), BenchError> {
-        if self.frames.is_some() {
-            candump::write_line(&mut self.line, self.epoch_us + now_us, &self.iface, f.id, f.extended, f.data());
-            self.drain_line(false)?;
-        }
-        Ok(())
+        self.streams.frame(stream::FrameRecord { time_us: self.epoch_us + now_us, frame: *f })
     }
 
     fn on_step(&mut self, r: &StepRecord) -> Result<(), BenchError> {
         if !r.k.is_multiple_of(self.record_every) {
             return Ok(());
         }
-        for (i, c) in Column::ALL.iter().enumerate() {
-            if i > 0 {
-                self.row.push(',');
-            }
-            let _ = write!(self.row, "{}", c.value(r));
+        let mut row = [0.0; Column::COUNT];
+        for (v, c) in row.iter_mut().zip(Column::ALL) {
+            *v = c.value(r);
         }
-        self.row.push('\n');
-        self.drain_row(false)?;
+        self.streams.row(&row)?;
         if self.recorded.is_multiple_of(self.plot_stride) {
             self.plot.push(r);
             if self.plot.len() >= PLOT_ROWS {

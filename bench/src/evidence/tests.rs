@@ -34,7 +34,7 @@ fn scenario() -> Scenario {
 fn a_full_disk_ends_the_run_as_output_failed_not_as_a_verdict() {
     let scn = scenario();
     let mut port = BuiltinVirtual::new(calibration(&scn.plant), scn.run.strategy.strategy(), None);
-    let frames: Box<dyn Write> = Box::new(FullDisk { room: 200_000 });
+    let frames: Box<dyn Write + Send> = Box::new(FullDisk { room: 200_000 });
     let mut ev =
         Evidence::with_writers(Path::new("/nonexistent"), Some(frames), Box::new(std::io::sink()), "vbus0", 10);
     let opts = RunOptions { lockstep: true, seed: 1, rate_hz: 1000.0, progress: false };
