@@ -14,7 +14,7 @@ use firmware_link::ecu::EcuNode;
 use firmware_link::frame::{Envelope, Frame};
 use firmware_link::supervision::ErrorCounters;
 use firmware_link::transport::{CanRx, LinkStats};
-use firmware_link::vbus::{VirtualBus, VirtualRx, VirtualTx};
+use firmware_link::vbus::{LocalBus, LocalRx, LocalTx};
 use plant::PlantParams;
 
 use crate::BenchError;
@@ -71,11 +71,11 @@ pub const DEFAULT_BITRATE_BPS: u32 = 1_000_000;
 
 /// The builtin controller on the in-process bus.
 pub struct BuiltinVirtual {
-    plant_tx: VirtualTx,
-    plant_rx: VirtualRx,
-    ecu_tx: VirtualTx,
-    ecu_rx: VirtualRx,
-    bus: VirtualBus,
+    plant_tx: LocalTx,
+    plant_rx: LocalRx,
+    ecu_tx: LocalTx,
+    ecu_rx: LocalRx,
+    bus: LocalBus,
     node: EcuNode,
     strategy: Strategy,
     bitrate_bps: Option<u32>,
@@ -90,9 +90,10 @@ impl BuiltinVirtual {
 
     /// As [`Self::new`] for a plant stepping every `step_us`.
     pub fn with_step(params: controller::Params, strategy: Strategy, bitrate_bps: Option<u32>, step_us: u64) -> Self {
-        let bus = bitrate_bps.map_or_else(VirtualBus::new, VirtualBus::with_bitrate);
-        let (plant_tx, plant_rx) = bus.node().split();
-        let (ecu_tx, ecu_rx) = bus.node().split();
+        // One thread drives both nodes, so the bus needs no lock and wakes nobody.
+        let bus = bitrate_bps.map_or_else(LocalBus::new, LocalBus::with_bitrate);
+        let (plant_tx, plant_rx) = bus.node();
+        let (ecu_tx, ecu_rx) = bus.node();
         let node = EcuNode::with_params(params, strategy, firmware_link::supervision::SupervisorConfig::default())
             .with_step_us(step_us);
         Self { plant_tx, plant_rx, ecu_tx, ecu_rx, bus, node, strategy, bitrate_bps }

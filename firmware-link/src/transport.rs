@@ -85,17 +85,20 @@ pub struct LinkStats {
 }
 
 /// Transmit half.
-pub trait CanTx: Send {
+///
+/// Not bound to `Send`: the single-threaded [`crate::vbus::LocalBus`] implements it too. The
+/// SocketCAN and shared virtual-bus halves are `Send`, and so are their futures.
+pub trait CanTx {
     /// Sends one frame.
-    fn send(&mut self, frame: &Frame) -> impl Future<Output = Result<(), LinkError>> + Send;
+    fn send(&mut self, frame: &Frame) -> impl Future<Output = Result<(), LinkError>>;
     /// Counters.
     fn stats(&self) -> LinkStats;
 }
 
-/// Receive half.
-pub trait CanRx: Send {
+/// Receive half (not bound to `Send`, as [`CanTx`]).
+pub trait CanRx {
     /// Waits for the next data frame.
-    fn recv(&mut self) -> impl Future<Output = Result<Envelope, LinkError>> + Send;
+    fn recv(&mut self) -> impl Future<Output = Result<Envelope, LinkError>>;
     /// The next data frame if one is waiting.
     fn try_recv(&mut self) -> Result<Option<Envelope>, LinkError>;
     /// Bus state as last reported.

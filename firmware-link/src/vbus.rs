@@ -8,9 +8,16 @@
 //! when the owner calls [`VirtualBus::set_time_us`] (lockstep: simulated time; real time: a
 //! clock), so runs are deterministic. Receive queues are bounded like a socket buffer; overflow is
 //! counted, never silent.
+//!
+//! Two front ends share one implementation: [`VirtualBus`] (behind a mutex, `Send`, for tasks and
+//! threads: the two-process-style async paths) and [`LocalBus`] (one thread, no lock, no wake-up
+//! per frame: the bench's in-process lockstep run). The conformance body passes on both.
 
+use std::cell::RefCell;
 use std::collections::VecDeque;
+use std::rc::Rc;
 use std::sync::{Arc, Mutex, MutexGuard};
+use std::task::{Poll, Waker};
 
 use tokio::sync::Notify;
 
@@ -20,10 +27,35 @@ use crate::transport::{BusState, CanRx, CanTx, LinkError, LinkStats};
 /// Frames a node's receive queue holds before it overflows.
 pub const RX_QUEUE_FRAMES: usize = 4096;
 
+/// How a delivered frame reaches a receiver that is waiting for one.
+trait Wake: Default + std::fmt::Debug {
+    fn wake(&mut self);
+}
+
+/// The shared bus: a tokio `Notify` per node (it keeps a permit when nobody waits).
+impl Wake for Arc<Notify> {
+    fn wake(&mut self) {
+        self.notify_one();
+    }
+}
+
+/// The local bus: the waker of a receiver that found its queue empty, if one did. A lockstep run
+/// only polls, so nothing is ever stored and delivering costs one test.
+#[derive(Debug, Default)]
+struct LocalWake(Option<Waker>);
+
+impl Wake for LocalWake {
+    fn wake(&mut self) {
+        if let Some(w) = self.0.take() {
+            w.wake();
+        }
+    }
+}
+
 #[derive(Debug)]
-struct NodeState {
+struct NodeState<W> {
     queue: VecDeque<Envelope>,
-    notify: Arc<Notify>,
+    wake: W,
     stats: LinkStats,
     bus_off_until_us: Option<u64>,
 }
@@ -35,20 +67,54 @@ struct Pending {
     frame: Frame,
 }
 
-#[derive(Debug, Default)]
-struct Inner {
-    nodes: Vec<NodeState>,
+/// The bus itself, whichever way it is shared: queues, clock, bitrate model and counters.
+#[derive(Debug)]
+struct Inner<W> {
+    nodes: Vec<NodeState<W>>,
     time_ns: u64,
     bitrate_bps: Option<u32>,
     /// Each node's transmit queue (FIFO, as a SocketCAN queue is).
     pending: Vec<VecDeque<Pending>>,
+    /// Frames in all of `pending`.
+    waiting: usize,
     busy_until_ns: u64,
     busy_total_ns: u64,
     seq: u64,
     max_wait_ns: u64,
 }
 
-impl Inner {
+impl<W> Default for Inner<W> {
+    fn default() -> Self {
+        Self {
+            nodes: Vec::new(),
+            time_ns: 0,
+            bitrate_bps: None,
+            pending: Vec::new(),
+            waiting: 0,
+            busy_until_ns: 0,
+            busy_total_ns: 0,
+            seq: 0,
+            max_wait_ns: 0,
+        }
+    }
+}
+
+impl<W: Wake> Inner<W> {
+    fn with_bitrate(bitrate_bps: Option<u32>) -> Self {
+        Self { bitrate_bps: bitrate_bps.map(|b| b.max(1)), ..Self::default() }
+    }
+
+    fn add_node(&mut self) -> usize {
+        self.nodes.push(NodeState {
+            queue: VecDeque::new(),
+            wake: W::default(),
+            stats: LinkStats::default(),
+            bus_off_until_us: None,
+        });
+        self.pending.push(VecDeque::new());
+        self.nodes.len() - 1
+    }
+
     fn deliver(&mut self, from: usize, frame: Frame, at_ns: u64) {
         let env = Envelope { frame, time_us: at_ns / 1000 };
         for (i, n) in self.nodes.iter_mut().enumerate() {
@@ -61,49 +127,102 @@ impl Inner {
             }
             n.queue.push_back(env);
             n.stats.rx_frames += 1;
-            n.notify.notify_one();
+            n.wake.wake();
         }
     }
 
-    fn frame_ns(&self, frame: &Frame, bps: u32) -> u64 {
+    fn frame_ns(frame: &Frame, bps: u32) -> u64 {
         let bits = dbc::spec::worst_case_frame_bits(frame.data().len(), frame.extended);
-        u64::from(bits) * 1_000_000_000 / u64::from(bps.max(1))
+        u64::from(bits) * 1_000_000_000 / u64::from(bps)
     }
 
     /// Transmits waiting frames whose transmission completes by `t_ns`.
     fn advance(&mut self, t_ns: u64) {
         let Some(bps) = self.bitrate_bps else { return };
-        while let Some(earliest) = self.pending.iter().filter_map(|q| q.front()).map(|p| p.ready_ns).min() {
+        while self.waiting > 0 {
+            // Only the oldest frame of each node contends; the bus starts at the earliest of them
+            // (or when it frees), and of those ready then, the lowest id wins.
+            let mut earliest = u64::MAX;
+            for q in &self.pending {
+                if let Some(p) = q.front() {
+                    earliest = earliest.min(p.ready_ns);
+                }
+            }
             let start = self.busy_until_ns.max(earliest);
-            // Arbitration: only the oldest frame of each node contends; of those ready when the
-            // bus frees, the lowest id wins.
-            let Some((node, p)) = self
-                .pending
-                .iter()
-                .enumerate()
-                .filter_map(|(i, q)| q.front().map(|p| (i, *p)))
-                .filter(|(_, p)| p.ready_ns <= start)
-                .min_by_key(|(_, p)| (p.frame.id, p.frame.extended, p.seq))
-            else {
-                break;
-            };
-            let dur = self.frame_ns(&p.frame, bps);
+            let mut winner: Option<(usize, Pending)> = None;
+            for (i, q) in self.pending.iter().enumerate() {
+                if let Some(p) = q.front().filter(|p| p.ready_ns <= start) {
+                    let key = (p.frame.id, p.frame.extended, p.seq);
+                    if winner.is_none_or(|(_, w)| key < (w.frame.id, w.frame.extended, w.seq)) {
+                        winner = Some((i, *p));
+                    }
+                }
+            }
+            let Some((node, p)) = winner else { break };
+            let dur = Self::frame_ns(&p.frame, bps);
             if start + dur > t_ns {
                 break;
             }
             self.pending[node].pop_front();
+            self.waiting -= 1;
             self.max_wait_ns = self.max_wait_ns.max(start - p.ready_ns);
             self.busy_until_ns = start + dur;
             self.busy_total_ns += dur;
             self.deliver(node, p.frame, start + dur);
         }
     }
+
+    fn set_time_us(&mut self, t_us: u64) {
+        let t_ns = t_us.saturating_mul(1000).max(self.time_ns);
+        self.time_ns = t_ns;
+        self.advance(t_ns);
+    }
+
+    fn load(&self) -> BusLoadStats {
+        BusLoadStats {
+            load: if self.time_ns > 0 { self.busy_total_ns as f64 / self.time_ns as f64 } else { 0.0 },
+            max_wait_us: self.max_wait_ns as f64 / 1000.0,
+            waiting: self.waiting,
+        }
+    }
+
+    fn send(&mut self, from: usize, frame: &Frame) -> Result<(), LinkError> {
+        let now_us = self.time_ns / 1000;
+        let node = &mut self.nodes[from];
+        if node.bus_off_until_us.is_some_and(|until| now_us < until) {
+            node.stats.tx_dropped += 1;
+            return Err(LinkError::BusOff);
+        }
+        node.bus_off_until_us = None;
+        node.stats.tx_frames += 1;
+        let t = self.time_ns;
+        if self.bitrate_bps.is_some() {
+            let seq = self.seq;
+            self.seq += 1;
+            // Queued only: the clock has not moved since it last advanced (only `set_time_us`
+            // moves it, and advances), and a frame queued now cannot complete now, nor let one
+            // queued before it complete earlier.
+            self.pending[from].push_back(Pending { ready_ns: t, seq, frame: *frame });
+            self.waiting += 1;
+        } else {
+            self.deliver(from, *frame, t);
+        }
+        Ok(())
+    }
+
+    fn bus_state(&self, node: usize) -> BusState {
+        let now_us = self.time_ns / 1000;
+        match self.nodes[node].bus_off_until_us {
+            Some(until) if now_us < until => BusState::BusOff,
+            _ => BusState::ErrorActive,
+        }
+    }
 }
 
-/// The bus. Clone it to share; every clone is the same bus.
+/// The bus, shared between threads and tasks. Clone it to share; every clone is the same bus.
 #[derive(Clone, Debug, Default)]
 pub struct VirtualBus {
-    inner: Arc<Mutex<Inner>>,
+    inner: Arc<Mutex<Inner<Arc<Notify>>>>,
 }
 
 /// Load figures of a bus with a bitrate.
@@ -117,7 +236,7 @@ pub struct BusLoadStats {
     pub waiting: usize,
 }
 
-fn lock(m: &Mutex<Inner>) -> MutexGuard<'_, Inner> {
+fn lock(m: &Mutex<Inner<Arc<Notify>>>) -> MutexGuard<'_, Inner<Arc<Notify>>> {
     // A panic while holding the lock cannot leave the queues half-updated in a way that matters
     // more than losing the bus; keep going with the data as it is.
     m.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
@@ -131,30 +250,18 @@ impl VirtualBus {
 
     /// A bus on which frames take their time on the wire at `bitrate_bps`.
     pub fn with_bitrate(bitrate_bps: u32) -> Self {
-        let bus = Self::default();
-        lock(&bus.inner).bitrate_bps = Some(bitrate_bps.max(1));
-        bus
+        Self { inner: Arc::new(Mutex::new(Inner::with_bitrate(Some(bitrate_bps)))) }
     }
 
     /// Attaches a node (it does not see its own frames, as a SocketCAN socket by default).
     pub fn node(&self) -> VirtualNode {
-        let mut g = lock(&self.inner);
-        g.nodes.push(NodeState {
-            queue: VecDeque::new(),
-            notify: Arc::new(Notify::new()),
-            stats: LinkStats::default(),
-            bus_off_until_us: None,
-        });
-        g.pending.push(VecDeque::new());
-        VirtualNode { bus: self.clone(), index: g.nodes.len() - 1 }
+        let index = lock(&self.inner).add_node();
+        VirtualNode { bus: self.clone(), index }
     }
 
     /// Moves the bus clock to `t_us` (never backwards) and transmits what fits until then.
     pub fn set_time_us(&self, t_us: u64) {
-        let mut g = lock(&self.inner);
-        let t_ns = t_us.saturating_mul(1000).max(g.time_ns);
-        g.time_ns = t_ns;
-        g.advance(t_ns);
+        lock(&self.inner).set_time_us(t_us);
     }
 
     /// Transmits every waiting frame now, in arbitration order, whatever the clock says: a
@@ -172,12 +279,7 @@ impl VirtualBus {
 
     /// Load so far (meaningful with a bitrate).
     pub fn load(&self) -> BusLoadStats {
-        let g = lock(&self.inner);
-        BusLoadStats {
-            load: if g.time_ns > 0 { g.busy_total_ns as f64 / g.time_ns as f64 } else { 0.0 },
-            max_wait_us: g.max_wait_ns as f64 / 1000.0,
-            waiting: g.pending.iter().map(VecDeque::len).sum(),
-        }
+        lock(&self.inner).load()
     }
 }
 
@@ -191,32 +293,13 @@ pub struct VirtualNode {
 impl VirtualNode {
     /// Transmit and receive halves.
     pub fn split(self) -> (VirtualTx, VirtualRx) {
-        let notify = Arc::clone(&lock(&self.bus.inner).nodes[self.index].notify);
+        let notify = Arc::clone(&lock(&self.bus.inner).nodes[self.index].wake);
         (VirtualTx { node: self.clone() }, VirtualRx { node: self, notify })
     }
 
     /// Sends without awaiting (the virtual bus never blocks).
     pub fn send_now(&self, frame: &Frame) -> Result<(), LinkError> {
-        let mut g = lock(&self.bus.inner);
-        let now_us = g.time_ns / 1000;
-        let node = &mut g.nodes[self.index];
-        if node.bus_off_until_us.is_some_and(|until| now_us < until) {
-            node.stats.tx_dropped += 1;
-            return Err(LinkError::BusOff);
-        }
-        node.bus_off_until_us = None;
-        node.stats.tx_frames += 1;
-        if g.bitrate_bps.is_some() {
-            let (ready_ns, seq) = (g.time_ns, g.seq);
-            g.seq += 1;
-            g.pending[self.index].push_back(Pending { ready_ns, seq, frame: *frame });
-            let t = g.time_ns;
-            g.advance(t);
-        } else {
-            let t = g.time_ns;
-            g.deliver(self.index, *frame, t);
-        }
-        Ok(())
+        lock(&self.bus.inner).send(self.index, frame)
     }
 
     /// Takes the node off the bus until `until_us` (fault injection: bus-off for a duration).
@@ -233,12 +316,7 @@ impl VirtualNode {
     }
 
     fn bus_state(&self) -> BusState {
-        let g = lock(&self.bus.inner);
-        let now_us = g.time_ns / 1000;
-        match g.nodes[self.index].bus_off_until_us {
-            Some(until) if now_us < until => BusState::BusOff,
-            _ => BusState::ErrorActive,
-        }
+        lock(&self.bus.inner).bus_state(self.index)
     }
 }
 
@@ -294,6 +372,121 @@ impl CanRx for VirtualRx {
 
     fn stats(&self) -> LinkStats {
         self.node.stats()
+    }
+}
+
+/// The same bus for one thread: what a single-threaded lockstep run uses.
+///
+/// Same semantics as [`VirtualBus`] (delivery, order, bitrate model, bus-off, queue limits: one
+/// implementation serves both), but its state sits in an `Rc<RefCell<…>>` instead of behind a
+/// mutex, and a delivered frame wakes a receiver only if one is parked in
+/// [`CanRx::recv`] (a lockstep loop only polls with `try_recv`, so it never is). Sending,
+/// receiving and moving the clock then take no lock and no wake-up. Its halves are not `Send`.
+#[derive(Clone, Debug, Default)]
+pub struct LocalBus {
+    inner: Rc<RefCell<Inner<LocalWake>>>,
+}
+
+impl LocalBus {
+    /// A bus with immediate delivery.
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// A bus on which frames take their time on the wire at `bitrate_bps`.
+    pub fn with_bitrate(bitrate_bps: u32) -> Self {
+        Self { inner: Rc::new(RefCell::new(Inner::with_bitrate(Some(bitrate_bps)))) }
+    }
+
+    /// Attaches a node and returns its halves.
+    pub fn node(&self) -> (LocalTx, LocalRx) {
+        let index = self.inner.borrow_mut().add_node();
+        (LocalTx { bus: self.clone(), index }, LocalRx { bus: self.clone(), index })
+    }
+
+    /// Moves the bus clock to `t_us` (never backwards) and transmits what fits until then.
+    pub fn set_time_us(&self, t_us: u64) {
+        self.inner.borrow_mut().set_time_us(t_us);
+    }
+
+    /// Transmits every waiting frame now (see [`VirtualBus::flush`]).
+    pub fn flush(&self) {
+        self.inner.borrow_mut().advance(u64::MAX);
+    }
+
+    /// The bus clock, µs.
+    pub fn time_us(&self) -> u64 {
+        self.inner.borrow().time_ns / 1000
+    }
+
+    /// Load so far (meaningful with a bitrate).
+    pub fn load(&self) -> BusLoadStats {
+        self.inner.borrow().load()
+    }
+}
+
+/// Transmit half of a local node.
+#[derive(Debug)]
+pub struct LocalTx {
+    bus: LocalBus,
+    index: usize,
+}
+
+impl LocalTx {
+    /// Sends without awaiting.
+    pub fn send_now(&self, frame: &Frame) -> Result<(), LinkError> {
+        self.bus.inner.borrow_mut().send(self.index, frame)
+    }
+
+    /// Takes the node off the bus until `until_us` (fault injection: bus-off for a duration).
+    pub fn set_bus_off_until_us(&self, until_us: u64) {
+        self.bus.inner.borrow_mut().nodes[self.index].bus_off_until_us = Some(until_us);
+    }
+}
+
+impl CanTx for LocalTx {
+    async fn send(&mut self, frame: &Frame) -> Result<(), LinkError> {
+        self.send_now(frame)
+    }
+
+    fn stats(&self) -> LinkStats {
+        self.bus.inner.borrow().nodes[self.index].stats
+    }
+}
+
+/// Receive half of a local node.
+#[derive(Debug)]
+pub struct LocalRx {
+    bus: LocalBus,
+    index: usize,
+}
+
+impl CanRx for LocalRx {
+    async fn recv(&mut self) -> Result<Envelope, LinkError> {
+        std::future::poll_fn(|cx| {
+            let mut g = self.bus.inner.borrow_mut();
+            let node = &mut g.nodes[self.index];
+            match node.queue.pop_front() {
+                Some(e) => Poll::Ready(Ok(e)),
+                None => {
+                    node.wake.0 = Some(cx.waker().clone());
+                    Poll::Pending
+                }
+            }
+        })
+        .await
+    }
+
+    fn try_recv(&mut self) -> Result<Option<Envelope>, LinkError> {
+        Ok(self.bus.inner.borrow_mut().nodes[self.index].queue.pop_front())
+    }
+
+    fn bus_state(&self) -> BusState {
+        self.bus.inner.borrow().bus_state(self.index)
+    }
+
+    fn stats(&self) -> LinkStats {
+        self.bus.inner.borrow().nodes[self.index].stats
     }
 }
 
