@@ -415,6 +415,47 @@ fn a_sweep_in_shards_merges_into_the_same_table_as_one_run() {
 }
 
 #[test]
+fn a_sweep_keeps_evidence_only_for_the_points_asked() {
+    let d = tmp("sweep-points");
+    // The 30 km/h point brakes over more than 15 m and fails; the 20 km/h point passes.
+    let s = write_scenario(
+        &d,
+        "[driver]\nbraking = { initial_speed_kph = 30, z = 0.3, cruise_s = 0.5 }\n\
+         [[expect]]\nmetric = \"distance_m\"\nmax = 15\n",
+    );
+    let points = |keep: &str| {
+        let out = d.join(keep);
+        let o = hilbench(&[
+            "sweep",
+            &s,
+            "--param",
+            "driver.braking.initial_speed_kph=20..30:2",
+            "--points",
+            keep,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert_eq!(o.status.code(), Some(1), "one point fails: {}", stderr(&o));
+        let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 3, "every point is in the table:\n{csv}");
+        let mut dirs: Vec<String> = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .filter(|n| n.starts_with("point-"))
+            .collect();
+        dirs.sort();
+        (out, dirs)
+    };
+    let (out, dirs) = points("failed");
+    assert_eq!(dirs, ["point-00001"], "only the failed point keeps a folder");
+    let summary = std::fs::read_to_string(out.join("point-00001/summary.json")).unwrap();
+    assert!(summary.contains("\"verdict\": \"fail\""), "{summary}");
+    assert!(out.join("point-00001/report.html").exists());
+    assert!(points("none").1.is_empty());
+    assert_eq!(points("all").1, ["point-00000", "point-00001"]);
+}
+
+#[test]
 fn on_the_modelled_1_mbit_bus_babble_starves_lower_priority_frames() {
     // Real time on the virtual bus: the bus clock follows the step grid, so this is deterministic
     // on a loaded machine too; the budget is one no machine can break (this test is about the bus).

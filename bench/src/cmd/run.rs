@@ -206,6 +206,22 @@ fn open_socketcan(
 
 /// Runs with already-parsed arguments, writing evidence; `quiet` suppresses the report lines.
 pub fn execute(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag) -> Result<Done, BenchError> {
+    execute_inner(args, scn, quiet, stop, true)
+}
+
+/// As [`execute`] but nothing is written: no folder, no frames.log, signals.csv or report, only
+/// the summary and metrics in memory (a sweep's points, whose table is the product; a sweep re-runs
+/// with evidence the points it keeps).
+pub fn execute_unrecorded(args: &Args, scn: &Scenario, stop: &StopFlag) -> Result<Done, BenchError> {
+    execute_inner(args, scn, true, stop, false)
+}
+
+/// An observer that keeps nothing.
+struct Unrecorded;
+
+impl bench::run::Observer for Unrecorded {}
+
+fn execute_inner(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag, record: bool) -> Result<Done, BenchError> {
     let lockstep = args.mode == Mode::Lockstep;
     let rate_hz = args.rate.unwrap_or(scn.run.rate_hz);
     let ms_per_step = 1000.0 / rate_hz;
@@ -236,7 +252,12 @@ pub fn execute(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag) -> Res
     };
     let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&scn.name));
     let record_every = ((0.01 * rate_hz).round() as u64).max(1);
-    let (mut evidence, cleared) = Evidence::create(&out, scn, &header, !args.no_frames, record_every)?;
+    let (mut evidence, cleared) = if record {
+        let (e, cleared) = Evidence::create(&out, scn, &header, !args.no_frames, record_every)?;
+        (Some(e), cleared)
+    } else {
+        (None, Vec::new())
+    };
     if !quiet {
         eprintln!(
             "hilbench: {} ({}), seed {seed}, {} at {rate_hz} Hz, {}",
@@ -263,9 +284,14 @@ pub fn execute(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag) -> Res
             Some((server, feed.pace(lockstep.then_some(args.live_pace))))
         }
     };
+    let mut unrecorded = Unrecorded;
+    let observer: &mut dyn bench::run::Observer = match evidence.as_mut() {
+        Some(e) => e,
+        None => &mut unrecorded,
+    };
     let outcome = match live.as_mut() {
-        Some((_, feed)) => run(scn, &opts, port.as_mut(), &mut Tee(&mut evidence, feed), stop),
-        None => run(scn, &opts, port.as_mut(), &mut evidence, stop),
+        Some((_, feed)) => run(scn, &opts, port.as_mut(), &mut Tee(observer, feed), stop),
+        None => run(scn, &opts, port.as_mut(), observer, stop),
     };
     let result = match outcome {
         Ok(r) => r,
@@ -277,14 +303,19 @@ pub fn execute(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag) -> Res
             })
             .to_string();
             s.push('\n');
-            let _ = write_atomic(&out, "summary.json", s.as_bytes());
+            if record {
+                let _ = write_atomic(&out, "summary.json", s.as_bytes());
+            }
             if let Some((server, _)) = live {
                 server.finish(None, serde_json::json!({"verdict": "NO VERDICT", "text": e.to_string()}), FINAL_WAIT);
             }
             return Err(e);
         }
     };
-    let summary = evidence.finish(scn, &header, &result);
+    let summary = match evidence {
+        Some(e) => e.finish(scn, &header, &result),
+        None => Ok(Summary::of(scn, &header, &result)),
+    };
     let code = match &result.status {
         Status::Completed if result.passed() => 0,
         Status::Completed => 1,

@@ -47,6 +47,22 @@ pub struct Args {
     /// Fitted plant parameters (`hilbench fit --out`), merged over every point's plant.
     #[arg(long, value_name = "FIT.toml")]
     plant: Option<PathBuf>,
+    /// Which points keep a full evidence folder (point-NNNNN: summary, signals, report, plots):
+    /// `failed` (default: those that failed an expectation or did not complete, re-run with
+    /// recording, which lockstep makes identical), `all`, or `none`. The table has every point.
+    #[arg(long, value_enum, default_value_t = KeepPoints::Failed)]
+    points: KeepPoints,
+}
+
+/// Which sweep points keep an evidence folder.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum KeepPoints {
+    /// Points that failed or did not complete.
+    Failed,
+    /// Every point.
+    All,
+    /// None: the table only.
+    None,
 }
 
 /// Dotted paths of every value under `plant` in a fit file (`plant.motor.ke_vs_per_rad`).
@@ -302,7 +318,18 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
                         live: None,
                         live_pace: 0.0,
                     };
-                    match run_cmd::execute(&run_args, scn, true, &stop) {
+                    let outcome = if args.points == KeepPoints::All {
+                        run_cmd::execute(&run_args, scn, true, &stop)
+                    } else {
+                        run_cmd::execute_unrecorded(&run_args, scn, &stop).and_then(|d| {
+                            if args.points == KeepPoints::Failed && !d.passed() && stop.requested().is_none() {
+                                keep_evidence(&run_args, scn, &stop, &d)
+                            } else {
+                                Ok(d)
+                            }
+                        })
+                    };
+                    match outcome {
                         Ok(d) if d.code <= 1 => {
                             if !d.passed() {
                                 failed.fetch_add(1, Ordering::Relaxed);
@@ -349,6 +376,26 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
+}
+
+/// Re-runs a point that failed, this time recording its evidence; lockstep runs are deterministic,
+/// so the recorded run must reach the same outcome (if it does not, that is a bench bug, said so).
+fn keep_evidence(
+    run_args: &run_cmd::Args,
+    scn: &bench::scenario::Scenario,
+    stop: &bench::run::StopFlag,
+    first: &run_cmd::Done,
+) -> Result<run_cmd::Done, bench::BenchError> {
+    let d = run_cmd::execute(run_args, scn, true, stop)?;
+    // Metrics compare as their JSON (an unmeasured NaN-free `None` is `null` either way).
+    let same = |a: &run_cmd::Done| serde_json::to_string(&a.summary.metrics).unwrap_or_default();
+    if stop.requested().is_none() && (d.code != first.code || same(&d) != same(first)) {
+        return Err(bench::BenchError::Input(format!(
+            "the recorded re-run of a failed point differs from its first run (exit {} vs {}): lockstep should be deterministic",
+            d.code, first.code
+        )));
+    }
+    Ok(d)
 }
 
 #[cfg(test)]
