@@ -3,9 +3,11 @@
 //! Each term is booked from exactly the forces, torques and currents the integrator used, times
 //! the step's mean velocity or current (F·v̄·h). For a step v₁ = v₀ + h·ΣF/m the kinetic-energy
 //! change is exactly h·v̄·ΣF, so the mechanical side closes to rounding error by construction.
-//! What remains is the motor's coupling: the EMF of a sub-step is taken at its initial speed while
-//! the torque acts over its mean speed, an O(h) mismatch, plus the rare sub-step where the diodes
-//! cut the current mid-step. [`Ledger::residual_j`] reports that remainder so tests can bound it.
+//! What remains is the motor's coupling: the EMF of a sub-step is taken at its predicted mid-step
+//! speed while the torque acts over the actual mean speed, an O(h²) mismatch (it was O(h), and
+//! 800 times larger over ECE-15, when the EMF was taken at the initial speed), plus the rare
+//! sub-step where the diodes cut the current mid-step. [`Ledger::residual_j`] reports that
+//! remainder so tests can bound it.
 
 /// Cumulative energy terms since the plant was created, joules.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -260,11 +260,16 @@ impl Default for BatteryParams {
 pub struct IntegrationParams {
     /// Longest internal sub-step; a step of `dt` runs ⌈dt / max_substep_s⌉ sub-steps.
     pub max_substep_s: f64,
+    /// Longest sub-step in a calm step (see [`crate::Plant::step`]: moving faster than
+    /// [`crate::plant::CALM_SPEED_MPS`], both tyres in their linear range, no mode change); the
+    /// default 1 ms runs such a step in one sub-step. Set it to `max_substep_s` to sub-step every
+    /// step the same.
+    pub calm_substep_s: f64,
 }
 
 impl Default for IntegrationParams {
     fn default() -> Self {
-        Self { max_substep_s: 250e-6 }
+        Self { max_substep_s: 250e-6, calm_substep_s: 1e-3 }
     }
 }
 
@@ -399,6 +404,10 @@ impl PlantParams {
         c.range("battery.discharge_derate_floor", b.discharge_derate_floor, Closed(0.0), 1.0);
         // Below 10 µs a 1 ms step needs more than 100 sub-steps: a day-long run would take hours.
         c.range("integration.max_substep_s", self.integration.max_substep_s, Closed(1e-5), 0.01);
+        c.range("integration.calm_substep_s", self.integration.calm_substep_s, Closed(1e-5), 0.01);
+        if self.integration.calm_substep_s < self.integration.max_substep_s {
+            c.push("integration.calm_substep_s", "must be at least integration.max_substep_s");
+        }
         c.errors
     }
 }
@@ -484,6 +493,9 @@ mod tests {
             fields,
             ["vehicle.mass_kg", "motor.ke_vs_per_rad", "battery.cells_series", "integration.max_substep_s"]
         );
+        p = PlantParams::default();
+        p.integration.calm_substep_s = 1e-4;
+        assert!(p.validate().unwrap_err().to_string().contains("integration.calm_substep_s: must be at least"));
         p = PlantParams::default();
         p.battery.max_charge_c_rate = f64::NAN;
         assert!(p.validate().unwrap_err().to_string().contains("battery.max_charge_c_rate"));

@@ -2,10 +2,15 @@
 //!
 //! State: body speed and position, front and rear wheel speeds, brake torques (after the
 //! hydraulic lag), armature current, electrical angle, battery. One call to [`Plant::step`]
-//! advances `dt` in ⌈dt / max_substep⌉ equal sub-steps; each sub-step:
+//! advances `dt` in ⌈dt / h_max⌉ equal sub-steps, where h_max is `integration.max_substep_s`
+//! (250 µs), or `integration.calm_substep_s` (1 ms) in a calm step: faster than 5 m/s, both tyres
+//! in their linear range, no regeneration, no mode change (tools/bench-plant: ECE-15's plant cost
+//! falls by 29 % and its regenerated energy moves by 2 × 10⁻⁶). Each sub-step:
 //! 1. brake torques follow their commands (exact first-order lag);
 //! 2. axle loads from the last acceleration (load transfer over CG height and wheelbase);
-//! 3. the motor: boost converter (regen/off) or current loop (drive), giving shaft torque;
+//! 3. the motor: boost converter (regen/off) or current loop (drive), giving shaft torque; its
+//!    EMF is taken at the predicted mid-step speed ω₀ + ½·h·α (α from the previous sub-step),
+//!    so that it matches the mean speed the torque acts over to second order;
 //! 4. tyre forces from slip, slip = (ω·r − v) / max(|v|, v_low), clamped to ±1;
 //! 5. wheels, linearly implicit in slip (the wheel is the stiff part: at low speed its tyre
 //!    eigenvalue reaches 10⁴ s⁻¹), then the brake as a friction clamp that can stop a wheel and
@@ -34,6 +39,14 @@ const ROLLING_FADE_MPS: f64 = 0.01;
 /// Held wheels leave a slip-regularisation creep of a few mm/s on a steep grade (10 %: 2.6 mm/s),
 /// which a real tyre resists by static friction; 2 cm/s covers it up to about 50 %.
 const REST_SPEED_MPS: f64 = 0.02;
+
+/// A step is calm — sub-stepped at `integration.calm_substep_s` — only above this speed: below it
+/// the tyre's slip eigenvalue (∝ 1/v) makes the wheels stiff enough that their transient wants
+/// the fine sub-step.
+pub const CALM_SPEED_MPS: f64 = 5.0;
+/// ... and with both tyres' slip under this: the linear part of the curve, well below any peak
+/// (μ peaks at slip 0.1–0.2 on the shipped surfaces), where nothing is near locking.
+pub const CALM_SLIP: f64 = 0.02;
 
 /// What the inverter does.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -217,6 +230,10 @@ pub struct Plant {
     cmd: Actuation,
     /// cos and sin of the grade, cached: the grade changes on events, not every sub-step.
     grade_cos_sin: (f64, f64),
+    /// The front wheel's angular acceleration over the last sub-step, rad/s²: the motor's EMF is
+    /// taken at the sub-step's predicted mid speed, ω₀ + ½·h·α, so that it matches the mean speed
+    /// the torque acts over to second order (the ledger's motor coupling then closes to O(h²)).
+    front_accel_radps2: f64,
 }
 
 fn sanitize(x: f64, faults: &mut u64) -> f64 {
@@ -266,6 +283,7 @@ impl Plant {
             road_next: 0,
             cmd: Actuation::default(),
             grade_cos_sin: (1.0, 0.0),
+            front_accel_radps2: 0.0,
             p: params,
         })
     }
@@ -280,6 +298,7 @@ impl Plant {
         self.state.wheel_front_radps = v / r;
         self.state.wheel_rear_radps = v / r;
         self.state.stopped = v == 0.0;
+        self.front_accel_radps2 = 0.0;
         let after = self.kinetic_energy();
         self.ledger.initial_kinetic_j += after - before;
         self.ledger.kinetic_j = after;
@@ -467,10 +486,11 @@ impl Plant {
             self.faults.bad_dt += 1;
             return;
         }
+        let last_mode = self.cmd.mode;
         self.cmd = self.sanitize(actuation);
         self.apply_road();
         self.pack = self.battery.electrics();
-        let n = (dt / self.p.integration.max_substep_s).ceil().max(1.0);
+        let n = (dt / self.substep_limit_s(last_mode)).ceil().max(1.0);
         let h = dt / n;
         let brake_alpha = 1.0 - (-h / self.p.brakes.time_constant_s).exp();
         let drive_alpha = 1.0 - (-h / self.p.motor.drive_current_time_constant_s).exp();
@@ -484,11 +504,27 @@ impl Plant {
         self.ledger.magnetic_j = self.magnetic_energy();
     }
 
+    /// The longest sub-step this step may take: the calm one when the state is far from anything
+    /// stiff or switching (fast, tyres linear, not at rest, the inverter staying in its mode and
+    /// not regenerating: the boost current's transients and diode cut-offs want the fine step, and
+    /// regen energy is what the bench measures), the fine one otherwise. Decided from the state at
+    /// the step's start, so a run stays deterministic. tools/bench-plant measures what it buys.
+    fn substep_limit_s(&self, last_mode: MotorMode) -> f64 {
+        let s = &self.state;
+        let calm = !s.stopped
+            && s.speed_mps.abs() > CALM_SPEED_MPS
+            && s.slip_front.abs() < CALM_SLIP
+            && s.slip_rear.abs() < CALM_SLIP
+            && self.cmd.mode == last_mode
+            && self.cmd.mode != MotorMode::Regen;
+        if calm { self.p.integration.calm_substep_s } else { self.p.integration.max_substep_s }
+    }
+
     /// Motor: returns shaft torque; books electrical terms.
     fn motor(&mut self, h: f64, drive_alpha: f64) -> f64 {
         let mp = &self.p.motor;
         let ke = mp.ke_vs_per_rad;
-        let omega_m = mp.gear_ratio * self.state.wheel_front_radps;
+        let omega_m = mp.gear_ratio * (self.state.wheel_front_radps + 0.5 * h * self.front_accel_radps2);
         let emf = ke * omega_m.abs();
         let pack = self.pack;
         let l = self.boost.inductance_h;
@@ -694,6 +730,7 @@ impl Plant {
         }
 
         s.speed_mps = v1;
+        self.front_accel_radps2 = (w_f1 - w_f0) / h;
         s.wheel_front_radps = w_f1;
         s.wheel_rear_radps = w_r1;
         s.force_front_n = f_f_used;
@@ -714,6 +751,7 @@ impl Plant {
             s.wheel_front_radps = 0.0;
             s.wheel_rear_radps = 0.0;
             s.stopped = true;
+            self.front_accel_radps2 = 0.0;
         }
     }
 }

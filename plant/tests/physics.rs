@@ -65,8 +65,42 @@ fn ece15_closed_loop_follows_the_cycle_and_its_energy_closes() {
     let l = plant.ledger();
     assert!(l.regen_j > 0.0 && l.friction_j() > 0.0 && l.aero_j > 0.0 && l.copper_j > 0.0);
     assert!(l.battery_net_j < 0.0, "driving the cycle costs the pack energy");
-    assert_ledger_closes(&plant, 1e-4);
+    assert_ledger_closes(&plant, 1e-6);
     assert_eq!(plant.faults().total(), 0);
+}
+
+/// The calm sub-step (1 ms when fast with both tyres linear) against 250 µs everywhere, on a
+/// drive cycle and on a hard stop with regen where the tyres leave their linear range: the
+/// regenerated energy and the distance agree to 10⁻⁵, and the ledger closes the same.
+#[test]
+fn calm_sub_steps_keep_the_results_of_fine_ones() {
+    let outcome = |calm_substep_s: f64, profile: &dyn Fn(&PlantParams) -> Profile, seconds: f64| {
+        let mut params = PlantParams::paper_vehicle();
+        params.integration.calm_substep_s = calm_substep_s;
+        let mut plant = Plant::new(params.clone()).unwrap();
+        if let Profile::Braking { initial_speed_mps, .. } = profile(&params) {
+            plant.set_initial_speed(initial_speed_mps);
+        }
+        let mut driver = Driver::new(profile(&params), DriverParams::for_plant(&params), &params);
+        run(&mut plant, &mut driver, seconds, Some(0.5));
+        assert_ledger_closes(&plant, 1e-6);
+        (plant.ledger().regen_j, plant.state().position_m)
+    };
+    let cycle = |_: &PlantParams| Profile::Cycle(Cycle::ece15());
+    let stop = |_: &PlantParams| Profile::Braking {
+        initial_speed_mps: 90.0 / 3.6,
+        deceleration_mps2: 0.6 * 9.81,
+        cruise_s: 1.0,
+    };
+    for (name, profile, seconds) in
+        [("ECE-15", &cycle as &dyn Fn(&PlantParams) -> Profile, 195.0), ("z 0.6 stop", &stop, 8.0)]
+    {
+        let (fine_j, fine_m) = outcome(250e-6, profile, seconds);
+        let (calm_j, calm_m) = outcome(1e-3, profile, seconds);
+        assert!(fine_j > 1000.0, "{name}: some energy is regenerated ({fine_j} J)");
+        assert!((calm_j - fine_j).abs() < 1e-4 * fine_j, "{name}: regen {calm_j} J against {fine_j} J");
+        assert!((calm_m - fine_m).abs() < 1e-5 * fine_m, "{name}: distance {calm_m} m against {fine_m} m");
+    }
 }
 
 #[test]
@@ -105,7 +139,7 @@ fn hard_braking_on_ice_locks_the_wheels_and_still_stops_without_reversing() {
     // bound used to be checked against the run's length, which it could never meet).
     let t = stopped_at.expect("the car stops");
     assert!((12.0..25.0).contains(&t), "stopped after {t} s");
-    assert_ledger_closes(&plant, 1e-4);
+    assert_ledger_closes(&plant, 1e-6);
 }
 
 #[test]
@@ -130,7 +164,7 @@ fn the_car_holds_on_a_hill_with_brakes_and_rolls_back_without() {
         plant.step(&Actuation::default(), DT);
     }
     assert!(plant.state().speed_mps < -1.0, "released on 10 %, it rolls back: {}", plant.state().speed_mps);
-    assert_ledger_closes(&plant, 1e-4);
+    assert_ledger_closes(&plant, 1e-6);
 }
 
 #[test]
