@@ -11,7 +11,8 @@
 //! 3. the motor: boost converter (regen/off) or current loop (drive), giving shaft torque; its
 //!    EMF is taken at the predicted mid-step speed ω₀ + ½·h·α (α from the previous sub-step),
 //!    so that it matches the mean speed the torque acts over to second order;
-//! 4. tyre forces from slip, slip = (ω·r − v) / max(|v|, v_low), clamped to ±1;
+//! 4. tyre forces from slip, slip = (ω·r − v) / max(|v|, v_low), clamped to ±1 (the magic
+//!    formula through its table, [`TyreTable`]);
 //! 5. wheels, linearly implicit in slip (the wheel is the stiff part: at low speed its tyre
 //!    eigenvalue reaches 10⁴ s⁻¹), then the brake as a friction clamp that can stop a wheel and
 //!    hold it, never reverse it;
@@ -31,7 +32,7 @@ use crate::battery::{Battery, PackElectrics};
 use crate::bldc::{self, Boost, DcLoad};
 use crate::ledger::Ledger;
 use crate::params::{ParamError, PlantParams};
-use crate::tyre::{MagicFormula, Surface};
+use crate::tyre::{MagicFormula, Surface, TyreTable};
 
 /// Speed under which rolling resistance fades linearly to zero (no force reversal at rest).
 const ROLLING_FADE_MPS: f64 = 0.01;
@@ -217,6 +218,8 @@ pub struct State {
 pub struct Plant {
     p: PlantParams,
     mf: MagicFormula,
+    /// The μ(κ) table of the current surface's shape.
+    tyre: &'static TyreTable,
     boost: Boost,
     j_front: f64,
     state: State,
@@ -271,6 +274,7 @@ impl Plant {
         };
         Ok(Self {
             mf: surface.coefficients(),
+            tyre: TyreTable::of(surface),
             boost,
             j_front,
             state,
@@ -348,6 +352,7 @@ impl Plant {
     pub fn set_surface(&mut self, surface: Surface) {
         self.mf = surface.coefficients();
         self.state.surface_mu = self.mf.d;
+        self.tyre = TyreTable::of(surface);
     }
 
     /// Changes the grade now (percent, positive uphill).
@@ -677,15 +682,16 @@ impl Plant {
         // 4. Tyres.
         let v = s.speed_mps;
         let vden = v.abs().max(self.p.tyre.low_speed_mps);
-        let tyre = |omega: f64, fz: f64, mf: &MagicFormula| {
+        let (table, d) = (self.tyre, self.mf.d);
+        let tyre = |omega: f64, fz: f64| {
             let k = (omega * r - v) / vden;
             let kc = k.clamp(-1.0, 1.0);
-            let (mu, dmu) = mf.mu_and_slope(kc);
+            let (mu, dmu) = table.mu_and_slope(d, kc);
             let slope = if k.abs() > 1.0 { 0.0 } else { dmu };
             (kc, mu * fz, slope * fz * r / vden)
         };
-        let (k_f, f_f, df_f) = tyre(s.wheel_front_radps, fz_f, &self.mf);
-        let (k_r, f_r, df_r) = tyre(s.wheel_rear_radps, fz_r, &self.mf);
+        let (k_f, f_f, df_f) = tyre(s.wheel_front_radps, fz_f);
+        let (k_r, f_r, df_r) = tyre(s.wheel_rear_radps, fz_r);
         s.slip_front = k_f;
         s.slip_rear = k_r;
 

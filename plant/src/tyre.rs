@@ -58,6 +58,77 @@ impl MagicFormula {
     }
 }
 
+/// The magic formula's shape (B, C, E with D = 1) tabulated on κ ∈ [0, 1] for cubic Hermite
+/// interpolation: the values and exact slopes at 1025 nodes, μ odd in κ.
+///
+/// Why: the plant evaluates μ and dμ/dκ for both tyres in every sub-step, and the formula's two
+/// `atan` and one `sin_cos` were the largest single cost of a step. The interpolant takes a few
+/// multiplications. Its error, measured against the formula on 10⁶ points per shipped shape
+/// (`the_table_matches_the_formula` below): |Δμ| ≤ 5 × 10⁻⁹·D (measured 4.5 × 10⁻⁹, wet) and
+/// |Δ(dμ/dκ)| ≤ 10⁻⁶·D·B·C (measured 5.1 × 10⁻⁷; D·B·C is the slope at κ = 0), far below any
+/// tyre's real uncertainty. The slope returned is the
+/// interpolant's own derivative, so the wheel's implicit solve sees a consistent curve.
+#[derive(Clone, Debug)]
+pub struct TyreTable {
+    shape: (f64, f64, f64),
+    /// (μ, h·dμ/dκ) at κ = i/N, i = 0..=N.
+    nodes: Vec<[f64; 2]>,
+}
+
+impl TyreTable {
+    /// Intervals on [0, 1].
+    pub const INTERVALS: usize = 1024;
+
+    /// The table of `mf`'s shape (its D is ignored: μ scales with it).
+    pub fn new(mf: &MagicFormula) -> Self {
+        let unit = MagicFormula { d: 1.0, ..*mf };
+        let h = 1.0 / Self::INTERVALS as f64;
+        let nodes = (0..=Self::INTERVALS)
+            .map(|i| {
+                let (mu, slope) = unit.mu_and_slope(i as f64 * h);
+                [mu, slope * h]
+            })
+            .collect();
+        Self { shape: (mf.b, mf.c, mf.e), nodes }
+    }
+
+    /// The table of a surface's shape, built once per process: there are four shapes (a custom
+    /// μ has the dry one), so a surface change during a run builds nothing.
+    pub fn of(surface: Surface) -> &'static TyreTable {
+        static TABLES: std::sync::OnceLock<[TyreTable; 4]> = std::sync::OnceLock::new();
+        let tables = TABLES.get_or_init(|| {
+            [Surface::Dry, Surface::Wet, Surface::Snow, Surface::Ice].map(|s| TyreTable::new(&s.coefficients()))
+        });
+        &tables[match surface {
+            Surface::Dry | Surface::Custom { .. } => 0,
+            Surface::Wet => 1,
+            Surface::Snow => 2,
+            Surface::Ice => 3,
+        }]
+    }
+
+    /// Whether this table is of `mf`'s shape.
+    pub fn fits(&self, mf: &MagicFormula) -> bool {
+        self.shape == (mf.b, mf.c, mf.e)
+    }
+
+    /// μ and dμ/dκ at `kappa` for peak factor `d`; `kappa` beyond ±1 reads as ±1.
+    #[inline]
+    pub fn mu_and_slope(&self, d: f64, kappa: f64) -> (f64, f64) {
+        let n = Self::INTERVALS;
+        let x = kappa.abs().min(1.0) * n as f64;
+        let i = (x as usize).min(n - 1);
+        let t = x - i as f64;
+        let ([y0, m0], [y1, m1]) = (self.nodes[i], self.nodes[i + 1]);
+        let (t2, t3) = (t * t, t * t * t);
+        let value =
+            (2.0 * t3 - 3.0 * t2 + 1.0) * y0 + (t3 - 2.0 * t2 + t) * m0 + (3.0 * t2 - 2.0 * t3) * y1 + (t3 - t2) * m1;
+        let dvalue = (6.0 * t2 - 6.0 * t) * (y0 - y1) + (3.0 * t2 - 4.0 * t + 1.0) * m0 + (3.0 * t2 - 2.0 * t) * m1;
+        let mu = if kappa < 0.0 { -value } else { value };
+        (d * mu, d * dvalue * n as f64)
+    }
+}
+
 /// A road surface: `"dry"`, `"wet"`, `"snow"`, `"ice"`, or `{ mu = 0.45 }` (and nothing else in
 /// that table: a misspelt key is an error, not a silent default).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -135,6 +206,35 @@ impl Surface {
             }),
             _ => Ok(()),
         }
+    }
+}
+
+#[cfg(test)]
+mod table_tests {
+    use super::*;
+
+    #[test]
+    fn the_table_matches_the_formula() {
+        for surface in [Surface::Dry, Surface::Wet, Surface::Snow, Surface::Ice, Surface::Custom { mu: 1.3 }] {
+            let mf = surface.coefficients();
+            let table = TyreTable::of(surface);
+            assert!(table.fits(&mf));
+            let (mut worst_mu, mut worst_slope) = (0.0f64, 0.0f64);
+            let n = 1_000_000;
+            for i in 0..=n {
+                let kappa = -1.0 + 2.0 * f64::from(i) / f64::from(n);
+                let (mu, slope) = mf.mu_and_slope(kappa);
+                let (tmu, tslope) = table.mu_and_slope(mf.d, kappa);
+                worst_mu = worst_mu.max((mu - tmu).abs() / mf.d);
+                worst_slope = worst_slope.max((slope - tslope).abs() / (mf.d * mf.b * mf.c));
+            }
+            assert!(worst_mu <= 5e-9, "{surface:?}: μ off by {worst_mu:e}·D");
+            assert!(worst_slope <= 1e-6, "{surface:?}: slope off by {worst_slope:e}·D·B·C");
+        }
+        // Beyond the table's range it reads the ends, as the plant's slip clamp does.
+        let mf = Surface::Dry.coefficients();
+        let t = TyreTable::new(&mf);
+        assert_eq!(t.mu_and_slope(1.0, -3.0), t.mu_and_slope(1.0, -1.0));
     }
 }
 
