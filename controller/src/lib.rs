@@ -352,7 +352,10 @@ impl Controller {
             match self.strategy {
                 Strategy::FrictionOnly => (0.0, 0.0, false),
                 Strategy::Paper => {
-                    let ratio = fuzzy::infer(front, finite_or(i.soc, 0.0), kph).ratio;
+                    let ratio = match self.p.regen.ratio_override {
+                        Some(r) => r.clamp(0.0, 1.0),
+                        None => fuzzy::infer(front, finite_or(i.soc, 0.0), kph).ratio,
+                    };
                     (ratio * front * fade, ratio, true)
                 }
                 Strategy::ConstantCurrent => {

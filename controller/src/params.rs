@@ -99,6 +99,10 @@ pub struct RegenCal {
     /// How far the fuzzy and distribution layer's period is (the paper runs it slower than the
     /// PID), s.
     pub slow_period_s: f32,
+    /// For attribution experiments only (`hilbench reproduce`'s decomposition rows): the paper
+    /// strategy's regen ratio is this instead of the fuzzy inference's. `None` in every real
+    /// calibration.
+    pub ratio_override: Option<f32>,
 }
 
 /// Everything.
@@ -159,6 +163,7 @@ impl Default for Params {
                 constant_current_a: 100.0,
                 fastsim_max_regen: 0.98,
                 slow_period_s: 0.01,
+                ratio_override: None,
             },
             // Tuned on the boost stage's first-order behaviour (1000 A per unit duty, 3 ms), not
             // on any paper figure: the zero cancels the pole, 100 rad/s crossover, no overshoot.

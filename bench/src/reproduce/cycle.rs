@@ -9,13 +9,23 @@ pub(super) fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> 
     let scn = scenario("ece15", p.clone(), Profile::Cycle(Cycle::ece15()), None, Strategy::Paper);
     let r = simulate(&scn, Strategy::Paper, |_| {})?;
     let ratio = metric(&r, Metric::EnergyRecoveryRatio);
+    let d = decomposition(out, &scn, &r)?;
     out
         .row("fig17.recovered_fraction", "recovered share of braking energy over ECE-15 from SOC 0.9")
         .paper("about 50 %")
         .ours(ratio * 100.0, "%")
         .agreement(Agreement::Differs)
-        .why("at SOC 0.9 the 20-cell pack has ≈ 1.5 V of cell-voltage headroom: the BMS allows ≈ 30 A (2.3 kW); the paper models the battery without this limit")
-        .check("within 25..45 % (our model's own value, 35.8 % at release)", (25.0..=45.0).contains(&(ratio * 100.0)));
+        .why(format!(
+            "the paper strategy's fuzzy ratio is what binds: forcing it to 1 recovers {:.1} %, lifting the BMS charge limit {:.1} %, removing copper and converter losses {:.1} %, ratio 1 without those losses {:.1} % (decompose.ece15.* rows)",
+            d.ratio_one * 100.0,
+            d.bms_lifted * 100.0,
+            d.lossless * 100.0,
+            d.ratio_one_lossless * 100.0
+        ))
+        .check(
+            "below the ratio-1 run's by at least 5 points (the fuzzy ratio binds)",
+            d.ratio_one - ratio >= 0.05,
+        );
     let ratio_e = metric(&r, Metric::EnergyRegenJ) / metric(&r, Metric::EnergyKineticDropJ).max(1.0);
     out.row("eq16.regen_over_kinetic", "E_bat / E_kin (paper eq. 16 with kinetic-energy drops) over ECE-15")
         .paper("about 50 %")
@@ -202,4 +212,94 @@ pub(super) fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> 
         .check("positive", paper > 0.0);
     }
     Ok(())
+}
+
+/// Recovery shares of the decomposition runs.
+struct Decomposition {
+    ratio_one: f64,
+    bms_lifted: f64,
+    lossless: f64,
+    ratio_one_lossless: f64,
+}
+
+/// Why ECE-15 recovers less than the paper's ≈ 50 %: the same run with one thing changed at a time
+/// (the fuzzy ratio forced to 1, the BMS charge limit lifted, the copper and converter losses
+/// removed) and two together, so that the attribution is measured rather than asserted.
+fn decomposition(out: &mut Out, scn: &Scenario, stock_run: &Sim) -> Result<Decomposition, BenchError> {
+    let stock = metric(stock_run, Metric::EnergyRecoveryRatio);
+    let lift_bms = |x: &mut Scenario| {
+        x.events.push(crate::scenario::EventSpec { at_s: Some(0.0), max_charge_a: Some(600.0), ..Default::default() });
+    };
+    let lossless = |x: &mut Scenario| {
+        // The smallest resistance the parameters accept: copper and converter losses vanish.
+        x.plant.motor.phase_resistance_ohm = 1e-6;
+        x.plant.motor.converter_resistance_ohm = 0.0;
+    };
+    let ratio_one = |c: &mut controller::Params| c.regen.ratio_override = Some(1.0);
+    let share = |r: &Sim| metric(r, Metric::EnergyRecoveryRatio);
+    let r1 = share(&simulate_with(scn, Strategy::Paper, |_| {}, ratio_one)?);
+    let bms = share(&simulate(scn, Strategy::Paper, lift_bms)?);
+    let ll_run = simulate(scn, Strategy::Paper, lossless)?;
+    let ll = share(&ll_run);
+    let r1_bms = share(&simulate_with(scn, Strategy::Paper, lift_bms, ratio_one)?);
+    let r1_ll = share(&simulate_with(scn, Strategy::Paper, lossless, ratio_one)?);
+    let pts = |x: f64| (x - stock) * 100.0;
+    let (soc_stock, ratio_stock) = while_braking(stock_run);
+    let (soc_ll, ratio_ll) = while_braking(&ll_run);
+    out.row("decompose.ece15.ratio_one", "ECE-15 from SOC 0.9, paper strategy with its fuzzy ratio forced to 1")
+        .paper("about 50 % (the paper's own strategy)")
+        .ours(r1 * 100.0, "%")
+        .agreement(Agreement::TrendAgrees)
+        .why(format!(
+            "{:+.1} points over the stock run: the fuzzy ratio (median {ratio_stock:.2} while braking in the stock run) is the largest lever",
+            pts(r1)
+        ))
+        .check("at least 5 points above the stock run", pts(r1) >= 5.0);
+    out.row(
+        "decompose.ece15.bms_lifted",
+        "ECE-15 from SOC 0.9, paper strategy, BMS charge limit lifted to 600 A from t = 0",
+    )
+    .paper("-")
+    .ours(bms * 100.0, "%")
+    .agreement(Agreement::Differs)
+    .why(format!("{:+.1} points: at the paper strategy's ratios the pack's charge limit seldom binds", pts(bms)))
+    .check("within 1 point of the stock run", pts(bms).abs() <= 1.0);
+    out.row("decompose.ece15.lossless", "ECE-15 from SOC 0.9, paper strategy, copper and converter losses removed")
+        .paper("-")
+        .ours(ll * 100.0, "%")
+        .agreement(Agreement::Differs)
+        .why(format!(
+            "{:+.1} points: without those losses the car also drives on less energy, so SOC while braking stays higher ({soc_ll:.3} against {soc_stock:.3}) and the fuzzy sets' SOC \"H\" bell (0.85 ± 0.02) lowers the ratio (median {ratio_ll:.2} against {ratio_stock:.2}): losses are not what holds the paper strategy back",
+            pts(ll)
+        ))
+        .check("moves recovery by less than the ratio-1 lever does", pts(ll).abs() < pts(r1).abs());
+    out.row("decompose.ece15.ratio_one_lossless", "ECE-15 from SOC 0.9, ratio forced to 1 and no copper or converter losses")
+        .paper("about 50 %")
+        .ours(r1_ll * 100.0, "%")
+        .agreement(Agreement::TrendAgrees)
+        .why(format!("{:+.1} points over the ratio-1 run: with the full ratio the currents are high and I²R losses are the next lever", (r1_ll - r1) * 100.0))
+        .check("above the ratio-1 run", r1_ll > r1);
+    out.row("decompose.ece15.ratio_one_bms_lifted", "ECE-15 from SOC 0.9, ratio forced to 1 and the BMS limit lifted")
+        .paper("-")
+        .ours(r1_bms * 100.0, "%")
+        .agreement(Agreement::Differs)
+        .why(format!(
+            "{:+.1} points over the ratio-1 run: the BMS limit binds only once the controller asks for everything",
+            (r1_bms - r1) * 100.0
+        ))
+        .check("above the ratio-1 run", r1_bms > r1);
+    Ok(Decomposition { ratio_one: r1, bms_lifted: bms, lossless: ll, ratio_one_lossless: r1_ll })
+}
+
+/// Mean SOC and median fuzzy ratio over the rows where regen was asked for.
+fn while_braking(r: &Sim) -> (f64, f64) {
+    let (cmd, soc, ratio) = (col(r, Column::RegenCurrentCmdA), col(r, Column::Soc), col(r, Column::FuzzyRatio));
+    let idx: Vec<usize> = (0..cmd.len()).filter(|&i| cmd[i] > 1.0).collect();
+    if idx.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let mean_soc = idx.iter().map(|&i| soc[i]).sum::<f64>() / idx.len() as f64;
+    let mut ratios: Vec<f64> = idx.iter().map(|&i| ratio[i]).collect();
+    ratios.sort_by(f64::total_cmp);
+    (mean_soc, ratios[ratios.len() / 2])
 }

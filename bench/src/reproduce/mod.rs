@@ -185,9 +185,22 @@ struct Sim {
 }
 
 fn simulate(scn: &Scenario, strategy: Strategy, setup: impl FnOnce(&mut Scenario)) -> Result<Sim, BenchError> {
+    simulate_with(scn, strategy, setup, |_| {})
+}
+
+/// As [`simulate`], with the controller's calibration (derived from the plant) then changed by
+/// `tune`: the attribution experiments force one of its choices.
+fn simulate_with(
+    scn: &Scenario,
+    strategy: Strategy,
+    setup: impl FnOnce(&mut Scenario),
+    tune: impl FnOnce(&mut controller::Params),
+) -> Result<Sim, BenchError> {
     let mut scn = scn.clone();
     setup(&mut scn);
-    let mut port = BuiltinVirtual::new(calibration(&scn.plant), strategy, None);
+    let mut cal = calibration(&scn.plant);
+    tune(&mut cal);
+    let mut port = BuiltinVirtual::new(cal, strategy, None);
     let opts = RunOptions { lockstep: true, seed: 1, rate_hz: 1000.0, progress: false };
     let mut rec = TableRecorder::new(10);
     let r = run(&scn, &opts, &mut port, &mut rec, &StopFlag::default())?;
