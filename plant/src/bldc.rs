@@ -1,8 +1,9 @@
 //! The BLDC machine and its inverter.
 //!
-//! - Waveforms: trapezoidal 120° back-EMF per phase and the three Hall signals over electrical
-//!   angle, as in the report's Fig. 4 and its `trap_emf` (Hall X is high while phase X's EMF is
-//!   positive). The averaged model below needs only the conducting pair's line-to-line EMF, but
+//! - Waveforms: a trapezoidal back-EMF per phase, the phases 120° apart, and the three Hall
+//!   signals over electrical angle, as in the report's Fig. 4 and its `trap_emf` (Hall X is high
+//!   while phase X's EMF is positive). The report's trapezoid, and so ours, has 60° flat tops and
+//!   60° ramps either side of each zero crossing; an ideal 120° BLDC's flat tops are 120° long. The averaged model below needs only the conducting pair's line-to-line EMF, but
 //!   the Hall sector goes on the bus and the waveforms are a reproduction figure.
 //! - Regen and off: the paper's boost converter. High-side switches off, the low side of the
 //!   conducting pair under PWM with duty D; averaged over a switching period (paper eq. 1 with the

@@ -631,7 +631,9 @@ impl Plant {
         if pack_current > pack.max_discharge_a + 1e-9 {
             v.discharge_limit_s += h;
         }
-        let loss = pack.r_charge_ohm.max(pack.r_discharge_ohm) * pack_current * pack_current;
+        // Heat from the resistance of the direction the current flows (positive: discharging).
+        let r_heat = if pack_current > 0.0 { pack.r_discharge_ohm } else { pack.r_charge_ohm };
+        let loss = r_heat * pack_current * pack_current;
         self.battery.integrate(&pack, pack_current, loss, h);
         torque
     }
