@@ -108,7 +108,11 @@ pub(super) fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> 
                 &t,
                 &[
                     Series { label: "wheel braking", y: cum_b, color: "#d62728" },
-                    Series { label: "into the pack", y: cum_c, color: "#2ca02c" },
+                    Series {
+                        label: "into the pack (terminal energy; the ratio counts chemical)",
+                        y: cum_c,
+                        color: "#2ca02c",
+                    },
                 ],
             ),
         });
@@ -198,7 +202,10 @@ pub(super) fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> 
                     metric(r, Metric::EnergyFrictionJ) / 1e3,
                     metric(r, Metric::SocDelta)
                 ))
-                .check("within 0..100 %", (0.0..=100.0).contains(&(metric(r, Metric::EnergyRecoveryRatio) * 100.0)));
+                .check(
+                    "the 10 ms signal table's share (terminal energy into the pack over wheel braking energy) is 0–6 % above it (the pack's I²R; measured 1–3 %), or both are zero",
+                    table_share_agrees(r),
+                );
         }
         let paper = by.iter().find(|b| b.0 == Strategy::Paper).map_or(0.0, |b| b.4);
         out.row(
@@ -302,4 +309,29 @@ fn while_braking(r: &Sim) -> (f64, f64) {
     let mut ratios: Vec<f64> = idx.iter().map(|&i| ratio[i]).collect();
     ratios.sort_by(f64::total_cmp);
     (mean_soc, ratios[ratios.len() / 2])
+}
+
+/// The recovered share integrated from the 10 ms signal table — terminal power into the pack while
+/// charging over wheel braking power (regen plus friction force times speed) — against the ledger's
+/// metric (chemical energy at OCV over the plant's own braking work): a second method, from what a
+/// user's log holds. The terminal energy includes the pack's I²R, so it may exceed the chemical
+/// share by its few per cent and never fall below it by more than the sampling error.
+fn table_share_agrees(r: &Sim) -> bool {
+    let (t, speed) = (col(r, Column::TS), col(r, Column::SpeedKph));
+    let dt = t.get(1).copied().unwrap_or(0.01) - t.first().copied().unwrap_or(0.0);
+    let (mut braking, mut charged) = (0.0, 0.0);
+    for (i, v_kph) in speed.iter().enumerate() {
+        let force = col_i(r, Column::RegenForceN, i)
+            + col_i(r, Column::FrictionForceFrontN, i)
+            + col_i(r, Column::FrictionForceRearN, i);
+        braking += force * v_kph / 3.6 * dt;
+        charged += (-col_i(r, Column::PackCurrentA, i)).max(0.0) * col_i(r, Column::PackVoltageV, i) * dt;
+    }
+    let ledger = metric(r, Metric::EnergyRecoveryRatio);
+    let table = if braking > 0.0 { charged / braking } else { f64::NAN };
+    if ledger == 0.0 {
+        return charged == 0.0;
+    }
+    let rel = table / ledger - 1.0;
+    (-0.01..=0.06).contains(&rel)
 }
