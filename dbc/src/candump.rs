@@ -141,56 +141,52 @@ const HEX_PAIRS: [[u8; 2]; 256] = {
 /// step shares it), digits and hex come from pair tables, and a line reaches `out` in one copy.
 #[derive(Debug, Clone)]
 pub struct LineWriter {
+    /// `(seconds.micros) iface `, for `time_us`.
     prefix: Vec<u8>,
-    /// Length of the `(seconds.micros) ` part of `prefix`; the interface and a space follow.
-    stamp_len: usize,
+    iface: Vec<u8>,
     time_us: Option<u64>,
+}
+
+/// Appends the decimal digits of `v` (two at a time from a pair table). The bench's CSV writer
+/// uses it too.
+pub fn push_decimal(out: &mut Vec<u8>, mut v: u64) {
+    let mut buf = [0u8; 20];
+    let mut i = buf.len();
+    while v >= 100 {
+        i -= 2;
+        buf[i..i + 2].copy_from_slice(&DIGIT_PAIRS[(v % 100) as usize]);
+        v /= 100;
+    }
+    if v >= 10 {
+        i -= 2;
+        buf[i..i + 2].copy_from_slice(&DIGIT_PAIRS[v as usize]);
+    } else {
+        i -= 1;
+        buf[i] = b'0' + v as u8;
+    }
+    out.extend_from_slice(&buf[i..]);
 }
 
 impl LineWriter {
     /// A writer for frames seen on `iface`.
     pub fn new(iface: &str) -> Self {
-        let mut prefix = Vec::with_capacity(32 + iface.len());
-        prefix.extend_from_slice(b"(0.000000) ");
-        let stamp_len = prefix.len();
-        prefix.extend_from_slice(iface.as_bytes());
-        prefix.push(b' ');
-        Self { prefix, stamp_len, time_us: None }
+        Self { prefix: Vec::with_capacity(32 + iface.len()), iface: iface.as_bytes().to_vec(), time_us: None }
     }
 
-    /// Re-formats the timestamp part of the prefix.
+    /// Re-formats the prefix for a new timestamp.
     fn stamp(&mut self, time_us: u64) {
-        let mut secs = time_us / 1_000_000;
         let micros = (time_us % 1_000_000) as usize;
-        // Seconds: at most 20 digits, written backwards two at a time.
-        let mut digits = [0u8; 20];
-        let mut i = digits.len();
-        while secs >= 100 {
-            i -= 2;
-            digits[i..i + 2].copy_from_slice(&DIGIT_PAIRS[(secs % 100) as usize]);
-            secs /= 100;
-        }
-        if secs >= 10 {
-            i -= 2;
-            digits[i..i + 2].copy_from_slice(&DIGIT_PAIRS[secs as usize]);
-        } else {
-            i -= 1;
-            digits[i] = b'0' + secs as u8;
-        }
-        let mut stamp = [0u8; 30];
-        stamp[0] = b'(';
-        let n = digits.len() - i;
-        stamp[1..1 + n].copy_from_slice(&digits[i..]);
-        let m = 1 + n;
-        stamp[m] = b'.';
-        stamp[m + 1..m + 3].copy_from_slice(&DIGIT_PAIRS[micros / 10_000]);
-        stamp[m + 3..m + 5].copy_from_slice(&DIGIT_PAIRS[micros / 100 % 100]);
-        stamp[m + 5..m + 7].copy_from_slice(&DIGIT_PAIRS[micros % 100]);
-        stamp[m + 7] = b')';
-        stamp[m + 8] = b' ';
-        let len = m + 9;
-        self.prefix.splice(..self.stamp_len, stamp[..len].iter().copied());
-        self.stamp_len = len;
+        let p = &mut self.prefix;
+        p.clear();
+        p.push(b'(');
+        push_decimal(p, time_us / 1_000_000);
+        p.push(b'.');
+        p.extend_from_slice(&DIGIT_PAIRS[micros / 10_000]);
+        p.extend_from_slice(&DIGIT_PAIRS[micros / 100 % 100]);
+        p.extend_from_slice(&DIGIT_PAIRS[micros % 100]);
+        p.extend_from_slice(b") ");
+        p.extend_from_slice(&self.iface);
+        p.push(b' ');
         self.time_us = Some(time_us);
     }
 

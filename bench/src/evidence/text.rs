@@ -11,35 +11,7 @@
 //! fractional digits), ryu and core may pick different last digits; both read back to the value.
 //! ECE-15's signals.csv is byte-identical with the two.
 
-/// Two ASCII digits for 0..=99.
-const DIGIT_PAIRS: [[u8; 2]; 100] = {
-    let mut t = [[0u8; 2]; 100];
-    let mut i = 0;
-    while i < 100 {
-        t[i] = [b'0' + (i / 10) as u8, b'0' + (i % 10) as u8];
-        i += 1;
-    }
-    t
-};
-
-/// Appends the decimal digits of `v`.
-fn push_u64(out: &mut Vec<u8>, mut v: u64) {
-    let mut buf = [0u8; 20];
-    let mut i = buf.len();
-    while v >= 100 {
-        i -= 2;
-        buf[i..i + 2].copy_from_slice(&DIGIT_PAIRS[(v % 100) as usize]);
-        v /= 100;
-    }
-    if v >= 10 {
-        i -= 2;
-        buf[i..i + 2].copy_from_slice(&DIGIT_PAIRS[v as usize]);
-    } else {
-        i -= 1;
-        buf[i] = b'0' + v as u8;
-    }
-    out.extend_from_slice(&buf[i..]);
-}
+use dbc::candump::push_decimal;
 
 /// Integral magnitudes below this are exact in an `f64` and written as integers.
 const EXACT_INTEGER: f64 = 9_007_199_254_740_992.0; // 2^53
@@ -61,7 +33,7 @@ pub fn push_f64(out: &mut Vec<u8>, v: f64) {
     }
     let a = v.abs();
     if a < EXACT_INTEGER && a.fract() == 0.0 {
-        push_u64(out, a as u64);
+        push_decimal(out, a as u64);
         return;
     }
     let mut buf = ryu::Buffer::new();
