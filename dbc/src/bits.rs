@@ -24,14 +24,10 @@ fn mask(len: u8) -> u64 {
     if len >= 64 { u64::MAX } else { (1u64 << len) - 1 }
 }
 
-fn shift(layout: &Layout) -> Option<u32> {
-    layout.word_shift()
-}
-
 /// The raw value of a signal, sign-extended when the signal is signed. A layout that does not fit
 /// an 8-byte frame reads as 0 (layouts are validated when a DBC is loaded; this never panics).
 pub fn extract(data: &[u8], layout: &Layout) -> i64 {
-    let Some(sh) = shift(layout) else { return 0 };
+    let Some(sh) = layout.word_shift() else { return 0 };
     let word = match layout.byte_order {
         ByteOrder::LittleEndian => word_le(data),
         ByteOrder::BigEndian => word_be(data),
@@ -47,7 +43,7 @@ pub fn extract(data: &[u8], layout: &Layout) -> i64 {
 /// Writes a raw value (its low `len` bits) into the payload, leaving other bits untouched. Bytes
 /// beyond `data.len()` are not written.
 pub fn insert(data: &mut [u8], layout: &Layout, raw: i64) {
-    let Some(sh) = shift(layout) else { return };
+    let Some(sh) = layout.word_shift() else { return };
     let m = mask(layout.len);
     let bits = (raw as u64) & m;
     let n = data.len().min(8);

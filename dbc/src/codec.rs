@@ -99,11 +99,8 @@ pub fn refusal(spec: &SignalSpec, value: f64) -> CodecError {
 /// Raw value for a physical one, or an error if it is not finite, outside `[min, max]`, or does
 /// not fit the signal's bits.
 pub fn encode(spec: &SignalSpec, value: f64) -> Result<i64, CodecError> {
-    if !value.is_finite() {
-        return Err(CodecError::NotFinite { signal: spec.name });
-    }
-    if value < spec.min || value > spec.max {
-        return Err(range_error(spec, value));
+    if !value.is_finite() || value < spec.min || value > spec.max {
+        return Err(refusal(spec, value));
     }
     // The DBC range is checked to fit the bits when the DBC is loaded, so the clamp only absorbs
     // floating-point error at the boundaries.

@@ -210,30 +210,27 @@ fn refused_cond(s: &Signal) -> String {
 
 fn word_helpers(out: &mut String, m: &Message) {
     let n = m.size;
-    for (w, order, used) in [
-        ("le", "le", m.signals.iter().any(|s| packing(s).word == "le")),
-        ("be", "be", m.signals.iter().any(|s| packing(s).word == "be")),
-    ] {
-        if !used {
+    for w in ["le", "be"] {
+        if !m.signals.iter().any(|s| packing(s).word == w) {
             continue;
         }
         if n >= 8 {
             let _ = writeln!(
                 out,
-                "    #[inline(always)]\n    const fn {w}_word(&self) -> u64 {{\n        u64::from_{order}_bytes(self.raw)\n    }}\n"
+                "    #[inline(always)]\n    const fn {w}_word(&self) -> u64 {{\n        u64::from_{w}_bytes(self.raw)\n    }}\n"
             );
             let _ = writeln!(
                 out,
-                "    #[inline(always)]\n    fn set_{w}_word(&mut self, word: u64) {{\n        self.raw = word.to_{order}_bytes();\n    }}\n"
+                "    #[inline(always)]\n    fn set_{w}_word(&mut self, word: u64) {{\n        self.raw = word.to_{w}_bytes();\n    }}\n"
             );
         } else {
             let _ = writeln!(
                 out,
-                "    #[inline(always)]\n    fn {w}_word(&self) -> u64 {{\n        let mut b = [0u8; 8];\n        b[..{n}].copy_from_slice(&self.raw);\n        u64::from_{order}_bytes(b)\n    }}\n"
+                "    #[inline(always)]\n    fn {w}_word(&self) -> u64 {{\n        let mut b = [0u8; 8];\n        b[..{n}].copy_from_slice(&self.raw);\n        u64::from_{w}_bytes(b)\n    }}\n"
             );
             let _ = writeln!(
                 out,
-                "    #[inline(always)]\n    fn set_{w}_word(&mut self, word: u64) {{\n        self.raw.copy_from_slice(&word.to_{order}_bytes()[..{n}]);\n    }}\n"
+                "    #[inline(always)]\n    fn set_{w}_word(&mut self, word: u64) {{\n        self.raw.copy_from_slice(&word.to_{w}_bytes()[..{n}]);\n    }}\n"
             );
         }
     }

@@ -83,22 +83,7 @@ pub(super) fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> 
     });
     // Fig. 17: cumulative braking energy at the wheels and energy into the pack while charging.
     {
-        let dt = t.get(1).copied().unwrap_or(0.01) - t.first().copied().unwrap_or(0.0);
-        let force: Vec<f64> = col(&r, Column::RegenForceN)
-            .iter()
-            .zip(col(&r, Column::FrictionForceFrontN))
-            .zip(col(&r, Column::FrictionForceRearN))
-            .map(|((a, b), c)| a + b + c)
-            .collect();
-        let (mut braking, mut charged) = (0.0, 0.0);
-        let mut cum_b = Vec::with_capacity(t.len());
-        let mut cum_c = Vec::with_capacity(t.len());
-        for (i, f) in force.iter().enumerate() {
-            braking += f * col_i(&r, Column::SpeedKph, i) / 3.6 * dt / 1e3;
-            charged += (-col_i(&r, Column::PackCurrentA, i)).max(0.0) * col_i(&r, Column::PackVoltageV, i) * dt / 1e3;
-            cum_b.push(braking);
-            cum_c.push(charged);
-        }
+        let (cum_b, cum_c) = cumulative_energy_kj(&r);
         out.figures.push(Figure {
             name: "fig17_energy_recovery".into(),
             svg: chart(
@@ -317,16 +302,9 @@ fn while_braking(r: &Sim) -> (f64, f64) {
 /// user's log holds. The terminal energy includes the pack's I²R, so it may exceed the chemical
 /// share by its few per cent and never fall below it by more than the sampling error.
 fn table_share_agrees(r: &Sim) -> bool {
-    let (t, speed) = (col(r, Column::TS), col(r, Column::SpeedKph));
-    let dt = t.get(1).copied().unwrap_or(0.01) - t.first().copied().unwrap_or(0.0);
-    let (mut braking, mut charged) = (0.0, 0.0);
-    for (i, v_kph) in speed.iter().enumerate() {
-        let force = col_i(r, Column::RegenForceN, i)
-            + col_i(r, Column::FrictionForceFrontN, i)
-            + col_i(r, Column::FrictionForceRearN, i);
-        braking += force * v_kph / 3.6 * dt;
-        charged += (-col_i(r, Column::PackCurrentA, i)).max(0.0) * col_i(r, Column::PackVoltageV, i) * dt;
-    }
+    let (cum_b, cum_c) = cumulative_energy_kj(r);
+    let braking = cum_b.last().copied().unwrap_or(0.0);
+    let charged = cum_c.last().copied().unwrap_or(0.0);
     let ledger = metric(r, Metric::EnergyRecoveryRatio);
     let table = if braking > 0.0 { charged / braking } else { f64::NAN };
     if ledger == 0.0 {
@@ -334,4 +312,25 @@ fn table_share_agrees(r: &Sim) -> bool {
     }
     let rel = table / ledger - 1.0;
     (-0.01..=0.06).contains(&rel)
+}
+
+/// Cumulative wheel braking energy (regen plus friction force times speed) and terminal energy into
+/// the pack while charging, kJ, from the 10 ms signal table: Fig. 17's curves, and the second
+/// method of the recovery rows.
+fn cumulative_energy_kj(r: &Sim) -> (Vec<f64>, Vec<f64>) {
+    let t = col(r, Column::TS);
+    let dt = t.get(1).copied().unwrap_or(0.01) - t.first().copied().unwrap_or(0.0);
+    let (mut braking, mut charged) = (0.0, 0.0);
+    let mut cum_b = Vec::with_capacity(t.len());
+    let mut cum_c = Vec::with_capacity(t.len());
+    for i in 0..t.len() {
+        let f = col_i(r, Column::RegenForceN, i)
+            + col_i(r, Column::FrictionForceFrontN, i)
+            + col_i(r, Column::FrictionForceRearN, i);
+        braking += f * col_i(r, Column::SpeedKph, i) / 3.6 * dt / 1e3;
+        charged += (-col_i(r, Column::PackCurrentA, i)).max(0.0) * col_i(r, Column::PackVoltageV, i) * dt / 1e3;
+        cum_b.push(braking);
+        cum_c.push(charged);
+    }
+    (cum_b, cum_c)
 }
