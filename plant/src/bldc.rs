@@ -71,6 +71,9 @@ pub struct BoostStep {
     pub dc_voltage_v: f64,
     /// The diodes blocked part of the step (current would have reversed).
     pub clamped: bool,
+    /// Mean of the squared current over the step, for the resistive losses: the square of the
+    /// mean, unless the current reached zero within the step and flowed only for part of it.
+    pub mean_square_a2: f64,
 }
 
 /// Parameters of the averaged converter.
@@ -92,18 +95,25 @@ impl Boost {
         let r = self.armature_ohm + self.converter_ohm + dp * dp * load.r_ohm;
         let drive = emf_v - dp * load.v_oc;
         let l_h = self.inductance_h / h;
-        let mut next = (current_a * (l_h - 0.5 * r) + drive) / (l_h + 0.5 * r);
+        let next = (current_a * (l_h - 0.5 * r) + drive) / (l_h + 0.5 * r);
         let clamped = next < 0.0;
-        if clamped {
-            next = 0.0;
-        }
-        let mean = 0.5 * (current_a + next);
+        let (next, mean, mean_square) = if clamped {
+            // The current reaches zero within the step and the diodes hold it there: the same
+            // trapezoid over the part τ in which it flows, L·(0 − i₀)/τ = drive − r·i₀/2, so that
+            // the energy balance closes exactly.
+            let (i0, tau) = zero_crossing(current_a, self.inductance_h, 0.5 * r * current_a - drive, h);
+            (0.0, 0.5 * i0 * tau / h, 0.25 * i0 * i0 * tau / h)
+        } else {
+            let mean = 0.5 * (current_a + next);
+            (next, mean, mean * mean)
+        };
         BoostStep {
             current_a: next,
             mean_current_a: mean,
             load_current_a: dp * mean,
             dc_voltage_v: load.v_oc + load.r_ohm * dp * mean,
             clamped,
+            mean_square_a2: mean_square,
         }
     }
 
@@ -114,6 +124,82 @@ impl Boost {
         let r = self.armature_ohm + self.converter_ohm + dp * dp * load.r_ohm;
         let i = ((emf_v - dp * load.v_oc) / r).max(0.0);
         (i, load.v_oc + load.r_ohm * dp * i)
+    }
+}
+
+/// Where a current `i0` decaying by the trapezoid's rule reaches zero: with `decay_v` the voltage
+/// that drives it down (its mean over the interval), L·i₀/τ = decay_v. Returns (i₀, τ), τ ≤ `h`
+/// (zero when no current flows or nothing drives it down).
+pub fn zero_crossing(i0: f64, inductance_h: f64, decay_v: f64, h: f64) -> (f64, f64) {
+    if i0 > 0.0 && decay_v > 0.0 { (i0, (inductance_h * i0 / decay_v).min(h)) } else { (0.0, 0.0) }
+}
+
+/// A switching-level model of one commutation state (paper Figs. 5 and 6), for a short window:
+/// the low-side switch under PWM at `switching_hz`, the two conducting phases (2L, 2R) and the
+/// lumped switch resistance, and the diode into a DC-link capacitor across the pack. The plant
+/// integrates the averaged model ([`Boost::step`]); this one exists to show the switching
+/// waveforms and to check that average against them. The averaged model's D'²·R_b term assumes
+/// the pack sees the mean current D'·ī, which is what the DC-link capacitor provides: without it
+/// the pack's resistance would carry the pulsed current and the mean would follow D'·R_b instead.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SwitchedBoost {
+    /// The circuit's inductance and resistances.
+    pub boost: Boost,
+    /// DC-link capacitance across the pack.
+    pub dc_link_capacitance_f: f64,
+    /// PWM frequency.
+    pub switching_hz: f64,
+}
+
+/// One sample of [`SwitchedBoost::simulate`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SwitchedSample {
+    /// Time since the start.
+    pub t_s: f64,
+    /// Generating current through the windings, ≥ 0.
+    pub current_a: f64,
+    /// DC-link (capacitor) voltage.
+    pub dc_link_v: f64,
+    /// The low-side switch conducts.
+    pub switch_on: bool,
+}
+
+impl SwitchedBoost {
+    /// Integrates `periods` PWM periods from rest (current zero, the link at the pack's V_oc),
+    /// `steps_per_period` fourth-order Runge–Kutta steps each, the switch on for the first
+    /// round(D · steps) of every period; one sample per step.
+    pub fn simulate(
+        &self,
+        emf_v: f64,
+        duty: f64,
+        load: DcLoad,
+        periods: u32,
+        steps_per_period: u32,
+    ) -> Vec<SwitchedSample> {
+        let h = 1.0 / self.switching_hz / f64::from(steps_per_period);
+        let on_steps = (duty.clamp(0.0, 1.0) * f64::from(steps_per_period)).round() as u32;
+        let r = self.boost.armature_ohm + self.boost.converter_ohm;
+        let (l, c) = (self.boost.inductance_h, self.dc_link_capacitance_f);
+        let deriv = |on: bool, i: f64, v: f64| {
+            let i = i.max(0.0);
+            let di = (emf_v - r * i - if on { 0.0 } else { v }) / l;
+            let dv = ((if on { 0.0 } else { i }) - (v - load.v_oc) / load.r_ohm) / c;
+            (di, dv)
+        };
+        let (mut i, mut v) = (0.0f64, load.v_oc);
+        let mut out = Vec::with_capacity((periods * steps_per_period) as usize);
+        for n in 0..periods * steps_per_period {
+            let on = n % steps_per_period < on_steps;
+            let (a1, b1) = deriv(on, i, v);
+            let (a2, b2) = deriv(on, i + 0.5 * h * a1, v + 0.5 * h * b1);
+            let (a3, b3) = deriv(on, i + 0.5 * h * a2, v + 0.5 * h * b2);
+            let (a4, b4) = deriv(on, i + h * a3, v + h * b3);
+            // The diode blocks reverse current.
+            i = (i + h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)).max(0.0);
+            v += h / 6.0 * (b1 + 2.0 * b2 + 2.0 * b3 + b4);
+            out.push(SwitchedSample { t_s: f64::from(n + 1) * h, current_a: i, dc_link_v: v, switch_on: on });
+        }
+        out
     }
 }
 

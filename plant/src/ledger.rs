@@ -5,9 +5,10 @@
 //! change is exactly h·v̄·ΣF, so the mechanical side closes to rounding error by construction.
 //! What remains is the motor's coupling: the EMF of a sub-step is taken at its predicted mid-step
 //! speed while the torque acts over the actual mean speed, an O(h²) mismatch (it was O(h), and
-//! 800 times larger over ECE-15, when the EMF was taken at the initial speed), plus the rare
-//! sub-step where the diodes cut the current mid-step. [`Ledger::residual_j`] reports that
-//! remainder so tests can bound it.
+//! 800 times larger over ECE-15, when the EMF was taken at the initial speed). A sub-step in
+//! which the diodes stop the current books the trapezoid over the part in which it flowed
+//! ([`crate::bldc::zero_crossing`]), so it closes like any other. [`Ledger::residual_j`] reports
+//! the remainder so tests can bound it.
 
 /// Cumulative energy terms since the plant was created, joules.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -551,10 +551,12 @@ impl Plant {
                 s.armature_current_a = -st.current_a;
                 s.dc_link_voltage_v = st.dc_voltage_v;
                 let i = st.mean_current_a;
+                let ms = st.mean_square_a2;
                 torque = -ke * i * omega_m.signum();
-                led.copper_j += self.boost.armature_ohm * i * i * h;
-                led.converter_j += self.boost.converter_ohm * i * i * h;
-                led.battery_loss_j += pack.r_charge_ohm * st.load_current_a * st.load_current_a * h;
+                led.copper_j += self.boost.armature_ohm * ms * h;
+                led.converter_j += self.boost.converter_ohm * ms * h;
+                let dp = 1.0 - duty;
+                led.battery_loss_j += pack.r_charge_ohm * dp * dp * ms * h;
                 let chem = pack.ocv_v * st.load_current_a * h;
                 led.battery_net_j += chem;
                 led.regen_j += chem;
@@ -591,13 +593,16 @@ impl Plant {
                     u = ((-qb + (qb * qb + 4.0 * qa * p_avail).sqrt()) / (2.0 * qa)).clamp(0.0, u);
                     self.violations.power_unavailable_s += h;
                 }
-                let mut i1 = a * u + c;
-                if i1 < 0.0 {
-                    // The diodes keep the current from reversing; what the inductance held is spent.
-                    led.converter_j += 0.5 * l * i1 * i1;
-                    i1 = 0.0;
-                }
-                let i = 0.5 * (i0 + i1);
+                let i1 = a * u + c;
+                let (i1, i, ms) = if i1 < 0.0 {
+                    // The diodes keep the current from reversing: the trapezoid over the part of
+                    // the step in which it still flows, L·(0 − i₀)/τ = u − E − R·i₀/2.
+                    let (i0c, tau) = bldc::zero_crossing(i0, l, e_signed + 0.5 * r_tot * i0 - u, h);
+                    (0.0, 0.5 * i0c * tau / h, 0.25 * i0c * i0c * tau / h)
+                } else {
+                    let i = 0.5 * (i0 + i1);
+                    (i1, i, i * i)
+                };
                 s.armature_current_a = i1;
                 torque = ke * i;
                 let p_dc = u * i;
@@ -605,8 +610,8 @@ impl Plant {
                 let disc = (pack.ocv_v * pack.ocv_v - 4.0 * r_b * p_dc).max(0.0);
                 let i_b = (pack.ocv_v - disc.sqrt()) / (2.0 * r_b);
                 s.dc_link_voltage_v = pack.ocv_v - r_b * i_b;
-                led.copper_j += self.boost.armature_ohm * i * i * h;
-                led.converter_j += self.boost.converter_ohm * i * i * h;
+                led.copper_j += self.boost.armature_ohm * ms * h;
+                led.converter_j += self.boost.converter_ohm * ms * h;
                 led.battery_loss_j += r_b * i_b * i_b * h;
                 let chem = -pack.ocv_v * i_b * h;
                 led.battery_net_j += chem;

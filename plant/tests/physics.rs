@@ -292,3 +292,38 @@ fn bad_actuation_is_clamped_or_zeroed_by_rule_and_counted() {
     assert_eq!(*plant.state(), before, "a refused step leaves the state alone");
     assert!(plant.state().speed_mps.is_finite());
 }
+
+/// A current that collapses within one step, in both modes: the diodes stop it at zero part-way
+/// through, and the ledger books the trapezoid over the part in which it flowed (it used to book
+/// ½·L·i² of the negative current the step would have reached, and in regen nothing). What the
+/// step still leaves is the EMF's speed taken at the predicted mid-step, which a torque that
+/// vanishes mid-step makes a little wrong.
+#[test]
+fn a_current_that_stops_within_a_step_keeps_the_ledger_closed() {
+    // Regen at D = 0 with the EMF below the pack; drive with the car suddenly above its base
+    // speed, where the EMF exceeds the pack and pushes the motoring current back to zero.
+    // What the step may leave, as a share of the energy held (measured 3e-5 and 6e-4; the old
+    // booking left 5e-4 and 1.8, the drive case larger for the speed jump it starts from).
+    for (mode, duty, torque, then_mps, share) in
+        [(MotorMode::Regen, 0.9, 0.0, 12.0, 1e-4), (MotorMode::Drive, 0.0, 500.0, 50.0, 2e-3)]
+    {
+        let params = PlantParams::paper_vehicle();
+        let inductance_h = 2.0 * params.motor.phase_inductance_h;
+        let mut plant = Plant::new(params).unwrap();
+        plant.set_initial_speed(12.0);
+        let push = Actuation { mode, boost_duty: duty, drive_torque_nm: torque, ..Actuation::default() };
+        for _ in 0..20 {
+            plant.step(&push, 1e-3);
+        }
+        let i0 = plant.state().armature_current_a;
+        assert!(i0.abs() > 50.0, "{mode:?}: a current to stop ({i0} A)");
+        plant.set_initial_speed(then_mps);
+        let stop = Actuation { mode, boost_duty: 0.0, ..push };
+        let before = plant.ledger().residual_j();
+        plant.step(&stop, 5e-3);
+        assert_eq!(plant.state().armature_current_a, 0.0, "{mode:?}");
+        let moved = (plant.ledger().residual_j() - before).abs();
+        let held = 0.5 * inductance_h * i0 * i0;
+        assert!(moved < share * held, "{mode:?}: one step moved the residual by {moved} J of the {held} J held");
+    }
+}
