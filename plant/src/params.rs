@@ -106,7 +106,7 @@ impl Default for BrakeParams {
 /// BLDC machine on the front axle and its inverter.
 ///
 /// Losses are resistive (copper, 2·R·i² for the two conducting phases, and a lumped converter
-/// resistance) plus an iron-loss term c·ω²; we use these rather than the MC_PM8 efficiency map so
+/// resistance) plus an iron-loss term c·E² in the back-EMF; we use these rather than the MC_PM8 efficiency map so
 /// that motoring and the boost-mode regen circuit share one set of electrical parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
@@ -139,8 +139,13 @@ pub struct MotorParams {
     pub max_current_a: f64,
     /// Undervoltage lockout of the inverter in drive mode (paper: 60 V).
     pub min_voltage_v: f64,
-    /// Iron loss P = c·ω². Estimate: 0.05 W·s² (about 1 % of peak power at base speed).
-    pub iron_loss_w_s2: f64,
+    /// Iron loss P = c·E², E = K_e·ω_motor the back-EMF. Eddy and hysteresis losses follow the
+    /// flux and its frequency, so a given machine's grow with its speed squared; written against
+    /// the EMF, a gear sweep that rescales K_e by 1/G (the same machine as seen from the wheel)
+    /// keeps the same loss at a given road speed, and one that keeps K_e (the same motor geared
+    /// faster) raises it with G², as it should. A coefficient on ω² alone would raise it with G²
+    /// in both. Estimate: 0.0664 W/V², 344 W at a 72 V EMF (about 1 % of peak power at base speed).
+    pub iron_loss_w_per_v2: f64,
     /// Lag of the inverter's current loop in drive mode. Estimate: 1 ms.
     pub drive_current_time_constant_s: f64,
 }
@@ -160,7 +165,7 @@ impl Default for MotorParams {
             max_power_w: 40_000.0,
             max_current_a: 600.0,
             min_voltage_v: 60.0,
-            iron_loss_w_s2: 0.05,
+            iron_loss_w_per_v2: 0.0664,
             drive_current_time_constant_s: 0.001,
         }
     }
@@ -184,7 +189,7 @@ impl MotorParams {
             max_power_w: 7_000.0,
             max_current_a: 200.0,
             min_voltage_v: 50.0,
-            iron_loss_w_s2: 0.002,
+            iron_loss_w_per_v2: 0.0413,
             drive_current_time_constant_s: 0.001,
         }
     }
@@ -365,7 +370,7 @@ impl PlantParams {
         c.range("motor.max_power_w", m.max_power_w, Open(0.0), 1e7);
         c.range("motor.max_current_a", m.max_current_a, Open(0.0), 1e5);
         c.range("motor.min_voltage_v", m.min_voltage_v, Closed(0.0), 1e4);
-        c.range("motor.iron_loss_w_s2", m.iron_loss_w_s2, Closed(0.0), 1e3);
+        c.range("motor.iron_loss_w_per_v2", m.iron_loss_w_per_v2, Closed(0.0), 1e3);
         c.range("motor.drive_current_time_constant_s", m.drive_current_time_constant_s, Open(0.0), 10.0);
         let b = &self.battery;
         if !(1..=1000).contains(&b.cells_series) {

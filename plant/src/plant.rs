@@ -668,7 +668,9 @@ impl Plant {
         let t_motor = gear * t_shaft;
         let vp = &self.p.vehicle;
         let s = &mut self.state;
-        let t_iron = -gear * gear * self.p.motor.iron_loss_w_s2 * s.wheel_front_radps;
+        // P = c·E² with E = K_e·G·ω: a drag torque at the wheel of c·(K_e·G)²·ω.
+        let ke_g = self.p.motor.ke_vs_per_rad * gear;
+        let t_iron = -ke_g * ke_g * self.p.motor.iron_loss_w_per_v2 * s.wheel_front_radps;
 
         // 7a. At rest: stay there while everything that holds can hold.
         let hold_f = (s.brake_front_nm / r).min(self.mf.d * fz_f);

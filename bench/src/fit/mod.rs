@@ -175,7 +175,7 @@ fn apply(p: &mut PlantParams, e: &Estimate) {
         "motor.converter_resistance_ohm" => p.motor.converter_resistance_ohm = v,
         "motor.phase_inductance_h" => p.motor.phase_inductance_h = v,
         "motor.gear_ratio" => p.motor.gear_ratio = v,
-        "motor.iron_loss_w_s2" => p.motor.iron_loss_w_s2 = v,
+        "motor.iron_loss_w_per_v2" => p.motor.iron_loss_w_per_v2 = v,
         "vehicle.rolling_coefficient" => p.vehicle.rolling_coefficient = v,
         "vehicle.drag_coefficient" => p.vehicle.drag_coefficient = v,
         "brakes.time_constant_s" => p.brakes.time_constant_s = v,

@@ -10,7 +10,7 @@
 //! - **Road load** (coast-downs: no motor current, no friction command, no pedal), SAE J2263
 //!   style: m_eff·dv/dt = −(f0 + f1·v + f2·v²), again integrated over windows. In the plant f0 is
 //!   rolling resistance, f2 aerodynamic drag and f1 the motor's iron loss seen at the wheel
-//!   (G²·c/r²): the plant has no other loss linear in speed, so that is where f1 goes.
+//!   ((K_e·G)²·c/r²): the plant has no other loss linear in speed, so that is where f1 goes.
 //! - **Battery** (every fresh pack sample): V = OCV(SOC, T) − R(SOC, T, sign I)·I with the
 //!   plant's own bilinear interpolation on the cell table's grid, so each sample is linear in the
 //!   table's nodes. Nodes the log never visits stay at the prior (a small ridge toward it keeps
@@ -305,13 +305,13 @@ pub fn effective_mass_kg(p: &PlantParams) -> f64 {
 }
 
 /// The plant's road load as f0 + f1·v + f2·v², N, N·s/m, N·s²/m²: rolling resistance, the
-/// motor's iron loss seen at the wheel (G²·c/r²), aerodynamic drag; level road.
+/// motor's iron loss seen at the wheel ((K_e·G)²·c/r²), aerodynamic drag; level road.
 pub fn road_load_coefficients(p: &PlantParams) -> (f64, f64, f64) {
     let v = &p.vehicle;
-    let (g, r) = (p.motor.gear_ratio, v.wheel_radius_m);
+    let (kg, r) = (p.motor.ke_vs_per_rad * p.motor.gear_ratio, v.wheel_radius_m);
     (
         v.rolling_coefficient * v.mass_kg * v.gravity_mps2,
-        g * g * p.motor.iron_loss_w_s2 / (r * r),
+        kg * kg * p.motor.iron_loss_w_per_v2 / (r * r),
         0.5 * v.air_density_kgpm3 * v.drag_coefficient * v.frontal_area_m2,
     )
 }
@@ -419,9 +419,10 @@ pub fn road_load(ds: &Dataset, prior: &PlantParams) -> Result<ModelFit, FitError
             "Effective mass {m_eff:.1} kg from the prior (mass {} kg plus wheel and rotor inertia); the road is taken as level.",
             v.mass_kg
         ),
-        "f1 is the motor's iron loss seen at the wheel (G²·c/r²): the plant has no other loss linear in speed.".into(),
+        "f1 is the motor's iron loss seen at the wheel ((K_e·G)²·c/r², with the prior's K_e): the plant has no other loss linear in speed.".into(),
     ];
-    let iron = (f1 * r * r / (g * g)).max(0.0);
+    let kg2 = (prior.motor.ke_vs_per_rad * g).powi(2);
+    let iron = (f1 * r * r / kg2).max(0.0);
     if f1 < 0.0 {
         notes.push(format!("f1 came out negative ({f1:.4} N·s/m); the iron-loss coefficient is written as 0."));
     }
@@ -431,7 +432,7 @@ pub fn road_load(ds: &Dataset, prior: &PlantParams) -> Result<ModelFit, FitError
         est("road_load.f2_n_per_mps2", f2, s.std_err[2], f2_prior, "N·s²/m²", false),
         est("vehicle.rolling_coefficient", f0 / weight, s.std_err[0] / weight, v.rolling_coefficient, "-", true),
         est("vehicle.drag_coefficient", f2 / aero, s.std_err[2] / aero, v.drag_coefficient, "-", true),
-        est("motor.iron_loss_w_s2", iron, s.std_err[1] * r * r / (g * g), prior.motor.iron_loss_w_s2, "W·s²", true),
+        est("motor.iron_loss_w_per_v2", iron, s.std_err[1] * r * r / kg2, prior.motor.iron_loss_w_per_v2, "W/V²", true),
     ];
     let fitted = rows.iter().map(|x| f0 + f1 * x[1] + f2 * x[2]).collect();
     Ok(ModelFit {

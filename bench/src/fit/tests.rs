@@ -30,7 +30,7 @@ fn truth() -> PlantParams {
     p.motor.phase_resistance_ohm *= 1.5;
     p.motor.converter_resistance_ohm *= 1.25;
     p.motor.phase_inductance_h *= 0.8;
-    p.motor.iron_loss_w_s2 = 0.3;
+    p.motor.iron_loss_w_per_v2 = 0.4;
     p.vehicle.rolling_coefficient *= 1.2;
     p.vehicle.drag_coefficient *= 0.9;
     p.brakes.time_constant_s = 0.07;
@@ -230,7 +230,8 @@ fn every_model_is_fitted_back_within_its_tolerance() {
     let f2_true = 0.5 * v.air_density_kgpm3 * v.drag_coefficient * v.frontal_area_m2;
     assert!(rel(f2, f2_true) < 0.03, "f2 {f2} vs {f2_true}");
     let f1 = get(&r, "road_load.f1_n_per_mps").value;
-    let f1_true = m.iron_loss_w_s2 / (v.wheel_radius_m * v.wheel_radius_m);
+    let f1_true =
+        (m.ke_vs_per_rad * m.gear_ratio).powi(2) * m.iron_loss_w_per_v2 / (v.wheel_radius_m * v.wheel_radius_m);
     assert!(rel(f1, f1_true) < 0.03, "f1 {f1} vs {f1_true}");
 
     let tau = get(&r, "brakes.time_constant_s").value;
