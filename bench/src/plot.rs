@@ -94,7 +94,8 @@ pub fn chart(title: &str, x_label: &str, y_label: &str, x: &[f64], series: &[Ser
         esc(y_label)
     );
     let step = (x.len() / 1500).max(1);
-    for (i, se) in series.iter().enumerate() {
+    let mut ly = t + 12.0;
+    for se in series {
         // One polyline per run of finite values: a gap (NaN) is drawn as a gap, not bridged.
         let mut pts = String::new();
         let flush = |pts: &mut String, s: &mut String| {
@@ -111,20 +112,44 @@ pub fn chart(title: &str, x_label: &str, y_label: &str, x: &[f64], series: &[Ser
             }
         }
         flush(&mut pts, &mut s);
-        let ly = t + 12.0 + i as f64 * 16.0;
         let _ = write!(
             s,
-            r#"<line x1="{}" x2="{}" y1="{ly}" y2="{ly}" stroke="{}" stroke-width="3"/><text x="{}" y="{}">{}</text>"#,
+            r#"<line x1="{}" x2="{}" y1="{ly}" y2="{ly}" stroke="{}" stroke-width="3"/>"#,
             l + pw + 10.0,
             l + pw + 28.0,
             se.color,
-            l + pw + 32.0,
-            ly + 4.0,
-            esc(se.label)
         );
+        // The legend column is 118 px wide: long labels wrap rather than run off the image.
+        for line in wrap(se.label, LEGEND_CHARS) {
+            let _ = write!(s, r#"<text x="{}" y="{}">{}</text>"#, l + pw + 32.0, ly + 4.0, esc(&line));
+            ly += 13.0;
+        }
+        ly += 3.0;
     }
     s.push_str("</svg>");
     s
+}
+
+/// Characters of an 11 px sans-serif label that fit the legend column.
+const LEGEND_CHARS: usize = 19;
+
+/// Splits `text` into lines of at most `width` characters at spaces (a longer word stands alone).
+fn wrap(text: &str, width: usize) -> Vec<String> {
+    let mut lines = Vec::new();
+    let mut cur = String::new();
+    for word in text.split_whitespace() {
+        if !cur.is_empty() && cur.chars().count() + 1 + word.chars().count() > width {
+            lines.push(std::mem::take(&mut cur));
+        }
+        if !cur.is_empty() {
+            cur.push(' ');
+        }
+        cur.push_str(word);
+    }
+    if !cur.is_empty() || lines.is_empty() {
+        lines.push(cur);
+    }
+    lines
 }
 
 /// A chart-sized panel that says there is nothing to plot, and why.
@@ -141,4 +166,20 @@ fn trim(v: f64) -> String {
     let s = format!("{v:.3}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
     if s == "-0" { "0".into() } else { s.to_string() }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn legend_labels_wrap_at_spaces_and_lose_no_word() {
+        let label = "into the pack (terminal energy; the ratio counts chemical)";
+        let lines = wrap(label, LEGEND_CHARS);
+        assert!(lines.len() > 1);
+        assert!(lines.iter().all(|l| l.chars().count() <= LEGEND_CHARS), "{lines:?}");
+        assert_eq!(lines.join(" "), label);
+        assert_eq!(wrap("short", LEGEND_CHARS), vec!["short".to_string()]);
+        assert_eq!(wrap("", LEGEND_CHARS), vec![String::new()]);
+    }
 }

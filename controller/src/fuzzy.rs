@@ -148,7 +148,7 @@ fn idx(level: Level) -> usize {
 }
 
 /// Triangular output set k (centre k/10, half-width 0.1).
-fn output_membership(k: u8, y: f32) -> f32 {
+pub fn output_membership(k: u8, y: f32) -> f32 {
     (1.0 - libm::fabsf(y - f32::from(k) * 0.1) / 0.1).max(0.0)
 }
 
@@ -190,6 +190,29 @@ pub struct Inference {
     pub strengths: [f32; 18],
 }
 
+/// Memberships of a front braking force (N) in L, M, H as the inference uses them (L and H open).
+pub fn force_memberships(f: f32) -> [f32; 3] {
+    [
+        FORCE[0].eval_shouldered(f, Shoulder::Low),
+        FORCE[1].eval_shouldered(f, Shoulder::None),
+        FORCE[2].eval_shouldered(f, Shoulder::High),
+    ]
+}
+
+/// Memberships of an SOC in L, M, H as the inference uses them (L and H open).
+pub fn soc_memberships(s: f32) -> [f32; 3] {
+    [
+        SOC[0].eval_shouldered(s, Shoulder::Low),
+        SOC[1].eval_shouldered(s, Shoulder::None),
+        SOC[2].eval_shouldered(s, Shoulder::High),
+    ]
+}
+
+/// Memberships of a speed (km/h) in L, H as the inference uses them (both open).
+pub fn speed_memberships(v: f32) -> [f32; 2] {
+    [SPEED[0].eval_shouldered(v, Shoulder::Low), SPEED[1].eval_shouldered(v, Shoulder::High)]
+}
+
 /// Runs the inference. Non-finite inputs are treated as the universe's lower bound (no regen
 /// unless SOC and force say otherwise), so the ratio is always finite and in [0, 1].
 pub fn infer(front_force_n: f32, soc: f32, speed_kph: f32) -> Inference {
@@ -197,17 +220,9 @@ pub fn infer(front_force_n: f32, soc: f32, speed_kph: f32) -> Inference {
     let f = clean(front_force_n, 0.0, 2000.0);
     let s = clean(soc, 0.0, 1.0);
     let v = clean(speed_kph, 0.0, 500.0);
-    let mu_f = [
-        FORCE[0].eval_shouldered(f, Shoulder::Low),
-        FORCE[1].eval_shouldered(f, Shoulder::None),
-        FORCE[2].eval_shouldered(f, Shoulder::High),
-    ];
-    let mu_s = [
-        SOC[0].eval_shouldered(s, Shoulder::Low),
-        SOC[1].eval_shouldered(s, Shoulder::None),
-        SOC[2].eval_shouldered(s, Shoulder::High),
-    ];
-    let mu_v = [SPEED[0].eval_shouldered(v, Shoulder::Low), SPEED[1].eval_shouldered(v, Shoulder::High)];
+    let mu_f = force_memberships(f);
+    let mu_s = soc_memberships(s);
+    let mu_v = speed_memberships(v);
     let mut strengths = [0.0f32; 18];
     for (w, rule) in strengths.iter_mut().zip(RULES.iter()) {
         let sp = if rule.speed == Level::L { mu_v[0] } else { mu_v[1] };

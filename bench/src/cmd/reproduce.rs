@@ -17,9 +17,12 @@ pub struct Args {
     quick: bool,
 }
 
-/// Exit 0 when every row's check holds, 1 when one does not, 2 when something could not run.
+/// Exit 0 when every row's check holds and could fail, 1 when one does not, 2 when something could not run.
 pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
-    let (rows, figures) = match reproduce(args.quick) {
+    let started = std::time::Instant::now();
+    let mut progress =
+        |section: &str| eprintln!("hilbench: reproduce: [{:5.1} s] {section}", started.elapsed().as_secs_f64());
+    let (rows, figures) = match reproduce(args.quick, &mut progress) {
         Ok(x) => x,
         Err(e) => {
             eprintln!("hilbench: reproduce: {e}");
@@ -42,11 +45,15 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
     if let Some(why) = &png_missing {
         eprintln!("hilbench: reproduce: PNG figures not written: {why}");
     }
-    let failed: Vec<_> = rows.iter().filter(|r| !r.holds).collect();
+    let failed: Vec<_> = rows.iter().filter(|r| !r.holds || !r.sensitive).collect();
     for r in &rows {
         eprintln!(
             "  {} {:<44} paper {:<14} ours {:>12.4} {}",
-            if r.holds { "ok  " } else { "FAIL" },
+            match (r.holds, r.sensitive) {
+                (true, true) => "ok  ",
+                (false, _) => "FAIL",
+                (true, false) => "WEAK",
+            },
             r.id,
             truncate(&r.paper, 14),
             r.ours,
@@ -54,7 +61,7 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
         );
     }
     println!(
-        "{} rows ({} agree, {} differ with a stated reason), {} figures; {} check(s) failed; {}",
+        "{} rows ({} agree, {} differ with a stated reason), {} figures; {} check(s) failed or cannot fail; {}",
         rows.len(),
         rows.iter().filter(|r| r.agreement.agrees()).count(),
         rows.iter().filter(|r| !r.agreement.agrees()).count(),

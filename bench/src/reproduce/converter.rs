@@ -40,7 +40,7 @@ pub(super) fn converter(out: &mut Out) {
             .ours(sim, "-")
             .agreement(if close(sim, paper, 1e-3) { Agreement::Agrees } else { Agreement::Differs })
             .why("steady state of the plant's averaged boost ODE with the pack replaced by R_b = R/K")
-            .check(format!("within 0.1 % of 1/√(2K) = {t:.4}"), close(sim, t, 1e-3));
+            .check(format!("within 0.1 % of 1/√(2K) = {t:.4}"), Check::near_rel(t, 1e-3));
     }
     let t06 = bldc::max_conversion_ratio(0.6).1;
     out.row("eq6.k_over_half", "maximum conversion ratio at K = 0.6")
@@ -48,7 +48,7 @@ pub(super) fn converter(out: &mut Out) {
         .ours(t06, "-")
         .agreement(Agreement::Agrees)
         .why("1/√(2K) at K = 0.6")
-        .check("below 1", t06 < 1.0);
+        .check("below 1", Check::at_most(1.0));
     out.figures.push(Figure {
         name: "fig7_conversion_ratio".into(),
         svg: chart(
@@ -68,73 +68,121 @@ pub(super) fn bench_motor(out: &mut Out) {
     let p = PlantParams::bench_motor();
     let m = &p.motor;
     let r = p.vehicle.wheel_radius_m;
+    // The motor's rating (paper Table II): 72 V, 200 A, 2800 rpm; at 2800 rpm the rated 72 V is the
+    // line EMF when K_e = 72 / (2800 · 2π / 60).
+    let (rated_v, rated_rpm) = (72.0, 2800.0);
+    let ke_rated = rated_v / (rated_rpm * 2.0 * std::f64::consts::PI / 60.0);
+    // The bench's figure gives the bus voltage without its load; we assume a 10 Ω measuring load.
+    let load = DcLoad { v_oc: 0.0, r_ohm: 10.0 };
     let duties: Vec<f64> = (0..=90).map(|i| i as f64 / 100.0).collect();
     let boost = Boost {
         inductance_h: 2.0 * m.phase_inductance_h,
         armature_ohm: 2.0 * m.phase_resistance_ohm,
         converter_ohm: m.converter_resistance_ohm,
     };
-    let mut series = Vec::new();
-    let mut v50_30 = 0.0;
-    let mut reaches_72_at_60 = f64::NAN;
-    for (kph, color) in [(30.0, "#1f77b4"), (60.0, "#d62728")] {
-        let emf = m.ke_vs_per_rad * m.gear_ratio * kph / 3.6 / r;
-        // Open circuit on the DC side but for a 10 Ω measuring load: the bench's figure shows the
-        // bus voltage the duty can reach, which the paper gives without its load.
-        let curve: Vec<f64> =
-            duties.iter().map(|&d| boost.steady_state(emf, d, DcLoad { v_oc: 0.0, r_ohm: 10.0 }).1).collect();
-        if kph == 30.0 {
-            v50_30 = curve[50];
-        } else {
-            reaches_72_at_60 = duties.iter().zip(&curve).find(|(_, v)| **v >= 72.0).map_or(f64::NAN, |(d, _)| *d);
-        }
-        series.push(Series { label: if kph == 30.0 { "30 km/h" } else { "60 km/h" }, y: curve, color });
-    }
+    let emf = |ke: f64, kph: f64| ke * m.gear_ratio * kph / 3.6 / r;
+    // Within the motor's range: no point above twice the rated voltage or the 200 A rating.
+    let curve = |e: f64| -> Vec<f64> {
+        duties
+            .iter()
+            .map(|&d| {
+                let (i, v) = boost.steady_state(e, d, load);
+                if i <= m.max_current_a && v <= 2.0 * rated_v { v } else { f64::NAN }
+            })
+            .collect()
+    };
+    let series = vec![
+        Series { label: "30 km/h, K_e 0.22", y: curve(emf(m.ke_vs_per_rad, 30.0)), color: "#1f77b4" },
+        Series { label: "60 km/h, K_e 0.22", y: curve(emf(m.ke_vs_per_rad, 60.0)), color: "#d62728" },
+        Series { label: "30 km/h, K_e 0.2456 (rated)", y: curve(emf(ke_rated, 30.0)), color: "#2ca02c" },
+    ];
     out.figures.push(Figure {
         name: "fig21_22_bus_voltage_vs_duty".into(),
         svg: chart(
-            "Paper Figs. 21–22: DC-bus voltage vs duty, test-bench motor (10 Ω load)",
+            "Paper Figs. 21–22: DC-bus voltage vs duty, test-bench motor (10 Ω load; up to 200 A and 144 V)",
             "duty D",
             "V",
             &duties,
             &series,
         ),
     });
-    let emf30 = m.ke_vs_per_rad * m.gear_ratio * 30.0 / 3.6 / r;
-    out
-        .row("fig22.v_at_50pct_30kph", "DC-bus voltage at 50 % duty and 30 km/h, test-bench motor")
-        .paper("72 V (rated)")
-        .ours(v50_30, "V")
-        .agreement(Agreement::Differs)
-        .why(format!(
-            "missing parameters: with K_e ≈ 0.22 V·s/rad (estimated from Table II) and 2800 rpm at 60 km/h the line EMF at 30 km/h is {emf30:.1} V, and even an unloaded boost at D = 0.5 gives at most 2× that; 72 V needs K_e ≥ 0.245 or a higher gear ratio"
-        ))
-        .check(format!("below the lossless bound 2 × {emf30:.1} V"), v50_30 < 2.0 * emf30);
-    out.row("fig21.duty_for_72v_at_60kph", "smallest duty that lifts the bus to 72 V at 60 km/h")
+    // Second method: the averaged ODE stepped to steady state, against the closed form.
+    let settle = |e: f64, d: f64| {
+        let mut i = 0.0;
+        let mut v = 0.0;
+        for _ in 0..20_000 {
+            let st = boost.step(i, e, d, load, 1e-5);
+            i = st.current_a;
+            v = st.dc_voltage_v;
+        }
+        v
+    };
+    for (id, ke, what) in [
+        ("fig22.v_at_50pct_30kph", m.ke_vs_per_rad, "K_e 0.22 V·s/rad, estimated from Table II"),
+        ("fig22.v_at_50pct_30kph.ke_rated", ke_rated, "K_e 0.2456 V·s/rad, the rated 72 V at the rated 2800 rpm"),
+    ] {
+        let e30 = emf(ke, 30.0);
+        let v = boost.steady_state(e30, 0.5, load).1;
+        let reached = close(v, rated_v, 0.02);
+        out.row(id, format!("DC-bus voltage at 50 % duty and 30 km/h, test-bench motor, {what}"))
+            .paper("72 V (rated)")
+            .ours(v, "V")
+            .agreement(if reached { Agreement::Agrees } else { Agreement::Differs })
+            .why(format!(
+                "the line EMF at 30 km/h is {e30:.1} V and a boost at D = 0.5 doubles it less its copper loss; the 10 Ω load is our assumption (the paper gives none). {}",
+                if reached {
+                    "With the rating's K_e the paper's 72 V is reached (within 2 %)"
+                } else {
+                    "72 V needs K_e ≥ 0.245 or a higher gear ratio: the paper's figure follows from its rating, our estimate falls short"
+                }
+            ))
+            .check(
+                "within 0.1 % of the averaged ODE stepped to steady state (a second method)",
+                Check::near_rel(settle(e30, 0.5), 1e-3),
+            );
+    }
+    let e60 = emf(m.ke_vs_per_rad, 60.0);
+    let reaches_72_at_60 =
+        duties.iter().find(|&&d| boost.steady_state(e60, d, load).1 >= rated_v).copied().unwrap_or(f64::NAN);
+    // Closed form: V = E·D'·R_L / (R + D'²·R_L) = 72 has roots in D'; the larger D' is the
+    // smallest duty.
+    let (rl, rs) = (load.r_ohm, boost.armature_ohm + boost.converter_ohm);
+    let disc = (e60 * rl).powi(2) - 4.0 * rated_v * rl * rated_v * rs;
+    let d_exact = 1.0 - (e60 * rl + disc.max(0.0).sqrt()) / (2.0 * rated_v * rl);
+    out.row("fig21.duty_for_72v_at_60kph", "smallest duty that lifts the bus to 72 V at 60 km/h (K_e 0.22)")
         .paper("reaches and exceeds 72 V by duty adjustment")
         .ours(reaches_72_at_60, "-")
         .agreement(Agreement::TrendAgrees)
-        .why("the same model at 60 km/h")
-        .check("a duty in 0..0.9 exists", reaches_72_at_60.is_finite());
+        .why("the same model at 60 km/h, on a duty grid of 0.01")
+        .check(
+            format!("within one grid step above the closed-form root D = {d_exact:.4}"),
+            Check::Within { lo: d_exact - 1e-9, hi: d_exact + 0.01 },
+        );
 }
 
 pub(super) fn fig23(out: &mut Out) -> Result<(), BenchError> {
     let p = PlantParams::bench_motor();
+    let cal = calibration(&p);
     let profile = Profile::Braking { initial_speed_mps: 70.0 / 3.6, deceleration_mps2: 1.5, cruise_s: 1.0 };
     let scn = scenario("fig23", p, profile, None, Strategy::Paper);
     let r = simulate(&scn, Strategy::Paper, |x| x.plant.battery.initial_soc = 0.6)?;
     let t = col(&r, Column::TS);
     let speed = col(&r, Column::SpeedKph);
-    let cur = col(&r, Column::ArmatureCurrentA);
-    let peak = cur.iter().map(|c| -c).fold(0.0, f64::max);
-    let handover = t.iter().enumerate().rev().find(|(i, _)| -cur[*i] > 0.05 * peak).map_or(f64::NAN, |(i, _)| speed[i]);
+    let charging: Vec<f64> = col(&r, Column::PackCurrentA).iter().map(|c| -c).collect();
+    let peak = charging.iter().copied().fold(0.0, f64::max);
+    let handover =
+        t.iter().enumerate().rev().find(|(i, _)| charging[*i] > 0.05 * peak).map_or(f64::NAN, |(i, _)| speed[i]);
+    let (fade_zero, fade_full) = (f64::from(cal.regen.fade_zero_kph), f64::from(cal.regen.fade_full_kph));
     out
-        .row("fig23.handover_speed", "speed below which regen current stays under 5 % of its peak, braking from 70 km/h (bench motor)")
+        .row("fig23.handover_speed", "speed below which the DC (pack) charging current stays under 5 % of its peak, braking from 70 km/h (bench motor)")
         .paper("regen region 70 → ~30 km/h, mechanical braking below")
         .ours(handover, "km/h")
         .agreement(Agreement::Differs)
-        .why("our controller fades regen out between 10 and 5 km/h; the paper's bench hands over near 30 km/h without saying why (its converter or a calibration); both hand over to friction at low speed")
-        .check("below 30 km/h", handover < 30.0);
+        .why("our controller fades regen out between its calibration's 10 and 5 km/h; the paper's bench hands over near 30 km/h without saying why (its converter or a calibration); both hand over to friction at low speed")
+        .check(
+            format!("within the controller's fade band, {fade_zero}–{fade_full} km/h (its calibration)"),
+            Check::Within { lo: fade_zero, hi: fade_full },
+        );
     out.figures.push(Figure {
         name: "fig23_braking_from_70".into(),
         svg: chart(
@@ -144,12 +192,87 @@ pub(super) fn fig23(out: &mut Out) -> Result<(), BenchError> {
             &t,
             &[
                 Series { label: "bus voltage (V)", y: col(&r, Column::PackVoltageV), color: "#1f77b4" },
-                Series { label: "regen current (A)", y: cur.iter().map(|c| -c).collect(), color: "#2ca02c" },
+                Series { label: "DC charging current (A)", y: charging, color: "#2ca02c" },
                 Series { label: "speed (km/h)", y: speed, color: "#d62728" },
             ],
         ),
     });
     Ok(())
+}
+
+/// Paper Figs. 5–6 at switching level: one commutation state, the low-side switch under PWM,
+/// against the averaged model the plant integrates.
+pub(super) fn switching(out: &mut Out) {
+    let p = PlantParams::paper_vehicle();
+    let m = &p.motor;
+    let boost = Boost {
+        inductance_h: 2.0 * m.phase_inductance_h,
+        armature_ohm: 2.0 * m.phase_resistance_ohm,
+        converter_ohm: m.converter_resistance_ohm,
+    };
+    let pack = plant::battery::Battery::new(&p.battery).electrics();
+    let load = DcLoad { v_oc: pack.ocv_v, r_ohm: pack.r_charge_ohm };
+    // 40 km/h, duty 0.6, 20 kHz, a 1 mF DC link (our choices: the paper gives no switching
+    // frequency or link capacitor).
+    let (kph, duty, f_sw, steps) = (40.0, 0.6, 20_000.0, 400u32);
+    let emf = m.ke_vs_per_rad * m.gear_ratio * kph / 3.6 / p.vehicle.wheel_radius_m;
+    let sw = bldc::SwitchedBoost { boost, dc_link_capacitance_f: 1e-3, switching_hz: f_sw };
+    let periods = 2000;
+    let samples = sw.simulate(emf, duty, load, periods, steps);
+    let last = &samples[samples.len() - 20 * steps as usize..];
+    let mean = last.iter().map(|s| s.current_a).sum::<f64>() / last.len() as f64;
+    let (i_avg, _) = boost.steady_state(emf, duty, load);
+    let one = &samples[samples.len() - steps as usize..];
+    let (lo, hi) =
+        one.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), s| (a.min(s.current_a), b.max(s.current_a)));
+    // Closed form of the ripple: during the on-time the current rises at (E − R·ī) / 2L.
+    let ripple_cf = (emf - (boost.armature_ohm + boost.converter_ohm) * i_avg) * duty / f_sw / boost.inductance_h;
+    out.row("fig5.mean_current", format!("mean generating current at switching level, 40 km/h, D = {duty}, 20 kHz, SOC 0.9 pack"))
+        .paper("(waveforms, Fig. 5)")
+        .ours(mean, "A")
+        .agreement(Agreement::TrendAgrees)
+        .why("PWM of the low-side switch with the diode into a 1 mF DC link across the pack, RK4 at 400 steps per period over 100 ms from rest, mean over the last 20 periods")
+        .check(
+            format!("within 1 % of the averaged model's steady state (the plant's), {i_avg:.2} A"),
+            Check::near_rel(i_avg, 0.01),
+        );
+    out.row("fig5.ripple", "peak-to-peak current ripple in one PWM period, same point")
+        .paper("(waveforms, Fig. 5)")
+        .ours(hi - lo, "A")
+        .agreement(Agreement::TrendAgrees)
+        .why("the averaged model has no ripple; the switching model shows what it averages")
+        .check(format!("within 5 % of (E − R·ī)·D·T / 2L = {ripple_cf:.2} A"), Check::near_rel(ripple_cf, 0.05));
+    let window = &samples[samples.len() - 5 * steps as usize..];
+    let t0 = window[0].t_s;
+    let t_us: Vec<f64> = window.iter().map(|s| (s.t_s - t0) * 1e6).collect();
+    out.figures.push(Figure {
+        name: "fig5_switching".into(),
+        svg: chart(
+            "Paper Fig. 5: one commutation state at switching level (40 km/h, D 0.6, 20 kHz)",
+            "time (µs)",
+            "A",
+            &t_us,
+            &[
+                Series { label: "winding current", y: window.iter().map(|s| s.current_a).collect(), color: "#d62728" },
+                Series { label: "averaged model", y: vec![i_avg; window.len()], color: "#1f77b4" },
+                Series {
+                    label: "low-side gate (on = +5 A)",
+                    y: window.iter().map(|s| lo - 8.0 + if s.switch_on { 5.0 } else { 0.0 }).collect(),
+                    color: "#555",
+                },
+            ],
+        ),
+    });
+    out.figures.push(Figure {
+        name: "fig5_dc_link".into(),
+        svg: chart(
+            "Paper Fig. 5: DC-link voltage at switching level (1 mF across the pack)",
+            "time (µs)",
+            "V",
+            &t_us,
+            &[Series { label: "DC link", y: window.iter().map(|s| s.dc_link_v).collect(), color: "#8c564b" }],
+        ),
+    });
 }
 
 pub(super) fn waveforms(out: &mut Out) {
@@ -183,5 +306,39 @@ pub(super) fn waveforms(out: &mut Out) {
         .ours((sectors.len() - 1) as f64, "count")
         .agreement(Agreement::Agrees)
         .why("Hall X is high while phase X's EMF is positive (the report's script)")
-        .check("6", sectors.len() - 1 == 6);
+        .check("6, the printed count", Check::Near { target: 6.0, tol: 0.5 });
+    // Fig. 3: the Hall sequence; a valid one changes exactly one signal at each 60° step.
+    let codes: Vec<[bool; 3]> = (0..6).map(|s| bldc::hall_signals((f64::from(s) * 60.0 + 30.0).to_radians())).collect();
+    let one_bit =
+        (0..6).filter(|&k| codes[k].iter().zip(&codes[(k + 1) % 6]).filter(|(a, b)| a != b).count() == 1).count();
+    let distinct = {
+        let mut c: Vec<u8> = codes.iter().map(|x| u8::from(x[0]) << 2 | u8::from(x[1]) << 1 | u8::from(x[2])).collect();
+        c.sort_unstable();
+        c.dedup();
+        c.len()
+    };
+    out.row("report.fig3.hall_sequence", "60° steps of one electrical cycle at which exactly one Hall signal changes")
+        .paper("6 (a six-step Hall sequence)")
+        .ours(one_bit as f64, "count")
+        .agreement(if one_bit == 6 { Agreement::Agrees } else { Agreement::Differs })
+        .why(format!("{distinct} distinct codes; 000 and 111 never occur"))
+        .check(
+            "6: a Gray sequence over six distinct codes",
+            Check::Near { target: if distinct == 6 { 6.0 } else { f64::NAN }, tol: 0.5 },
+        );
+    let stack = |k: usize, off: f64| -> Vec<f64> { h.iter().map(|x| f64::from(u8::from(x[k])) + off).collect() };
+    out.figures.push(Figure {
+        name: "report_fig3_hall_sequence".into(),
+        svg: chart(
+            "Report Fig. 3: Hall sequence over one electrical cycle",
+            "electrical angle (deg)",
+            "signal (stacked)",
+            &theta,
+            &[
+                Series { label: "Hall A (+4)", y: stack(0, 4.0), color: "#1f77b4" },
+                Series { label: "Hall B (+2)", y: stack(1, 2.0), color: "#2ca02c" },
+                Series { label: "Hall C", y: stack(2, 0.0), color: "#d62728" },
+            ],
+        ),
+    });
 }

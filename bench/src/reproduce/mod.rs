@@ -53,6 +53,84 @@ pub struct Row {
     pub check: String,
     /// The check holds.
     pub holds: bool,
+    /// The check would fail were our value 20 % off (or, for a trend, of the other sign): a check
+    /// that survives that perturbation cannot fail and fails the reproduction.
+    pub sensitive: bool,
+}
+
+/// What a row's value must satisfy. The bound comes from a source independent of the code path
+/// that produced the value: a closed form, a second method, a published number with a stated
+/// tolerance, or a trend's sign.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Check {
+    /// |ours − target| ≤ tol.
+    Near {
+        /// The independent value.
+        target: f64,
+        /// Allowed absolute difference.
+        tol: f64,
+    },
+    /// lo ≤ ours ≤ hi (one side may be infinite).
+    Within {
+        /// Lower bound.
+        lo: f64,
+        /// Upper bound.
+        hi: f64,
+    },
+    /// A trend: ours > 0 (positive) or ours < 0.
+    Sign {
+        /// The sign the trend has.
+        positive: bool,
+    },
+}
+
+/// The relative error a check must catch.
+pub const PERTURBATION: f64 = 0.2;
+
+impl Check {
+    /// ours ≥ lo.
+    pub fn at_least(lo: f64) -> Self {
+        Check::Within { lo, hi: f64::INFINITY }
+    }
+
+    /// ours ≤ hi.
+    pub fn at_most(hi: f64) -> Self {
+        Check::Within { lo: f64::NEG_INFINITY, hi }
+    }
+
+    /// ours is `target` to within `rel` of it.
+    pub fn near_rel(target: f64, rel: f64) -> Self {
+        Check::Near { target, tol: rel * target.abs() }
+    }
+
+    /// Whether `v` satisfies the check (a non-finite value or bound never does).
+    pub fn holds(self, v: f64) -> bool {
+        v.is_finite()
+            && match self {
+                Check::Near { target, tol } => target.is_finite() && (v - target).abs() <= tol,
+                Check::Within { lo, hi } => !lo.is_nan() && !hi.is_nan() && lo <= v && v <= hi,
+                Check::Sign { positive } => {
+                    if positive {
+                        v > 0.0
+                    } else {
+                        v < 0.0
+                    }
+                }
+            }
+    }
+
+    /// Whether the check fails for `v` perturbed: a trend of the other sign, any other value
+    /// [`PERTURBATION`] off in either direction, but by at least `quantum` (1 for a count; a
+    /// zero value moves by a unit).
+    pub fn sensitive(self, v: f64, quantum: f64) -> bool {
+        match self {
+            Check::Sign { .. } => !self.holds(-v),
+            _ => {
+                let d = if v == 0.0 { 1.0f64.max(quantum) } else { (PERTURBATION * v.abs()).max(quantum) };
+                !self.holds(v - d) || !self.holds(v + d)
+            }
+        }
+    }
 }
 
 /// A figure.
@@ -123,6 +201,7 @@ impl Out {
                 explanation: String::new(),
                 check: String::new(),
                 holds: false,
+                sensitive: false,
             },
         }
     }
@@ -151,9 +230,11 @@ impl RowBuilder<'_> {
     }
 
     /// The check on our value; adds the row (a non-finite value never holds).
-    fn check(mut self, text: impl Into<String>, holds: bool) {
+    fn check(mut self, text: impl Into<String>, check: Check) {
         self.row.check = text.into();
-        self.row.holds = holds && self.row.ours.is_finite();
+        self.row.holds = check.holds(self.row.ours);
+        let quantum = if self.row.unit == "count" { 1.0 } else { 0.0 };
+        self.row.sensitive = check.sensitive(self.row.ours, quantum);
         self.out.rows.push(self.row);
     }
 }
@@ -222,19 +303,32 @@ fn col(r: &Sim, c: Column) -> Vec<f64> {
     r.table.col(c)
 }
 
-/// Runs the whole reproduction.
-pub fn reproduce(quick: bool) -> Result<(Vec<Row>, Vec<Figure>), BenchError> {
+/// Runs the whole reproduction; `progress` hears the name of each section as it starts (the full
+/// run takes a while, and a silent one looks hung).
+pub fn reproduce(quick: bool, progress: &mut dyn FnMut(&str)) -> Result<(Vec<Row>, Vec<Figure>), BenchError> {
     let mut out = Out { rows: Vec::new(), figures: Vec::new() };
     let p = PlantParams::paper_vehicle();
+    progress("boost converter (eqs. 1–6, Fig. 7) and its switching level (Fig. 5)");
     converter::converter(&mut out);
+    converter::switching(&mut out);
+    progress("vehicle force equations and braking distribution (eqs. 20–22, Figs. 9–11)");
     vehicle::force_equations(&mut out, &p);
     vehicle::distribution(&mut out, &p);
+    progress("fuzzy controller (Table I, Fig. 10)");
     fuzzy::fuzzy(&mut out);
-    braking::pedal_runs(&mut out, quick)?;
+    progress("fixed-pedal brakings (Figs. 12–14)");
+    braking::pedal_runs(&mut out)?;
+    progress(if quick {
+        "urban cycle and the strategies on ECE-15 (Figs. 15–19)"
+    } else {
+        "urban cycle and the strategies on ECE-15 and NEDC (Figs. 15–19)"
+    });
     cycle::urban_cycle(&mut out, quick)?;
+    progress("test-bench motor (Figs. 21–23) and the motor's waveforms (report Figs. 3–4)");
     converter::bench_motor(&mut out);
     converter::fig23(&mut out)?;
     converter::waveforms(&mut out);
+    progress("the report's outcomes");
     report::outcomes(&mut out, quick)?;
     Ok((out.rows, out.figures))
 }
@@ -247,7 +341,7 @@ pub fn markdown(rows: &[Row], quick: bool) -> String {
     } else {
         "Full run (`hilbench reproduce`).\n\n"
     });
-    s.push_str("Each row: the published value as printed, ours, and why they differ where they do; the check column is what our own value must satisfy for this reproduction to pass.\n\n");
+    s.push_str("Each row: the published value as printed, ours, and why they differ where they do; the check column is what our own value must satisfy for this reproduction to pass — a bound from a closed form, a second method, a published number or a trend's sign, never from the code path that produced the value. A check must also fail were our value 20 % off (a trend: of the other sign); one that would not is marked as unable to fail and fails the reproduction.\n\n");
     s.push_str("| id | quantity | paper | ours | unit | agreement | explanation | check |\n|---|---|---|---|---|---|---|---|\n");
     for r in rows {
         s.push_str(&format!(
@@ -260,8 +354,16 @@ pub fn markdown(rows: &[Row], quick: bool) -> String {
             r.agreement.as_str(),
             r.explanation.replace('|', "/"),
             r.check,
-            if r.holds { "✓" } else { "✗ FAILS" }
+            match (r.holds, r.sensitive) {
+                (true, true) => "✓",
+                (false, _) => "✗ FAILS",
+                (true, false) => "✗ CANNOT FAIL",
+            }
         ));
     }
+    s.push_str(&fuzzy::table1_markdown());
     s
 }
+
+#[cfg(test)]
+mod tests;

@@ -38,19 +38,22 @@ pub(super) fn outcomes(out: &mut Out, quick: bool) -> Result<(), BenchError> {
         .ours(frac_z[last] - frac_z[0], "-")
         .agreement(Agreement::TrendAgrees)
         .why("grid of braking events through the bench")
-        .check("negative", frac_z[last] < frac_z[0]);
-    let best = speeds[frac_v.iter().enumerate().fold(0, |b, (i, v)| if *v > frac_v[b] { i } else { b })];
+        .check("negative", Check::Sign { positive: false });
+    let (best_i, best_share) =
+        frac_v.iter().copied().enumerate().fold((0, f64::NEG_INFINITY), |b, (i, v)| if v > b.1 { (i, v) } else { b });
+    let top = frac_v[frac_v.len() - 1];
     out
-        .row("report.outcome1.speed", "initial speed with the largest recovered share (z = 0.2, SOC 0.6)")
+        .row("report.outcome1.speed", "recovered share at the highest initial speed minus the largest share (z = 0.2, SOC 0.6)")
         .paper("higher initial speeds recover a larger fraction, until electrical limits saturate")
-        .ours(best, "km/h")
+        .ours(top - best_share, "-")
         .agreement(Agreement::TrendDiffers)
         .why(format!(
-            "recovered shares {:?} at {:?} km/h: above the motor's base speed (89 km/h) and with the 322.7 N·m regen cap, the share falls again; at low speed the EMF is too low to push current into the pack",
+            "recovered shares {:?} at {:?} km/h, largest at {} km/h: above the motor's base speed (89 km/h) and with the 322.7 N·m regen cap, the share falls again rather than levelling off; at low speed the EMF is too low to push current into the pack",
             frac_v.iter().map(|f| (f * 1000.0).round() / 1000.0).collect::<Vec<_>>(),
-            speeds
+            speeds,
+            speeds[best_i]
         ))
-        .check("a speed of the grid", speeds.contains(&best));
+        .check("negative: the share falls beyond its best speed", Check::Sign { positive: false });
     // Battery resistance (K) and current limits.
     let base = scenario(
         "k",
@@ -67,27 +70,54 @@ pub(super) fn outcomes(out: &mut Out, quick: bool) -> Result<(), BenchError> {
         })?;
         Ok(metric(&r, Metric::EnergyRecoveryRatio))
     };
-    let mut by_r = [0.0; 2];
-    for (slot, scale) in by_r.iter_mut().zip([1.0, 3.0]) {
-        *slot = with_event(crate::scenario::EventSpec { battery_resistance_scale: Some(scale), ..Default::default() })?;
+    let scales: &[f64] = if quick { &[1.0, 2.0, 3.0] } else { &[1.0, 1.5, 2.0, 2.5, 3.0] };
+    let mut share_r = Vec::new();
+    for &scale in scales {
+        share_r.push(with_event(crate::scenario::EventSpec {
+            battery_resistance_scale: Some(scale),
+            ..Default::default()
+        })?);
     }
+    let by_r = [share_r[0], share_r[share_r.len() - 1]];
     out
         .row("report.outcome2.resistance", "recovered share with 3× pack resistance minus with 1× (60 km/h, z = 0.2)")
         .paper("high battery resistance limits the boost and the recovery")
         .ours(by_r[1] - by_r[0], "-")
         .agreement(Agreement::TrendAgrees)
         .why("pack resistance scaled by an event; K = R/R_b falls, but the headroom current (V_max − V_oc)/R_b falls with it")
-        .check("negative", by_r[1] < by_r[0]);
-    let mut by_i = [0.0; 2];
-    for (slot, limit) in by_i.iter_mut().zip([20.0, 200.0]) {
-        *slot = with_event(crate::scenario::EventSpec { max_charge_a: Some(limit), ..Default::default() })?;
+        .check("negative", Check::Sign { positive: false });
+    let limits: &[f64] = if quick { &[20.0, 100.0, 200.0] } else { &[20.0, 50.0, 100.0, 150.0, 200.0] };
+    let mut share_i = Vec::new();
+    for &limit in limits {
+        share_i.push(with_event(crate::scenario::EventSpec { max_charge_a: Some(limit), ..Default::default() })?);
     }
+    let by_i = [share_i[0], share_i[share_i.len() - 1]];
     out.row("report.outcome2.current_limit", "recovered share with a 200 A BMS charge limit minus with 20 A")
         .paper("current limits cap the recovery")
         .ours(by_i[1] - by_i[0], "-")
         .agreement(Agreement::TrendAgrees)
         .why("BMS limit overridden by an event")
-        .check("positive", by_i[1] > by_i[0]);
+        .check("positive", Check::Sign { positive: true });
+    out.figures.push(Figure {
+        name: "report_outcome2_resistance".into(),
+        svg: chart(
+            "Report outcome 2: recovered share vs pack resistance (60 km/h, z = 0.2, SOC 0.6)",
+            "pack resistance (× nominal)",
+            "share",
+            scales,
+            &[Series { label: "recovered share", y: share_r, color: "#8c564b" }],
+        ),
+    });
+    out.figures.push(Figure {
+        name: "report_outcome2_current_limit".into(),
+        svg: chart(
+            "Report outcome 2: recovered share vs BMS charge limit (60 km/h, z = 0.2, SOC 0.6)",
+            "charge limit (A)",
+            "share",
+            limits,
+            &[Series { label: "recovered share", y: share_i, color: "#9467bd" }],
+        ),
+    });
     out.figures.push(Figure {
         name: "report_outcome_speed".into(),
         svg: chart(
