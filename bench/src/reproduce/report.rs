@@ -98,45 +98,37 @@ pub(super) fn outcomes(out: &mut Out, quick: bool) -> Result<(), BenchError> {
         .agreement(Agreement::TrendAgrees)
         .why("BMS limit overridden by an event")
         .check("positive", Check::Sign { positive: true });
-    out.figures.push(Figure {
-        name: "report_outcome2_resistance".into(),
-        svg: chart(
+    for (name, title, x_label, x, y, color) in [
+        (
+            "report_outcome2_resistance",
             "Report outcome 2: recovered share vs pack resistance (60 km/h, z = 0.2, SOC 0.6)",
             "pack resistance (× nominal)",
-            "share",
             scales,
-            &[Series { label: "recovered share", y: share_r, color: "#8c564b" }],
+            share_r,
+            "#8c564b",
         ),
-    });
-    out.figures.push(Figure {
-        name: "report_outcome2_current_limit".into(),
-        svg: chart(
+        (
+            "report_outcome2_current_limit",
             "Report outcome 2: recovered share vs BMS charge limit (60 km/h, z = 0.2, SOC 0.6)",
             "charge limit (A)",
-            "share",
             limits,
-            &[Series { label: "recovered share", y: share_i, color: "#9467bd" }],
+            share_i,
+            "#9467bd",
         ),
-    });
-    out.figures.push(Figure {
-        name: "report_outcome_speed".into(),
-        svg: chart(
+        (
+            "report_outcome_speed",
             "Recovered share vs initial speed (z = 0.2, SOC 0.6)",
             "initial speed (km/h)",
-            "share",
             speeds,
-            &[Series { label: "recovered share", y: frac_v, color: "#2ca02c" }],
+            frac_v,
+            "#2ca02c",
         ),
-    });
-    out.figures.push(Figure {
-        name: "report_outcome_decel".into(),
-        svg: chart(
-            "Recovered share vs braking strength (60 km/h, SOC 0.6)",
-            "z",
-            "share",
-            zs,
-            &[Series { label: "recovered share", y: frac_z, color: "#d62728" }],
-        ),
-    });
+        ("report_outcome_decel", "Recovered share vs braking strength (60 km/h, SOC 0.6)", "z", zs, frac_z, "#d62728"),
+    ] {
+        out.figures.push(Figure {
+            name: name.into(),
+            svg: chart(title, x_label, "share", x, &[Series { label: "recovered share", y, color }]),
+        });
+    }
     Ok(())
 }
