@@ -10,7 +10,7 @@
 use std::time::Duration;
 
 use controller::Strategy;
-use firmware_link::ecu::EcuNode;
+use ecu::EcuNode;
 use firmware_link::frame::{Envelope, Frame};
 use firmware_link::supervision::ErrorCounters;
 use firmware_link::transport::{CanRx, LinkStats};
@@ -85,7 +85,7 @@ impl BuiltinVirtual {
     /// A fresh bus with the plant and the builtin controller on it, calibrated with `params`;
     /// `bitrate_bps` models the wire (arbitration, frame times), `None` delivers at once.
     pub fn new(params: controller::Params, strategy: Strategy, bitrate_bps: Option<u32>) -> Self {
-        Self::with_step(params, strategy, bitrate_bps, firmware_link::ecu::STEP_US)
+        Self::with_step(params, strategy, bitrate_bps, ecu::STEP_US)
     }
 
     /// As [`Self::new`] for a plant stepping every `step_us`.

@@ -266,6 +266,8 @@ fn messages_source(db: &Database) -> String {
         let _ = writeln!(out, "    &{}::SPEC,", m.name);
     }
     let _ = writeln!(out, "];\n");
+    let _ = writeln!(out, "/// How many messages the set has (the length of [`MESSAGES`], for fixed-capacity tables).");
+    let _ = writeln!(out, "pub const MESSAGE_COUNT: usize = {};\n", db.messages.len());
     let _ = writeln!(out, "/// Any message of the set, decoded.");
     let _ = writeln!(out, "#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]");
     let _ = writeln!(out, "pub enum Message {{");

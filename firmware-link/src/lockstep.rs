@@ -1,10 +1,12 @@
-//! The lockstep protocol's plant side: the tick frame and the wait for the ECU's answer.
+//! The lockstep protocol's frames (no_std), and its plant side's wait for the ECU's answer (std).
 
+#[cfg(feature = "std")]
 use std::time::Duration;
 
 use dbc::messages::{EcuFast, PlantStep};
 
 use crate::frame::{Envelope, Frame};
+#[cfg(feature = "std")]
 use crate::transport::{CanRx, LinkError};
 
 /// The `PlantStep` frame for step `k`.
@@ -17,6 +19,7 @@ pub fn tick_frame(k: u32, last: bool, counter: u8) -> Frame {
 }
 
 /// Why a lockstep wait ended without an answer.
+#[cfg(feature = "std")]
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum LockstepError {
@@ -44,6 +47,7 @@ pub fn is_answer(env: &Envelope, k: u32) -> bool {
 
 /// Receives frames until the answer to step `k`, handing every frame (the answer included) to
 /// `on_frame`; fails after `timeout` of wall-clock time without it.
+#[cfg(feature = "std")]
 pub async fn wait_answer<R: CanRx>(
     rx: &mut R,
     k: u32,

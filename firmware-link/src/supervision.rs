@@ -147,16 +147,23 @@ struct Slot {
 #[derive(Clone, Debug)]
 pub struct Supervisor {
     cfg: SupervisorConfig,
-    slots: Vec<Slot>,
+    slots: [Option<Slot>; MAX_SUPERVISED],
+    len: usize,
     unknown: u64,
 }
 
+/// Messages one supervisor can watch: the message set's count, so that any part of it fits in a
+/// fixed table (no allocation on a board).
+pub const MAX_SUPERVISED: usize = dbc::messages::MESSAGE_COUNT;
+
 impl Supervisor {
-    /// Supervises `messages` (typically the ones the other node sends).
+    /// Supervises `messages` (typically the ones the other node sends), at most
+    /// [`MAX_SUPERVISED`] of them: a message past that is not supervised, and its frames count as
+    /// unknown (a subset of the message set always fits).
     pub fn new(messages: &[&'static MessageSpec], cfg: SupervisorConfig) -> Self {
-        let slots = messages
-            .iter()
-            .map(|spec| Slot {
+        let mut slots = [None; MAX_SUPERVISED];
+        for (slot, spec) in slots.iter_mut().zip(messages) {
+            *slot = Some(Slot {
                 spec,
                 timeout_us: u64::from(spec.cycle_time_ms) * 1000 * u64::from(cfg.timeout_cycles.max(1)),
                 last_rx_us: None,
@@ -165,13 +172,17 @@ impl Supervisor {
                 good_run: 0,
                 validity: Validity::NeverReceived,
                 counters: ErrorCounters::default(),
-            })
-            .collect();
-        Self { cfg, slots, unknown: 0 }
+            });
+        }
+        Self { cfg, slots, len: messages.len().min(MAX_SUPERVISED), unknown: 0 }
+    }
+
+    fn live(&self) -> impl Iterator<Item = &Slot> {
+        self.slots[..self.len].iter().flatten()
     }
 
     fn slot_index(&self, id: u32, extended: bool) -> Option<usize> {
-        self.slots.iter().position(|s| s.spec.id == id && s.spec.extended == extended)
+        self.live().position(|s| s.spec.id == id && s.spec.extended == extended)
     }
 
     /// Classifies a frame and updates the message's state. Use the frame's data only if the
@@ -182,7 +193,9 @@ impl Supervisor {
             return Verdict::UnknownId;
         };
         let cfg = self.cfg;
-        let s = &mut self.slots[i];
+        let Some(s) = self.slots[i].as_mut() else {
+            return Verdict::UnknownId;
+        };
         let verdict = if data.len() != usize::from(s.spec.dlc) {
             Verdict::WrongLength
         } else if !s.spec.e2e {
@@ -252,7 +265,7 @@ impl Supervisor {
 
     /// Advances time: messages not received within their timeout become [`Validity::Timeout`].
     pub fn poll(&mut self, now_us: u64) {
-        for s in &mut self.slots {
+        for s in self.slots[..self.len].iter_mut().flatten() {
             let last = s.last_rx_us.unwrap_or(0);
             // A message never received counts from t = 0; only a message that was valid and then
             // went missing counts as a timeout event: a fault that keeps a message invalid and then
@@ -267,18 +280,22 @@ impl Supervisor {
 
     /// Validity of a message by id.
     pub fn validity(&self, id: u32) -> Validity {
-        self.slot_index(id, false).map_or(Validity::NeverReceived, |i| self.slots[i].validity)
+        self.slot(id).map_or(Validity::NeverReceived, |s| s.validity)
+    }
+
+    fn slot(&self, id: u32) -> Option<&Slot> {
+        self.live().find(|s| s.spec.id == id && !s.spec.extended)
     }
 
     /// Counters of one message.
     pub fn counters(&self, id: u32) -> ErrorCounters {
-        self.slot_index(id, false).map_or_else(ErrorCounters::default, |i| self.slots[i].counters)
+        self.slot(id).map_or_else(ErrorCounters::default, |s| s.counters)
     }
 
     /// Counters summed over all messages (unknown ids included).
     pub fn totals(&self) -> ErrorCounters {
         let mut t = ErrorCounters { unknown_id: self.unknown, ..ErrorCounters::default() };
-        for s in &self.slots {
+        for s in self.live() {
             let c = &s.counters;
             t.ok += c.ok;
             t.ok_some_lost += c.ok_some_lost;

@@ -1,4 +1,5 @@
-//! Links the codec and the controller into a `no_std`, no-alloc artefact, as STM32 firmware would.
+//! Links the codec, the controller and the ECU node (with the link crate's no_std part) into a
+//! `no_std`, no-alloc artefact, as STM32 firmware would.
 #![no_std]
 
 use dbc::messages::{EcuFast, EcuFastMode, Message};
@@ -24,6 +25,15 @@ pub extern "C" fn nostd_check_control(brake_pct: f32) -> f32 {
     let mut c = controller::Controller::new(controller::Params::default(), controller::Strategy::Paper);
     let inputs = controller::Inputs { brake_pedal_pct: brake_pct, soc: 0.5, ..Default::default() };
     c.step(&inputs, 1e-3).boost_duty
+}
+
+/// Runs the ECU node on one lockstep tick the way firmware does; returns how many frames it
+/// answers with (keeps the code alive).
+#[unsafe(no_mangle)]
+pub extern "C" fn nostd_check_node(step: u32) -> u32 {
+    let mut node = ecu::EcuNode::new(controller::Strategy::Paper);
+    let tick = firmware_link::lockstep::tick_frame(step, false, 0);
+    node.receive(&tick).map_or(0, |f| f.len() as u32)
 }
 
 #[panic_handler]

@@ -15,7 +15,7 @@ use std::time::Instant;
 
 use clap::Parser;
 use controller::Strategy;
-use firmware_link::ecu::EcuNode;
+use ecu::EcuNode;
 
 #[derive(Parser)]
 #[command(name = "regen-ecu", version, about = "Reference regen-braking controller on a SocketCAN interface")]
@@ -102,7 +102,7 @@ async fn run(args: Args) -> ExitCode {
                 _ = term.recv() => break Ok(()),
                 _ = int.recv() => break Ok(()),
                 _ = heartbeat.tick(), if node.steps() == 0 => {
-                    let mut f = firmware_link::ecu::StepFrames::default();
+                    let mut f = ecu::StepFrames::default();
                     f.push(node.heartbeat());
                     f
                 }

@@ -9,6 +9,13 @@
 //! EcuBrake every 10 ms, EcuStatus every 20 ms. Lockstep ([`EcuNode::on_frame`] returns the step of
 //! a PlantStep tick, then [`EcuNode::lockstep_step`]): one controller step per plant step, the slow
 //! frames on their step multiples, and EcuFast last, carrying the step's low byte as StepEcho.
+//!
+//! `no_std` and no allocation: this crate and what it links (the codec, the controller, the link
+//! crate without its `std` feature) are the whole of what a controller board runs, so the host
+//! build (`regen-ecu`, behind the `host` feature), the in-process node of the bench and a board's
+//! firmware all wrap the same node.
+#![no_std]
+#![deny(missing_docs)]
 
 use controller::{Controller, Health, Inputs, Mode, Outputs, Params, State, Strategy};
 use dbc::e2e;
@@ -17,8 +24,9 @@ use dbc::messages::{
     PlantBms, PlantChassis, PlantDriver, PlantFast, PlantStatus, PlantStep,
 };
 
-use crate::frame::Frame;
-use crate::supervision::{ErrorCounters, Supervisor, SupervisorConfig, Validity};
+use dbc::spec::MessageSpec;
+pub use firmware_link::frame::Frame;
+use firmware_link::supervision::{ErrorCounters, Supervisor, SupervisorConfig, Validity};
 
 /// Control period of the node, µs (the EcuFast cycle time).
 pub const STEP_US: u64 = EcuFast::CYCLE_TIME_MS as u64 * 1000;
@@ -28,7 +36,7 @@ pub type StepFrames = heapless_frames::Frames;
 
 /// A tiny fixed-capacity frame list, so a step does not allocate.
 pub mod heapless_frames {
-    use crate::frame::Frame;
+    use firmware_link::frame::Frame;
 
     /// Up to four frames.
     #[derive(Clone, Copy, Debug, Default)]
@@ -95,11 +103,20 @@ impl EcuNode {
 
     /// A node with a calibration and a supervisor configuration.
     pub fn with_params(params: Params, strategy: Strategy, cfg: SupervisorConfig) -> Self {
-        let plant_msgs: Vec<&'static dbc::spec::MessageSpec> =
-            messages::MESSAGES.iter().copied().filter(|m| m.sender == "PLANT" && m.id != PlantStep::ID).collect();
+        // What the plant sends (its step tick aside), in a fixed table.
+        let mut plant_msgs: [&'static MessageSpec; messages::MESSAGE_COUNT] =
+            [&PlantFast::SPEC; messages::MESSAGE_COUNT];
+        let mut n = 0;
+        for (slot, m) in plant_msgs
+            .iter_mut()
+            .zip(messages::MESSAGES.iter().filter(|m| m.sender == "PLANT" && m.id != PlantStep::ID))
+        {
+            *slot = m;
+            n += 1;
+        }
         Self {
             controller: Controller::new(params, strategy),
-            supervisor: Supervisor::new(&plant_msgs, cfg),
+            supervisor: Supervisor::new(&plant_msgs[..n], cfg),
             inputs: Inputs::default(),
             counters: [0; 3],
             time_us: 0,
