@@ -3,9 +3,10 @@
 //!
 //! - [`BuiltinVirtual`]: the reference controller in-process on the virtual bus (the default:
 //!   deterministic, no kernel CAN needed, fastest).
-//! - `SocketCanPort` (Linux): the plant on a SocketCAN interface, the controller either builtin
-//!   (its own socket on the same interface) or external (a board, or `regen-ecu`), waited for by
-//!   its heartbeat.
+//! - [`ExternalPort`]: the plant on a real bus — `SocketCanPort` (Linux), a SocketCAN interface
+//!   with the controller builtin (its own socket on the same interface) or external (a board, or
+//!   `regen-ecu`), and [`SlcanPort`], an slcan adapter over TCP (the emulated firmware, ser2net)
+//!   with an external controller — waited for by its heartbeat.
 
 use std::time::Duration;
 
@@ -165,44 +166,53 @@ pub const HEARTBEAT_TIMEOUT: Duration = Duration::from_secs(10);
 /// answer is not a broken controller.
 pub const STEP_TIMEOUT: Duration = Duration::from_secs(10);
 
-#[cfg(target_os = "linux")]
-pub use socketcan_port::SocketCanPort;
+pub use external::ExternalPort;
 
+/// The plant on a SocketCAN interface.
 #[cfg(target_os = "linux")]
-mod socketcan_port {
+pub type SocketCanPort = ExternalPort<firmware_link::socketcan::SocketCanTx, firmware_link::socketcan::SocketCanRx>;
+
+/// The plant on an slcan adapter reached over TCP (the emulated firmware's UART, ser2net).
+pub type SlcanPort = ExternalPort<firmware_link::slcan_tcp::SlcanTx, firmware_link::slcan_tcp::SlcanRx>;
+
+mod external {
     use super::*;
     use dbc::messages::EcuStatus;
-    use firmware_link::socketcan::{self, SocketCanRx, SocketCanTx};
     use firmware_link::transport::CanTx;
 
-    /// The plant on a SocketCAN interface.
-    pub struct SocketCanPort {
+    /// The plant on a real bus: a SocketCAN interface, or an slcan adapter. The controller is
+    /// external (a board, `regen-ecu`, the emulated firmware), waited for by its heartbeat, or,
+    /// on SocketCAN, builtin with its own socket on the same interface.
+    pub struct ExternalPort<T: CanTx, R: CanRx> {
         rt: tokio::runtime::Runtime,
-        iface: String,
-        tx: SocketCanTx,
-        rx: SocketCanRx,
-        builtin: Option<(SocketCanTx, SocketCanRx, EcuNode, Strategy)>,
+        /// `SocketCAN vcan0`, `slcan tcp:127.0.0.1:5555`: for errors and reports.
+        name: String,
+        tx: T,
+        rx: R,
+        builtin: Option<(T, R, EcuNode, Strategy)>,
         step_timeout: Duration,
         /// Frames received while waiting for the heartbeat, handed over with step 0's so that
         /// frames.log holds every frame the plant's socket received.
         early: Vec<Envelope>,
     }
 
-    fn link(e: firmware_link::LinkError) -> BenchError {
-        BenchError::link("SocketCAN", e)
+    fn runtime() -> Result<tokio::runtime::Runtime, BenchError> {
+        tokio::runtime::Builder::new_current_thread()
+            .enable_all()
+            .build()
+            .map_err(|e| BenchError::Input(format!("cannot start the I/O runtime: {e}")))
     }
 
-    impl SocketCanPort {
+    #[cfg(target_os = "linux")]
+    impl ExternalPort<firmware_link::socketcan::SocketCanTx, firmware_link::socketcan::SocketCanRx> {
         /// Opens `iface`; with `builtin`, the reference controller gets its own socket on it.
         pub fn open(
             iface: &str,
             builtin: Option<(controller::Params, Strategy)>,
             step_us: u64,
         ) -> Result<Self, BenchError> {
-            let rt = tokio::runtime::Builder::new_current_thread()
-                .enable_all()
-                .build()
-                .map_err(|e| BenchError::Input(format!("cannot start the I/O runtime: {e}")))?;
+            use firmware_link::socketcan;
+            let rt = runtime()?;
             let (tx, rx) =
                 rt.block_on(async { socketcan::open(iface, &[]) }).map_err(|e| BenchError::Input(e.to_string()))?;
             let builtin = match builtin {
@@ -217,7 +227,34 @@ mod socketcan_port {
                 None => None,
             };
             tracing::info!(iface, builtin = builtin.is_some(), "SocketCAN interface open");
-            Ok(Self { rt, iface: iface.to_string(), tx, rx, builtin, step_timeout: STEP_TIMEOUT, early: Vec::new() })
+            Ok(Self::with(rt, format!("SocketCAN {iface}"), tx, rx, builtin))
+        }
+    }
+
+    impl ExternalPort<firmware_link::slcan_tcp::SlcanTx, firmware_link::slcan_tcp::SlcanRx> {
+        /// Connects to the slcan adapter at `peer` (`host:port`); its controller is external.
+        pub fn connect(peer: &str) -> Result<Self, BenchError> {
+            let rt = runtime()?;
+            let (tx, rx) =
+                rt.block_on(firmware_link::slcan_tcp::connect(peer)).map_err(|e| BenchError::Input(e.to_string()))?;
+            tracing::info!(peer, "slcan adapter connected");
+            Ok(Self::with(rt, format!("slcan tcp:{peer}"), tx, rx, None))
+        }
+    }
+
+    impl<T: CanTx, R: CanRx> ExternalPort<T, R> {
+        fn with(
+            rt: tokio::runtime::Runtime,
+            name: String,
+            tx: T,
+            rx: R,
+            builtin: Option<(T, R, EcuNode, Strategy)>,
+        ) -> Self {
+            Self { rt, name, tx, rx, builtin, step_timeout: STEP_TIMEOUT, early: Vec::new() }
+        }
+
+        fn link(&self, e: firmware_link::LinkError) -> BenchError {
+            BenchError::link(&self.name, e)
         }
 
         /// How long a lockstep step may wait for its answer.
@@ -227,41 +264,45 @@ mod socketcan_port {
 
         /// Waits for an external controller's heartbeat (EcuStatus), in either mode.
         pub fn wait_heartbeat(&mut self, timeout: Duration) -> Result<(), BenchError> {
-            let iface = self.iface.clone();
+            let name = self.name.clone();
             let rx = &mut self.rx;
             let early = &mut self.early;
-            self.rt.block_on(async move {
+            let r = self.rt.block_on(async move {
                 let deadline = tokio::time::Instant::now() + timeout;
                 loop {
                     match tokio::time::timeout_at(deadline, rx.recv()).await {
                         Err(_) => {
-                            return Err(BenchError::Controller(format!(
-                                "{iface}: no controller heartbeat (EcuStatus {:#x}) within {} s: is the board or regen-ecu running on this interface?",
+                            return Err(Ok(BenchError::Controller(format!(
+                                "{name}: no controller heartbeat (EcuStatus {:#x}) within {} s: is the board, the emulator or regen-ecu running on it?",
                                 EcuStatus::ID,
                                 timeout.as_secs()
-                            )));
+                            ))));
                         }
-                        Ok(Err(e)) => return Err(link(e)),
+                        Ok(Err(e)) => return Err(Err(e)),
                         Ok(Ok(env)) => {
                             early.push(env);
                             if env.frame.id == EcuStatus::ID {
-                                tracing::info!(iface = %iface, "controller heartbeat seen: the run can start");
+                                tracing::info!(port = %name, "controller heartbeat seen: the run can start");
                                 return Ok(());
                             }
                         }
                     }
                 }
-            })
+            });
+            r.map_err(|e| e.unwrap_or_else(|l| self.link(l)))
         }
     }
 
-    impl EcuPort for SocketCanPort {
+    impl<T: CanTx, R: CanRx> EcuPort for ExternalPort<T, R> {
         fn send(&mut self, frame: &Frame) -> Result<(), BenchError> {
             let tx = &mut self.tx;
-            self.rt.block_on(tx.send(frame)).map_err(link)
+            let r = self.rt.block_on(tx.send(frame));
+            r.map_err(|e| self.link(e))
         }
 
         fn exchange(&mut self, k: u32, now_us: u64, lockstep: bool, out: &mut Vec<Envelope>) -> Result<(), BenchError> {
+            let name = self.name.clone();
+            let link = |e| BenchError::link(&name, e);
             if let Some((etx, erx, node, _)) = &mut self.builtin {
                 let mut frames = None;
                 // The builtin node reads its socket until it has this step's input (lockstep) or
@@ -329,8 +370,8 @@ mod socketcan_port {
 
         fn describe(&self) -> String {
             match &self.builtin {
-                Some((_, _, _, s)) => format!("SocketCAN {}, builtin {} controller", self.iface, s.name()),
-                None => format!("SocketCAN {}, external controller", self.iface),
+                Some((_, _, _, s)) => format!("{}, builtin {} controller", self.name, s.name()),
+                None => format!("{}, external controller", self.name),
             }
         }
     }

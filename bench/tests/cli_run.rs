@@ -157,7 +157,11 @@ fn malformed_scenarios_name_file_line_and_what_was_expected() {
     }
     let o = hilbench(&["run", "scenarios/ece15.toml", "--bus", "can0"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("\"can0\": expected virtual or socketcan:IFACE"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("\"can0\": expected virtual, socketcan:IFACE or slcan:tcp:HOST:PORT"),
+        "{}",
+        stderr(&o)
+    );
     let o = hilbench(&["run", "scenarios/ece15.toml", "--ecu", "external"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--ecu external needs a real bus"));

@@ -25,6 +25,9 @@
 pub mod conformance;
 pub mod frame;
 pub mod lockstep;
+pub mod slcan;
+#[cfg(feature = "std")]
+pub mod slcan_tcp;
 #[cfg(all(feature = "std", target_os = "linux"))]
 pub mod socketcan;
 pub mod supervision;

@@ -70,3 +70,46 @@ async fn a_missing_answer_fails_the_step_with_a_clear_message() {
     let err = lockstep::wait_answer(&mut plant_rx, 7, Duration::from_millis(50), |_| {}).await.unwrap_err();
     assert!(err.to_string().contains("no EcuFast answering step 7 within 50 ms"), "{err}");
 }
+
+/// The slcan transport against an adapter on a TCP socket: it opens the channel as slcand does,
+/// frames go both ways whole even when a line arrives in pieces, the adapter's acknowledgements
+/// are skipped, a line that is not slcan is counted and dropped, and a closed connection is an
+/// error, not a hang.
+#[tokio::test]
+async fn slcan_over_tcp_carries_frames_counts_bad_lines_and_reports_a_closed_adapter() {
+    use firmware_link::frame::Frame;
+    use firmware_link::slcan_tcp;
+    use firmware_link::transport::CanTx;
+    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+
+    let listener = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let addr = listener.local_addr().unwrap().to_string();
+    let adapter = tokio::spawn(async move {
+        let (mut s, _) = listener.accept().await.unwrap();
+        let mut got = Vec::new();
+        let mut buf = [0u8; 64];
+        // The open sequence, then one frame line.
+        while got.iter().filter(|&&b| b == b'\r').count() < 4 {
+            let n = s.read(&mut buf).await.unwrap();
+            got.extend_from_slice(&buf[..n]);
+        }
+        let text = String::from_utf8(got).unwrap();
+        // An acknowledgement, a line that is not slcan, then the frame back in two pieces.
+        s.write_all(b"\rq123\r").await.unwrap();
+        s.write_all(b"t1232AB").await.unwrap();
+        s.flush().await.unwrap();
+        s.write_all(b"CD\r").await.unwrap();
+        text
+    });
+    let (mut tx, mut rx) = slcan_tcp::connect(&addr).await.unwrap();
+    let frame = Frame::new(0x123, false, &[0xAB, 0xCD]).unwrap();
+    tx.send(&frame).await.unwrap();
+    let env = tokio::time::timeout(Duration::from_secs(10), rx.recv()).await.unwrap().unwrap();
+    assert_eq!(env.frame, frame);
+    assert_eq!(rx.stats().rx_error_frames, 1, "the line q123");
+    assert_eq!(rx.stats().rx_frames, 1);
+    let sent = adapter.await.unwrap();
+    assert_eq!(sent, "C\rS8\rO\rt1232ABCD\r");
+    let end = tokio::time::timeout(Duration::from_secs(10), rx.recv()).await.unwrap();
+    assert!(end.unwrap_err().to_string().contains("closed the connection"));
+}

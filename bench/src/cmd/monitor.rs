@@ -75,6 +75,9 @@ fn monitor(args: &Args) -> Result<(), String> {
     let source = match (&args.bus, &args.replay) {
         (_, Some(p)) => format!("replay of {} at {}", p.display(), speed_text(args.speed)),
         (Some(Bus::SocketCan(i)), None) => format!("socketcan:{i}"),
+        (Some(Bus::Slcan(_)), None) => {
+            return Err("--bus slcan: an slcan adapter over TCP is point to point with the plant, so there is no bus to listen to beside a run; monitor the run's frames.log with --replay".into());
+        }
         (Some(Bus::Virtual), None) => {
             return Err("--bus virtual: the in-process bus has nothing on it outside a run; use --replay LOG or --bus socketcan:IFACE".into());
         }

@@ -46,13 +46,15 @@ pub enum Ecu {
     External,
 }
 
-/// The bus: `virtual` or `socketcan:IFACE`.
+/// The bus: `virtual`, `socketcan:IFACE` or `slcan:tcp:HOST:PORT`.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Bus {
     /// The in-process virtual bus.
     Virtual,
     /// A SocketCAN interface.
     SocketCan(String),
+    /// An slcan adapter over TCP (`host:port`): the emulated firmware's UART, or ser2net.
+    Slcan(String),
 }
 
 impl std::str::FromStr for Bus {
@@ -60,9 +62,14 @@ impl std::str::FromStr for Bus {
     fn from_str(s: &str) -> Result<Self, String> {
         match s {
             "virtual" => Ok(Bus::Virtual),
-            _ => match s.strip_prefix("socketcan:") {
-                Some(i) if !i.is_empty() => Ok(Bus::SocketCan(i.to_string())),
-                _ => Err(format!("{s:?}: expected virtual or socketcan:IFACE")),
+            _ => match (s.strip_prefix("socketcan:"), s.strip_prefix("slcan:tcp:")) {
+                (Some(i), _) if !i.is_empty() => Ok(Bus::SocketCan(i.to_string())),
+                (_, Some(peer))
+                    if peer.rsplit_once(':').is_some_and(|(h, p)| !h.is_empty() && p.parse::<u16>().is_ok()) =>
+                {
+                    Ok(Bus::Slcan(peer.to_string()))
+                }
+                _ => Err(format!("{s:?}: expected virtual, socketcan:IFACE or slcan:tcp:HOST:PORT")),
             },
         }
     }
@@ -73,6 +80,7 @@ impl std::fmt::Display for Bus {
         match self {
             Bus::Virtual => f.write_str("virtual"),
             Bus::SocketCan(i) => write!(f, "socketcan:{i}"),
+            Bus::Slcan(p) => write!(f, "slcan:tcp:{p}"),
         }
     }
 }
@@ -82,7 +90,7 @@ impl std::fmt::Display for Bus {
 pub struct Args {
     /// Scenario file, or the name of a shipped scenario (`hilbench list`).
     pub scenario: PathBuf,
-    /// virtual, or socketcan:IFACE.
+    /// virtual, socketcan:IFACE, or slcan:tcp:HOST:PORT (an slcan adapter over TCP: the emulated firmware).
     #[arg(long, default_value = "virtual")]
     pub bus: Bus,
     /// How the plant keeps time.
@@ -161,7 +169,7 @@ fn open_port(args: &Args, scn: &Scenario, step_us: u64) -> Result<(Box<dyn EcuPo
     let cal = calibration(&scn.plant);
     match (&args.bus, args.ecu) {
         (Bus::Virtual, Ecu::External) => {
-            Err(BenchError::Input("--ecu external needs a real bus: --bus socketcan:IFACE".into()))
+            Err(BenchError::Input("--ecu external needs a real bus: --bus socketcan:IFACE or slcan:tcp:HOST:PORT".into()))
         }
         (Bus::Virtual, Ecu::Builtin) => {
             let bitrate = (args.bitrate > 0).then_some(args.bitrate);
@@ -170,6 +178,15 @@ fn open_port(args: &Args, scn: &Scenario, step_us: u64) -> Result<(Box<dyn EcuPo
         (Bus::SocketCan(iface), ecu) => {
             open_socketcan(iface, (ecu == Ecu::Builtin).then_some((cal, strategy)), step_us, args.step_timeout)
                 .map(|p| (p, iface.clone()))
+        }
+        (Bus::Slcan(_), Ecu::Builtin) => Err(BenchError::Input(
+            "--bus slcan: an slcan adapter is point to point, so the controller is the one behind it: use --ecu external".into(),
+        )),
+        (Bus::Slcan(peer), Ecu::External) => {
+            let mut p = bench::port::SlcanPort::connect(peer)?;
+            p.set_step_timeout(step_timeout(args.step_timeout)?);
+            p.wait_heartbeat(bench::port::HEARTBEAT_TIMEOUT)?;
+            Ok((Box::new(p) as Box<dyn EcuPort>, "slcan0".into()))
         }
     }
 }
@@ -181,12 +198,10 @@ fn open_socketcan(
     step_us: u64,
     step_timeout_s: f64,
 ) -> Result<Box<dyn EcuPort>, BenchError> {
-    if !(step_timeout_s.is_finite() && step_timeout_s > 0.0 && step_timeout_s <= 3600.0) {
-        return Err(BenchError::Input(format!("--step-timeout {step_timeout_s}: expected (0, 3600] s")));
-    }
+    let timeout = step_timeout(step_timeout_s)?;
     let external = builtin.is_none();
     let mut p = bench::port::SocketCanPort::open(iface, builtin, step_us)?;
-    p.set_step_timeout(std::time::Duration::from_secs_f64(step_timeout_s));
+    p.set_step_timeout(timeout);
     if external {
         // Both modes: in lockstep the heartbeat is the start-up handshake before step 0.
         p.wait_heartbeat(bench::port::HEARTBEAT_TIMEOUT)?;
@@ -202,6 +217,13 @@ fn open_socketcan(
     _: f64,
 ) -> Result<Box<dyn EcuPort>, BenchError> {
     Err(BenchError::Input("SocketCAN needs Linux".into()))
+}
+
+fn step_timeout(s: f64) -> Result<std::time::Duration, BenchError> {
+    if !(s.is_finite() && s > 0.0 && s <= 3600.0) {
+        return Err(BenchError::Input(format!("--step-timeout {s}: expected (0, 3600] s")));
+    }
+    Ok(std::time::Duration::from_secs_f64(s))
 }
 
 /// Runs with already-parsed arguments, writing evidence; `quiet` suppresses the report lines.
@@ -496,6 +518,9 @@ mod tests {
     fn buses_parse() {
         assert_eq!("virtual".parse::<Bus>(), Ok(Bus::Virtual));
         assert_eq!("socketcan:vcan0".parse::<Bus>(), Ok(Bus::SocketCan("vcan0".into())));
+        assert_eq!("slcan:tcp:127.0.0.1:5555".parse::<Bus>(), Ok(Bus::Slcan("127.0.0.1:5555".into())));
+        assert!("slcan:tcp:127.0.0.1".parse::<Bus>().is_err());
+        assert!("slcan:/dev/ttyACM0".parse::<Bus>().is_err());
         assert!("socketcan:".parse::<Bus>().is_err());
         assert!("can0".parse::<Bus>().is_err());
     }
