@@ -204,5 +204,30 @@ sys.exit(1 if bad or len(rows) != len(logged) else 0)
 PY
 then pass "hilbench monitor on vcan1: $(cat "$O/monitor_check.log")"; else fail "hilbench monitor on vcan1" "$O/monitor_check.log" "$O/monitor.txt" "$O/monitor.err"; fi
 
+# 8. The emulated STM32F405 firmware (tools/firmware serve, its UART the VM's ttyS1) as slcan0:
+#    slcand turns the serial line into a SocketCAN interface, exactly as for a USB serial CAN
+#    adapter, and the bench runs unchanged over it, in lockstep, with the builtin controller's
+#    metrics. slcand -F says nothing once up; the interface appearing is the event.
+if [ -f "$O/firmware-uart" ]; then
+    tty=/dev/$(cat "$O/firmware-uart")
+    slcand -F -o -s8 -S 115200 "$tty" slcan0 > "$O/slcand.log" 2>&1 & slcand=$!
+    up=0
+    for _ in $(seq 600); do ip link show slcan0 > /dev/null 2>&1 && { up=1; break; }; sleep 0.1; done
+    s=brake_30kph_z05
+    $B/hilbench run "scenarios/$s.toml" --out "$O/fw_virtual" > "$O/fw_virtual.log" 2>&1
+    if [ $up = 1 ] && ip link set slcan0 up && $B/hilbench run "scenarios/$s.toml" --bus socketcan:slcan0 --ecu external \
+        --out "$O/fw_slcan" > "$O/fw_slcan.log" 2>&1 && python3 - "$O/fw_virtual/summary.json" "$O/fw_slcan/summary.json" > "$O/fw_compare.log" 2>&1 <<'PY'
+import json, sys
+a, b = (json.load(open(p))["metrics"] for p in sys.argv[1:3])
+keys = [k for k in a if not k.startswith("controller_link.")]
+bad = [k for k in keys if a[k] != b.get(k)]
+print(f"{len(keys) - len(bad)} of {len(keys)} metrics identical", *(f"{k}: {a[k]} / {b.get(k)}" for k in bad))
+sys.exit(1 if bad else 0)
+PY
+    then pass "$s in lockstep against the emulated firmware over slcan0 (slcand on the VM's serial line): $(cat "$O/fw_compare.log") ($(grep -o '[0-9.]*× real time' "$O/fw_slcan.log"))"
+    else fail "$s against the emulated firmware over slcan0 (interface up: $up)" "$O/fw_slcan.log" "$O/fw_compare.log" "$O/slcand.log"; fi
+    kill $slcand 2>/dev/null; wait $slcand 2>/dev/null
+fi
+
 echo "$failures SocketCAN check(s) failed"
 [ $failures = 0 ]
