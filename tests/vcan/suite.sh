@@ -210,9 +210,12 @@ then pass "hilbench monitor on vcan1: $(cat "$O/monitor_check.log")"; else fail 
 #    metrics. slcand -F says nothing once up; the interface appearing is the event.
 if [ -f "$O/firmware-uart" ]; then
     tty=/dev/$(cat "$O/firmware-uart")
+    # The interface appearing is the event: `ip monitor link`, started first, prints it.
+    stdbuf -oL ip monitor link > "$O/iplink.log" 2>&1 & ipmon=$!
     slcand -F -o -s8 -S 115200 "$tty" slcan0 > "$O/slcand.log" 2>&1 & slcand=$!
     up=0
-    for _ in $(seq 600); do ip link show slcan0 > /dev/null 2>&1 && { up=1; break; }; sleep 0.1; done
+    if ip link show slcan0 > /dev/null 2>&1 || watch "$O/iplink.log" "slcand to create slcan0" 60 -v pat=slcan0 "$LINE_WITH"; then up=1; fi
+    kill $ipmon 2>/dev/null; wait $ipmon 2>/dev/null
     s=brake_30kph_z05
     $B/hilbench run "scenarios/$s.toml" --out "$O/fw_virtual" > "$O/fw_virtual.log" 2>&1
     if [ $up = 1 ] && ip link set slcan0 up && $B/hilbench run "scenarios/$s.toml" --bus socketcan:slcan0 --ecu external \

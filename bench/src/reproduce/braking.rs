@@ -70,24 +70,20 @@ pub(super) fn pedal_runs(out: &mut Out) -> Result<(), BenchError> {
         if t_axis.len() < r.table.len() {
             t_axis = col(&r, Column::TS);
         }
-        // Forces while moving: at standstill the brake hold, not braking, sets them.
-        let speed = col(&r, Column::SpeedKph);
-        let moving = |y: Vec<f64>| -> Vec<f64> {
-            y.into_iter().zip(&speed).map(|(f, v)| if *v > 0.5 { f } else { f64::NAN }).collect()
-        };
-        let friction: Vec<f64> = col(&r, Column::FrictionForceFrontN)
+        // Forces while moving (a gap at standstill, where the hold sets them).
+        let friction: Vec<f64> = col_moving(&r, Column::FrictionForceFrontN)
             .iter()
-            .zip(col(&r, Column::FrictionForceRearN))
+            .zip(col_moving(&r, Column::FrictionForceRearN))
             .map(|(f, r)| f + r)
             .collect();
         series_force.push(Series {
             label: ["regen, light", "regen, 50 %", "regen, full"][series_force.len() / 2],
-            y: moving(col(&r, Column::RegenForceN)),
+            y: col_moving(&r, Column::RegenForceN),
             color,
         });
         series_force.push(Series {
             label: ["friction, light", "friction, 50 %", "friction, full"][series_force.len() / 2],
-            y: moving(friction),
+            y: friction,
             color: tint,
         });
         series_speed.push(Series { label, y: col(&r, Column::SpeedKph), color });

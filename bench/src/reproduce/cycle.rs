@@ -58,12 +58,6 @@ pub(super) fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> 
         .why("SOC at the start and end of each deceleration")
         .check("4, the paper's count", Check::Near { target: 4.0, tol: 0.5 });
     let speed = col(&r, Column::SpeedKph);
-    let (fd, ffr, ff, reg) = (
-        col(&r, Column::DemandForceN),
-        col(&r, Column::FrictionForceRearN),
-        col(&r, Column::FrictionForceFrontN),
-        col(&r, Column::RegenForceN),
-    );
     out.figures.push(Figure {
         name: "fig15_speed".into(),
         svg: chart(
@@ -71,15 +65,17 @@ pub(super) fn urban_cycle(out: &mut Out, quick: bool) -> Result<(), BenchError> 
             "time (s)",
             "km/h",
             &t,
-            &[Series { label: "speed", y: speed.clone(), color: "#1f77b4" }],
+            &[Series { label: "speed", y: speed, color: "#1f77b4" }],
         ),
     });
     fig16_claim(out, &scn, &r)?;
     // Cut at standstill: there the brake hold, not braking, sets the forces.
-    let moving = |y: Vec<f64>| -> Vec<f64> {
-        y.into_iter().zip(&speed).map(|(f, v)| if *v > 0.5 { f } else { f64::NAN }).collect()
-    };
-    let (fd, ffr, ff, reg) = (moving(fd), moving(ffr), moving(ff), moving(reg));
+    let (fd, ffr, ff, reg) = (
+        col_moving(&r, Column::DemandForceN),
+        col_moving(&r, Column::FrictionForceRearN),
+        col_moving(&r, Column::FrictionForceFrontN),
+        col_moving(&r, Column::RegenForceN),
+    );
     out.figures.push(Figure {
         name: "fig16_force_distribution".into(),
         svg: chart(

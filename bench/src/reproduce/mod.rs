@@ -303,6 +303,12 @@ fn col(r: &Sim, c: Column) -> Vec<f64> {
     r.table.col(c)
 }
 
+/// Column `c` where the car moves (above 0.5 km/h), a gap elsewhere: at standstill the brake
+/// hold, not braking, sets the forces.
+fn col_moving(r: &Sim, c: Column) -> Vec<f64> {
+    col(r, c).into_iter().zip(col(r, Column::SpeedKph)).map(|(f, v)| if v > 0.5 { f } else { f64::NAN }).collect()
+}
+
 /// Runs the whole reproduction; `progress` hears the name of each section as it starts (the full
 /// run takes a while, and a silent one looks hung).
 pub fn reproduce(quick: bool, progress: &mut dyn FnMut(&str)) -> Result<(Vec<Row>, Vec<Figure>), BenchError> {
