@@ -92,9 +92,16 @@ pub struct ControllerReport {
     pub heard: bool,
     state_raw: u8,
     fault_raw: u8,
+    strategy_raw: u8,
 }
 
 impl ControllerReport {
+    /// EcuStatus.Strategy as last heard (0 Paper, 1 FrictionOnly, 2 ConstantCurrent, 3
+    /// LimitsOnly, 4 External: a controller with a law of its own), `None` before the heartbeat.
+    pub fn strategy_raw(&self) -> Option<u8> {
+        self.heard.then_some(self.strategy_raw)
+    }
+
     /// The controller reports its safe state.
     pub fn safe_state(&self) -> bool {
         self.heard && self.state == ControllerState::SafeState
@@ -256,6 +263,9 @@ impl PlantAdapter {
                 RunState::Running => PlantStatusRunState::Running,
                 RunState::Finished => PlantStatusRunState::Finished,
             });
+            // The plant's own fallback is visible to the controller: while it is set the plant
+            // ignores EcuFast and EcuBrake and brakes on friction alone.
+            m.set_plant_safe_state(self.safe);
             let _ = m.set_msg_set_major_raw(messages::MESSAGE_SET_VERSION.0);
             let _ = m.set_msg_set_minor_raw(messages::MESSAGE_SET_VERSION.1);
             let r = m.set_sim_time_s_saturating(now_us as f64 * 1e-6).map(|_| ());
@@ -316,6 +326,7 @@ impl PlantAdapter {
                         heard: true,
                         state_raw: m.controller_state_raw(),
                         fault_raw: bits,
+                        strategy_raw: m.strategy_raw(),
                     };
                     self.version_ok = m.msg_set_major_raw() == messages::MESSAGE_SET_VERSION.0;
                     self.peer_major = m.msg_set_major_raw();
@@ -406,5 +417,54 @@ impl PlantAdapter {
     /// Plant values outside the DBC ranges that were saturated on the way out.
     pub fn encode_saturated(&self) -> u64 {
         self.encode_saturated
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
+
+    use super::*;
+
+    /// The PlantSafeState flag of the PlantStatus frame published at `now_us`.
+    fn published_safe_flag(a: &mut PlantAdapter, now_us: u64) -> bool {
+        let mut out = Vec::new();
+        a.outbound(now_us, &Sensors::default(), &Pedals::default(), RunState::Running, &mut out);
+        let f = out.iter().find(|f| f.id == PlantStatus::ID).unwrap();
+        PlantStatus::from_bytes(f.data()).unwrap().plant_safe_state()
+    }
+
+    fn commands(a: &mut PlantAdapter, now_us: u64, counter: u8) {
+        let mut m = EcuFast::new();
+        m.protect(counter);
+        a.inbound(now_us, &Frame::from_message(&m));
+        let mut m = EcuBrake::new();
+        m.protect(counter);
+        a.inbound(now_us, &Frame::from_message(&m));
+        let mut m = EcuStatus::new();
+        m.protect(counter);
+        a.inbound(now_us, &Frame::from_message(&m));
+    }
+
+    #[test]
+    fn plant_status_tells_the_controller_when_the_plant_ignores_its_commands() {
+        let p = PlantParams::default();
+        let mut a = PlantAdapter::new(true);
+        // Start-up: nothing heard, the plant brakes on its own.
+        a.actuation(0, &Pedals::default(), &p);
+        assert!(published_safe_flag(&mut a, 0));
+        // Valid commands: the plant obeys them.
+        let mut c = 0;
+        for t in 0..3 {
+            commands(&mut a, t * 1000, c);
+            c = dbc::e2e::next_counter(c);
+        }
+        a.actuation(3000, &Pedals::default(), &p);
+        assert!(!a.safe_state());
+        assert!(!published_safe_flag(&mut a, 100_000));
+        // Silence past every timeout: the safe state, and the flag says so.
+        a.actuation(1_000_000, &Pedals::default(), &p);
+        assert!(a.safe_state());
+        assert!(published_safe_flag(&mut a, 1_000_000));
     }
 }

@@ -65,6 +65,7 @@ metrics! {
     FaultDetectedMs => "fault_detected_ms", "ms", "First injected fault to its first sign: a supervision error on either side, a controller fault bit, or a safe state.";
     ControllerSafeState => "controller_safe_state", "-", "1 if the controller reported its safe state.";
     PlantSafeState => "plant_safe_state", "-", "1 if the plant fell back to its safe state after having been controlled.";
+    ControllerStrategy => "controller_strategy", "-", "EcuStatus.Strategy the controller last reported: 0 paper, 1 friction-only, 2 constant-current, 3 limits-only, 4 external (a law of its own).";
     LinkErrors => "link.errors", "-", "Errors the plant's receive supervision counted on controller frames.";
     ControllerLinkErrors => "controller_link.errors", "-", "Errors the builtin controller's supervision counted on plant frames.";
     SpeedEndKph => "speed_end_kph", "km/h", "Speed at the end.";

@@ -785,6 +785,7 @@ impl<'s> Runner<'s> {
         metrics.set(Metric::FaultDetectedMs, tracker.detected_us.map(|u| u as f64 / 1000.0));
         put(&mut metrics, Metric::ControllerSafeState, f64::from(u8::from(tracker.controller_safe)));
         put(&mut metrics, Metric::PlantSafeState, f64::from(u8::from(adapter.safe_since_us().is_some())));
+        metrics.set(Metric::ControllerStrategy, adapter.report().strategy_raw().map(f64::from));
         put(&mut metrics, Metric::SpeedEndKph, st.speed_mps * 3.6);
         let plant_rx = adapter.link_counters();
         let controller_rx = port.controller_rx();

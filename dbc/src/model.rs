@@ -592,7 +592,7 @@ mod tests {
     fn the_regen_message_set_has_no_problems() {
         let db = Database::parse(include_str!("../regen.dbc"), "regen.dbc").expect("parses");
         assert_eq!(db.problems(), vec![]);
-        assert_eq!(db.version, "1.0");
+        assert_eq!(db.version, "1.1");
         assert!(db.messages.iter().all(|m| m.e2e && m.cycle_time_ms.is_some()));
     }
 
