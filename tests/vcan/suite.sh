@@ -232,5 +232,33 @@ PY
     kill $slcand 2>/dev/null; wait $slcand 2>/dev/null
 fi
 
+# 9. The C firmware template (firmware-c: cantools' generated C, the E2E and supervisor in C, a
+#    simple control law, the SocketCAN host shim regen-ecu-c) in lockstep on vcan0: a braking
+#    stop and ECE-15 pass every verdict of their scenario, with no link error on either side and
+#    the controller reporting Strategy External. Its law is not the paper's, so its metrics are
+#    its own; the Rust node's equality checks are steps 2 and 8.
+C=firmware-c/build/host/regen-ecu-c
+for s in brake_60kph_z05 ece15; do
+    if [ ! -x $C ]; then fail "C template: $C not built (make -C firmware-c host)"; break; fi
+    $C --iface vcan0 --lockstep > "$O/c_$s.ecu.log" 2>&1 & ecu=$!
+    if $B/hilbench run "scenarios/$s.toml" --bus socketcan:vcan0 --ecu external --out "$O/c_$s" > "$O/c_$s.log" 2>&1; then rc=0; else rc=$?; fi
+    stop $ecu
+    if [ $rc = 0 ] && python3 - "$O/c_$s/summary.json" "$O/c_$s.ecu.log" > "$O/c_$s.check.log" 2>&1 <<'PY'
+import json, re, sys
+s = json.load(open(sys.argv[1]))
+m = s["metrics"]
+ecu = open(sys.argv[2]).read()
+rx = re.search(r"received ok (\d+), lost (\d+), repeated (\d+), wrong sequence (\d+), wrong CRC (\d+), wrong length (\d+), unknown id (\d+), timeouts (\d+); (\d+) commands saturated", ecu)
+ok = int(rx.group(1)) if rx else 0
+bad = sum(int(x) for x in rx.groups()[1:]) if rx else -1
+print(f"{s['verdict']}: {sum(e['pass'] for e in s['expectations'])} of {len(s['expectations'])} verdicts held; "
+      f"recovery {m['energy.recovery_ratio']:.3f}, link errors {m['link.errors']:.0f}, strategy {m['controller_strategy']}; "
+      f"the C node received {ok} frames OK, {bad} lost, bad or saturated")
+sys.exit(0 if s["verdict"] == "pass" and m["link.errors"] == 0 and m["controller_strategy"] == 4 and ok > 0 and bad == 0 else 1)
+PY
+    then pass "C template in lockstep over vcan0, $s: $(cat "$O/c_$s.check.log") ($(grep -o '[0-9.]*× real time' "$O/c_$s.log"))"
+    else fail "C template in lockstep over vcan0, $s (exit $rc)" "$O/c_$s.log" "$O/c_$s.check.log" "$O/c_$s.ecu.log"; fi
+done
+
 echo "$failures SocketCAN check(s) failed"
 [ $failures = 0 ]
