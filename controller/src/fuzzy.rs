@@ -138,6 +138,18 @@ pub const RULES: [Rule; 18] = [
 
 /// Samples of the output universe for the centroid.
 const SAMPLES: usize = 201;
+/// Samples per output set (the sets are 0.1 apart).
+const PER_SET: usize = (SAMPLES - 1) / 10;
+/// A set's triangle at `d` samples from its centre, d < PER_SET: (PER_SET − d) / PER_SET.
+const TRIANGLE: [f32; PER_SET] = {
+    let mut t = [0.0f32; PER_SET];
+    let mut d = 0;
+    while d < PER_SET {
+        t[d] = (PER_SET - d) as f32 / PER_SET as f32;
+        d += 1;
+    }
+    t
+};
 
 fn idx(level: Level) -> usize {
     match level {
@@ -228,26 +240,30 @@ pub fn infer(front_force_n: f32, soc: f32, speed_kph: f32) -> Inference {
         let sp = if rule.speed == Level::L { mu_v[0] } else { mu_v[1] };
         *w = sp.min(mu_s[idx(rule.soc)]).min(mu_f[idx(rule.force)]);
     }
-    let sets = set_strengths(&strengths);
+    let ratio = centroid_of_sets(&set_strengths(&strengths));
+    Inference { ratio, strengths }
+}
+
+/// The centroid of the aggregated output for set strengths MF0..MF10.
+fn centroid_of_sets(sets: &[f32; 11]) -> f32 {
     // Centroid on the sample grid y = i / 200: set k's triangle is 1 − |i − 20k| / 20 there,
-    // exact in integers, and only sets i/20 − 1 ..= i/20 + 1 reach sample i.
-    const PER_SET: usize = (SAMPLES - 1) / 10;
+    // exact in integers, and only the sets centred at i/20 and i/20 + 1 reach sample i. Written
+    // for a microcontroller (the inference is most of a slow step's cost on a Cortex-M4F): the
+    // triangle from a table, two sets per sample, and min/max as plain comparisons, which equal
+    // f32::min/max here because no value is NaN (`clean` above) or negative.
     let (mut num, mut den) = (0.0f32, 0.0f32);
+    let lesser = |a: f32, b: f32| if b < a { b } else { a };
+    let greater = |a: f32, b: f32| if b > a { b } else { a };
     for i in 0..SAMPLES {
-        let mid = i / PER_SET;
-        let mut agg = 0.0f32;
-        for (k, w) in sets.iter().enumerate().take((mid + 1).min(10) + 1).skip(mid.saturating_sub(1)) {
-            let dist = i.abs_diff(k * PER_SET);
-            if dist < PER_SET {
-                let tri = (PER_SET - dist) as f32 / PER_SET as f32;
-                agg = agg.max(w.min(tri));
-            }
+        let (mid, r) = (i / PER_SET, i % PER_SET);
+        let mut agg = greater(0.0, lesser(sets[mid], TRIANGLE[r]));
+        if r > 0 && mid < 10 {
+            agg = greater(agg, lesser(sets[mid + 1], TRIANGLE[PER_SET - r]));
         }
         num += agg * (i as f32 / (SAMPLES - 1) as f32);
         den += agg;
     }
-    let ratio = if den > 1e-9 { (num / den).clamp(0.0, 1.0) } else { 0.0 };
-    Inference { ratio, strengths }
+    if den > 1e-9 { (num / den).clamp(0.0, 1.0) } else { 0.0 }
 }
 
 #[cfg(test)]
@@ -289,6 +305,57 @@ mod tests {
             }
             assert!((inf.ratio - num / den).abs() < 1e-5, "({f}, {s}, {v}): {} vs {}", inf.ratio, num / den);
         }
+    }
+
+    /// The centroid loop as it was before it was written for a microcontroller: every sample,
+    /// three candidate sets, the triangle divided out, f32::min/max.
+    fn centroid_before(strengths: &[f32; 18]) -> f32 {
+        let sets = set_strengths(strengths);
+        let (mut num, mut den) = (0.0f32, 0.0f32);
+        for i in 0..SAMPLES {
+            let mid = i / PER_SET;
+            let mut agg = 0.0f32;
+            for (k, w) in sets.iter().enumerate().take((mid + 1).min(10) + 1).skip(mid.saturating_sub(1)) {
+                let dist = i.abs_diff(k * PER_SET);
+                if dist < PER_SET {
+                    agg = agg.max(w.min((PER_SET - dist) as f32 / PER_SET as f32));
+                }
+            }
+            num += agg * (i as f32 / (SAMPLES - 1) as f32);
+            den += agg;
+        }
+        if den > 1e-9 { (num / den).clamp(0.0, 1.0) } else { 0.0 }
+    }
+
+    #[test]
+    fn the_microcontroller_centroid_is_the_same_bits_as_before() {
+        let mut n = 0;
+        for fi in 0..=80 {
+            for si in 0..=40 {
+                for vi in 0..=25 {
+                    let (f, s, v) = (fi as f32 * 25.0 + 0.37, si as f32 * 0.025, vi as f32 * 5.0 + 0.5);
+                    let inf = infer(f, s, v);
+                    assert_eq!(inf.ratio.to_bits(), centroid_before(&inf.strengths).to_bits(), "({f}, {s}, {v})");
+                    n += 1;
+                }
+            }
+        }
+        // Random set strengths too, zeros included (where the first or last sets do not fire).
+        let mut x = 0x9E37_79B9u32;
+        for _ in 0..20_000 {
+            let mut w = [0.0f32; 18];
+            for v in w.iter_mut() {
+                x ^= x << 13;
+                x ^= x >> 17;
+                x ^= x << 5;
+                *v = if x.is_multiple_of(3) { 0.0 } else { (x % 100_001) as f32 / 100_000.0 };
+            }
+            let sets = set_strengths(&w);
+            let ratio = centroid_of_sets(&sets);
+            assert_eq!(ratio.to_bits(), centroid_before(&w).to_bits(), "{w:?}");
+            n += 1;
+        }
+        assert!(n > 100_000);
     }
 
     #[test]

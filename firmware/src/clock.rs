@@ -27,6 +27,14 @@ impl Clock {
         Self { syst, last: SYST::get_current(), cycles: 0, hz }
     }
 
+    /// Pends the SysTick exception at every wrap (100 ms at 168 MHz), which wakes a core sleeping
+    /// in WFI, so the clock is read often enough to extend it. Only with interrupts masked
+    /// (PRIMASK), as the QEMU board sets them: no handler runs.
+    #[cfg_attr(not(feature = "qemu"), allow(dead_code))]
+    pub fn wake_on_wrap(&mut self) {
+        self.syst.enable_interrupt();
+    }
+
     /// Core clock cycles since start.
     pub fn cycles(&mut self) -> u64 {
         let now = SYST::get_current();

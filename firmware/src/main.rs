@@ -7,14 +7,18 @@
 //! the node steps every 1 ms on the SysTick clock. Nothing allocates; a malformed frame is counted
 //! by the node's supervisor and changes nothing.
 //!
-//! Resource figures: each control step's cost in CPU cycles (SysTick at the core clock; under
-//! QEMU's `-icount` that is a count of instructions) and the stack's high-water mark (the stack is
-//! painted at boot) go to the board's report channel when a PlantStep marked LastStep arrives.
+//! Resource figures go to the board's report channel when a PlantStep marked LastStep arrives:
+//! each control step's cost in CPU cycles (SysTick at the core clock; under QEMU's `-icount`
+//! that is a count of instructions), in lockstep counted over decoding and supervising the
+//! step's input frames, the controller and encoding its frames; and the stack's high-water mark
+//! (the stack is painted at boot).
 #![no_std]
 #![no_main]
 
 mod board;
 mod clock;
+#[cfg(feature = "profile")]
+mod profile;
 mod stack;
 
 use core::fmt::Write as _;
@@ -45,19 +49,28 @@ fn main() -> ! {
     stack::paint();
     let mut board = Board::init();
     let mut clock = clock::Clock::start(board::CORE_HZ);
+    #[cfg(feature = "qemu")]
+    clock.wake_on_wrap();
+    #[cfg(feature = "profile")]
+    profile::run(&mut board, &mut clock);
     let mut node = EcuNode::new(controller::Strategy::Paper);
     let mut cost = StepCost::default();
     let mut started = false;
     let mut next_beat_us = 0u64;
     let mut next_tick_us = 0u64;
+    let mut inputs_cycles = 0u64;
     loop {
         let now_us = clock.now_us();
         while let Some(frame) = board.receive() {
             if cfg!(feature = "lockstep") {
                 let t0 = clock.cycles();
                 let last = is_last_step(&frame);
-                if let Some(out) = node.receive(&frame) {
-                    cost.add(clock.cycles().wrapping_sub(t0) as u32);
+                let answer = node.receive(&frame);
+                // A step's cost includes decoding and supervising the frames that are its inputs.
+                inputs_cycles += clock.cycles().wrapping_sub(t0);
+                if let Some(out) = answer {
+                    cost.add(inputs_cycles as u32);
+                    inputs_cycles = 0;
                     started = true;
                     for f in out.iter() {
                         board.send(f);
@@ -76,6 +89,8 @@ fn main() -> ! {
                 board.send(&beat);
                 next_beat_us = now_us + u64::from(dbc::messages::EcuStatus::CYCLE_TIME_MS) * 1000;
             }
+            // Lockstep has nothing to do until the next frame: sleep (an emulator then idles).
+            board.idle();
         } else if now_us >= next_tick_us {
             let t0 = clock.cycles();
             let out = node.tick(now_us);
@@ -106,7 +121,7 @@ fn report(board: &mut Board, cost: &StepCost) {
 }
 
 /// A fixed buffer that `write!` can fill.
-mod heapless_line {
+pub(crate) mod heapless_line {
     /// Up to 160 bytes of text; what does not fit is cut.
     pub struct Line {
         buf: [u8; 160],

@@ -120,6 +120,10 @@ impl Board {
     }
 
     /// Queues a frame in the first empty mailbox (waits while all three are full).
+    /// Nothing: the free-running image has work every 1 ms and polls the mailboxes.
+    #[allow(dead_code)]
+    pub fn idle(&mut self) {}
+
     pub fn send(&mut self, f: &Frame) {
         let mailbox = loop {
             let tsr = Reg(CAN1 + TSR).read();

@@ -2,7 +2,8 @@
 //! over USART1 as slcan lines — the protocol of USB serial CAN adapters, which Linux's `slcand`
 //! turns into a SocketCAN interface and the bench's `--bus slcan:tcp:HOST:PORT` speaks directly.
 //! USART2 carries the resource report. QEMU's model has no clock tree to set up and no baud rate
-//! to honour: bytes move as fast as the host reads them.
+//! to honour: bytes move as fast as the host reads them. Between frames the core sleeps (WFI),
+//! woken by USART1's receive interrupt or the SysTick wrap.
 
 use firmware_link::Frame;
 use firmware_link::slcan::{self, Fed, Line, LineBuffer};
@@ -20,14 +21,27 @@ const CR1: usize = 0x0C;
 const SR_RXNE: u32 = 1 << 5;
 const SR_TXE: u32 = 1 << 7;
 const CR1_UE: u32 = 1 << 13;
+const CR1_RXNEIE: u32 = 1 << 5;
 const CR1_TE: u32 = 1 << 3;
 const CR1_RE: u32 = 1 << 2;
 
 struct Usart(usize);
 
+/// USART1's interrupt (STM32F405: position 37): NVIC set-enable and clear-pending, word 1, bit 5.
+const NVIC_ISER1: usize = 0xE000_E104;
+const NVIC_ICPR1: usize = 0xE000_E284;
+const USART1_IRQ_BIT: u32 = 1 << (37 - 32);
+/// SCB ICSR: PENDSTCLR clears a pending SysTick.
+const SCB_ICSR: usize = 0xE000_ED04;
+const ICSR_PENDSTCLR: u32 = 1 << 25;
+
 impl Usart {
-    fn enable(&self) {
-        Reg(self.0 + CR1).write(CR1_UE | CR1_TE | CR1_RE);
+    fn enable(&self, rx_interrupt: bool) {
+        Reg(self.0 + CR1).write(CR1_UE | CR1_TE | CR1_RE | if rx_interrupt { CR1_RXNEIE } else { 0 });
+    }
+
+    fn has_byte(&self) -> bool {
+        Reg(self.0 + SR).read() & SR_RXNE != 0
     }
 
     fn read(&self) -> Option<u8> {
@@ -54,8 +68,12 @@ pub struct Board {
 impl Board {
     pub fn init() -> Self {
         let (can, report) = (Usart(USART1), Usart(USART2));
-        can.enable();
-        report.enable();
+        // A received byte raises USART1's interrupt, which only wakes the core from `idle`'s WFI:
+        // interrupts stay masked (PRIMASK), so no handler runs and the loop reads the byte.
+        cortex_m::interrupt::disable();
+        can.enable(true);
+        report.enable(false);
+        Reg(NVIC_ISER1).write(USART1_IRQ_BIT);
         Self { can, report, lines: LineBuffer::default(), bad_lines: 0 }
     }
 
@@ -80,6 +98,18 @@ impl Board {
             }
         }
         None
+    }
+
+    /// Sleeps until a byte arrives or SysTick wraps (the clock's 100 ms), so that an emulator
+    /// waiting for the bench does not spin a host core. Pending flags are cleared first and
+    /// the receiver checked after: a byte arriving in between pends the interrupt again, and
+    /// WFI returns at once.
+    pub fn idle(&mut self) {
+        Reg(NVIC_ICPR1).write(USART1_IRQ_BIT);
+        Reg(SCB_ICSR).write(ICSR_PENDSTCLR);
+        if !self.can.has_byte() {
+            cortex_m::asm::wfi();
+        }
     }
 
     pub fn send(&mut self, f: &Frame) {
