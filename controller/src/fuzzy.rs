@@ -307,6 +307,14 @@ mod tests {
         }
     }
 
+    /// Marsaglia's xorshift32: test inputs from a fixed seed.
+    fn xorshift(x: &mut u32) -> u32 {
+        *x ^= *x << 13;
+        *x ^= *x >> 17;
+        *x ^= *x << 5;
+        *x
+    }
+
     /// The centroid loop as it was before it was written for a microcontroller: every sample,
     /// three candidate sets, the triangle divided out, f32::min/max.
     fn centroid_before(strengths: &[f32; 18]) -> f32 {
@@ -345,10 +353,8 @@ mod tests {
         for _ in 0..20_000 {
             let mut w = [0.0f32; 18];
             for v in w.iter_mut() {
-                x ^= x << 13;
-                x ^= x >> 17;
-                x ^= x << 5;
-                *v = if x.is_multiple_of(3) { 0.0 } else { (x % 100_001) as f32 / 100_000.0 };
+                let r = xorshift(&mut x);
+                *v = if r.is_multiple_of(3) { 0.0 } else { (r % 100_001) as f32 / 100_000.0 };
             }
             let sets = set_strengths(&w);
             let ratio = centroid_of_sets(&sets);
@@ -364,10 +370,7 @@ mod tests {
         for _ in 0..2000 {
             let mut w = [0.0f32; 18];
             for v in w.iter_mut() {
-                x ^= x << 13;
-                x ^= x >> 17;
-                x ^= x << 5;
-                *v = (x % 1001) as f32 / 1000.0;
+                *v = (xorshift(&mut x) % 1001) as f32 / 1000.0;
             }
             for k in 0..=1000 {
                 let y = k as f32 / 1000.0;
