@@ -191,9 +191,9 @@ fn codec_workload(inputs: &[f64], frames: &mut [u8], decoded: &mut [f64]) -> Res
 
 fn run(input: &str, output: &str) -> Result<(), String> {
     // Ten messages with the signals named above; a change to regen.dbc must change this file too.
-    if MESSAGES.len() != 10 || values_per_iteration() != 38 {
+    if MESSAGES.len() != 10 || values_per_iteration() != 39 {
         return Err(format!(
-            "regen.dbc has {} messages and {} data signals; codec_bench covers 10 and 38: update it",
+            "regen.dbc has {} messages and {} data signals; codec_bench covers 10 and 39: update it",
             MESSAGES.len(),
             values_per_iteration()
         ));
