@@ -89,7 +89,6 @@ pub struct EcuNode {
     time_us: u64,
     steps: u64,
     version_mismatch: bool,
-    plant_safe_state: bool,
     last_outputs: Outputs,
     encode_errors: u64,
     next_step_us: u64,
@@ -123,7 +122,6 @@ impl EcuNode {
             time_us: 0,
             steps: 0,
             version_mismatch: false,
-            plant_safe_state: false,
             last_outputs: Outputs::default(),
             encode_errors: 0,
             next_step_us: 0,
@@ -154,12 +152,6 @@ impl EcuNode {
     /// Outputs of the last step.
     pub fn last_outputs(&self) -> &Outputs {
         &self.last_outputs
-    }
-
-    /// Whether the last PlantStatus said the plant is in its safe state (it then ignores this
-    /// node's commands and brakes on friction alone).
-    pub fn plant_safe_state(&self) -> bool {
-        self.plant_safe_state
     }
 
     /// Controller steps run.
@@ -224,7 +216,6 @@ impl EcuNode {
                     // A minor version only adds signals in bits every older reader ignores
                     // (docs/board-contract.md), so only the major version must match.
                     self.version_mismatch = m.msg_set_major_raw() != messages::MESSAGE_SET_VERSION.0;
-                    self.plant_safe_state = m.plant_safe_state();
                 }
             }
             _ => {}

@@ -27,13 +27,9 @@ int64_t regen_encode_raw(double value, double scale, double offset, int64_t raw_
     return raw;
 }
 
-#define ENCODE(n, value, MSG_SIG)                                                                                \
-    regen_encode_raw((double)(value), MSG_SIG##_SCALE, MSG_SIG##_OFFSET, MSG_SIG##_RAW_MIN, MSG_SIG##_RAW_MAX, \
-                     &(n)->sat_flag)
-
-typedef struct {
-    int sat_flag;
-} sat_t;
+/* One signal through regen_encode_raw with its DBC scale, offset and range; *sat set on clamping. */
+#define ENCODE(sat, value, MSG_SIG) \
+    regen_encode_raw((double)(value), MSG_SIG##_SCALE, MSG_SIG##_OFFSET, MSG_SIG##_RAW_MIN, MSG_SIG##_RAW_MAX, (sat))
 
 void regen_node_init(regen_node_t *n, const regen_cal_t *cal, uint32_t step_us)
 {
@@ -163,7 +159,7 @@ static void finish(regen_frame_t *f, uint16_t id, uint8_t len, uint8_t *counter)
 static void fast_frame(regen_node_t *n, const regen_outputs_t *o, uint8_t echo, regen_frame_t *f)
 {
     struct regen_ecu_fast_t m;
-    sat_t s = {0};
+    int s = 0;
     memset(&m, 0, sizeof m);
     m.mode = (uint8_t)o->mode;
     m.boost_duty = (uint16_t)ENCODE(&s, o->boost_duty, REGEN_ECU_FAST_BOOST_DUTY);
@@ -173,13 +169,13 @@ static void fast_frame(regen_node_t *n, const regen_outputs_t *o, uint8_t echo, 
     memset(f->data, 0, sizeof f->data);
     (void)regen_ecu_fast_pack(f->data, &m, REGEN_ECU_FAST_LENGTH);
     finish(f, REGEN_ECU_FAST_FRAME_ID, REGEN_ECU_FAST_LENGTH, &n->counter_fast);
-    n->encode_saturated += (uint32_t)s.sat_flag;
+    n->encode_saturated += (uint32_t)s;
 }
 
 static void brake_frame(regen_node_t *n, const regen_outputs_t *o, regen_frame_t *f)
 {
     struct regen_ecu_brake_t m;
-    sat_t s = {0};
+    int s = 0;
     memset(&m, 0, sizeof m);
     m.slip_ctrl_front = o->slip_front;
     m.slip_ctrl_rear = o->slip_rear;
@@ -189,13 +185,13 @@ static void brake_frame(regen_node_t *n, const regen_outputs_t *o, regen_frame_t
     memset(f->data, 0, sizeof f->data);
     (void)regen_ecu_brake_pack(f->data, &m, REGEN_ECU_BRAKE_LENGTH);
     finish(f, REGEN_ECU_BRAKE_FRAME_ID, REGEN_ECU_BRAKE_LENGTH, &n->counter_brake);
-    n->encode_saturated += (uint32_t)s.sat_flag;
+    n->encode_saturated += (uint32_t)s;
 }
 
 static void status_frame(regen_node_t *n, const regen_outputs_t *o, regen_frame_t *f)
 {
     struct regen_ecu_status_t m;
-    sat_t s = {0};
+    int s = 0;
     memset(&m, 0, sizeof m);
     m.controller_state = (uint8_t)o->state;
     m.fault_bits = o->fault_bits;
@@ -206,7 +202,7 @@ static void status_frame(regen_node_t *n, const regen_outputs_t *o, regen_frame_
     memset(f->data, 0, sizeof f->data);
     (void)regen_ecu_status_pack(f->data, &m, REGEN_ECU_STATUS_LENGTH);
     finish(f, REGEN_ECU_STATUS_FRAME_ID, REGEN_ECU_STATUS_LENGTH, &n->counter_status);
-    n->encode_saturated += (uint32_t)s.sat_flag;
+    n->encode_saturated += (uint32_t)s;
 }
 
 static void emit(regen_node_t *n, uint32_t step, uint8_t echo, regen_frames_t *out)

@@ -119,11 +119,11 @@ impl Board {
         Frame::new(id, extended, &data[..dlc])
     }
 
-    /// Queues a frame in the first empty mailbox (waits while all three are full).
     /// Nothing: the free-running image has work every 1 ms and polls the mailboxes.
     #[allow(dead_code)]
     pub fn idle(&mut self) {}
 
+    /// Queues a frame in the first empty mailbox (waits while all three are full).
     pub fn send(&mut self, f: &Frame) {
         let mailbox = loop {
             let tsr = Reg(CAN1 + TSR).read();

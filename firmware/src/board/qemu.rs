@@ -45,7 +45,7 @@ impl Usart {
     }
 
     fn read(&self) -> Option<u8> {
-        (Reg(self.0 + SR).read() & SR_RXNE != 0).then(|| Reg(self.0 + DR).read() as u8)
+        self.has_byte().then(|| Reg(self.0 + DR).read() as u8)
     }
 
     fn write(&self, bytes: &[u8]) {
