@@ -5,7 +5,9 @@
 //! 1. a frame A sends reaches B and C, unchanged (ids 11 and 29 bit, lengths 0..8), in order;
 //! 2. A does not receive its own frames;
 //! 3. a flood of frames from B (bursts of 100) reaches a reading A complete and in order;
-//! 4. receive timestamps never go backwards.
+//! 4. receive timestamps never go backwards;
+//! 5. a batch (`send_batch`, more frames than one system call takes) arrives whole and in order,
+//!    read with `recv_batch` and, where the transport has it, `wait_batch_sync`.
 
 use std::time::Duration;
 
@@ -44,6 +46,22 @@ async fn expect<R: CanRx>(rx: &mut R, want: &Frame, who: &str, i: usize, last: &
         return Err(format!("{who}: timestamps went backwards at frame {i}: {} after {}", env.time_us, last));
     }
     *last = env.time_us;
+    Ok(())
+}
+
+fn check_batch(who: &str, got: &[Envelope], sent: &[Frame], last: &mut u64) -> Result<(), String> {
+    if got.len() != sent.len() {
+        return Err(format!("{who}: {} frames of a batch of {}", got.len(), sent.len()));
+    }
+    for (i, (env, want)) in got.iter().zip(sent).enumerate() {
+        if env.frame != *want {
+            return Err(format!("{who}: batch frame {i}: got {:?}, sent {want:?}", env.frame));
+        }
+        if env.time_us < *last {
+            return Err(format!("{who}: timestamps went backwards at batch frame {i}"));
+        }
+        *last = env.time_us;
+    }
     Ok(())
 }
 
@@ -87,6 +105,42 @@ where
             expect(&mut a_rx, f, "A", c * 100 + i, &mut ta).await?;
         }
     }
+    // A batch of 45 (SocketCAN: two sendmmsg calls), taken by B in runtime batches and by C
+    // with the blocking wait where it has one.
+    // C never read the flood: what of it its receive buffer kept goes first.
+    while c_rx.try_recv().map_err(|e| format!("C: draining the flood: {e}"))?.is_some() {}
+    let batch: Vec<Frame> = mixed_frames().into_iter().take(45).collect();
+    a_tx.send_batch(&batch).await.map_err(|e| format!("A: send_batch: {e}"))?;
+    tick();
+    let mut got = Vec::new();
+    while got.len() < batch.len() {
+        tokio::time::timeout(Duration::from_secs(2), b_rx.recv_batch(&mut got))
+            .await
+            .map_err(|_| format!("B: {} of the batch's {} frames received within 2 s", got.len(), batch.len()))?
+            .map_err(|e| format!("B: recv_batch: {e}"))?;
+    }
+    check_batch("B (recv_batch)", &got, &batch, &mut tb)?;
+    got.clear();
+    let mut sync = true;
+    while got.len() < batch.len() {
+        let before = got.len();
+        match c_rx.wait_batch_sync(2000, true, &mut got) {
+            Some(r) => {
+                r.map_err(|e| format!("C: wait_batch_sync: {e}"))?;
+            }
+            None => {
+                sync = false;
+                tokio::time::timeout(Duration::from_secs(2), c_rx.recv_batch(&mut got))
+                    .await
+                    .map_err(|_| format!("C: batch not received within 2 s ({} of {})", got.len(), batch.len()))?
+                    .map_err(|e| format!("C: recv_batch: {e}"))?;
+            }
+        }
+        if got.len() == before {
+            return Err(format!("C: {} of the batch's {} frames received within 2 s", got.len(), batch.len()));
+        }
+    }
+    check_batch(if sync { "C (wait_batch_sync)" } else { "C (recv_batch)" }, &got, &batch, &mut tc)?;
     // Give a real bus time to deliver anything stray, then A must have nothing of its own.
     tokio::time::sleep(Duration::from_millis(50)).await;
     if let Some(e) = a_rx.try_recv().map_err(|e| e.to_string())? {

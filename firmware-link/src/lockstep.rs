@@ -1,7 +1,7 @@
 //! The lockstep protocol's frames (no_std), and its plant side's wait for the ECU's answer (std).
 
 #[cfg(feature = "std")]
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use dbc::messages::{EcuFast, PlantStep};
 
@@ -46,7 +46,8 @@ pub fn is_answer(env: &Envelope, k: u32) -> bool {
 }
 
 /// Receives frames until the answer to step `k`, handing every frame (the answer included) to
-/// `on_frame`; fails after `timeout` of wall-clock time without it.
+/// `on_frame`; fails after `timeout` of wall-clock time without it. One deadline per step; frames
+/// are taken in batches where the transport can ([`CanRx::recv_batch`]).
 #[cfg(feature = "std")]
 pub async fn wait_answer<R: CanRx>(
     rx: &mut R,
@@ -55,14 +56,56 @@ pub async fn wait_answer<R: CanRx>(
     mut on_frame: impl FnMut(&Envelope),
 ) -> Result<(), LockstepError> {
     let deadline = tokio::time::Instant::now() + timeout;
+    let mut batch = Vec::with_capacity(8);
     loop {
-        let env = match tokio::time::timeout_at(deadline, rx.recv()).await {
+        batch.clear();
+        match tokio::time::timeout_at(deadline, rx.recv_batch(&mut batch)).await {
             Ok(r) => r?,
             Err(_) => return Err(LockstepError::Timeout { step: k, timeout_ms: timeout.as_millis() as u64 }),
-        };
-        on_frame(&env);
-        if is_answer(&env, k) {
+        }
+        let mut answered = false;
+        for env in &batch {
+            on_frame(env);
+            answered |= is_answer(env, k);
+        }
+        if answered {
             return Ok(());
+        }
+    }
+}
+
+/// [`wait_answer`] without a runtime, where the transport can wait in the kernel
+/// ([`CanRx::wait_batch_sync`]; `None` where it cannot). Per step: one clock read for the
+/// deadline (another only if a wait ends without the answer), one `poll` and one `recvmmsg` on
+/// SocketCAN; the frames are stamped 0, since lockstep frames carry simulated time.
+#[cfg(feature = "std")]
+pub fn wait_answer_sync<R: CanRx>(
+    rx: &mut R,
+    k: u32,
+    timeout: Duration,
+    mut on_frame: impl FnMut(&Envelope),
+) -> Option<Result<(), LockstepError>> {
+    let start = Instant::now();
+    let mut left = timeout;
+    let mut batch = Vec::with_capacity(8);
+    loop {
+        batch.clear();
+        // Rounded up, so that a wait never ends just before its deadline.
+        let ms = left.as_micros().div_ceil(1000).min(i32::MAX as u128) as i32;
+        if let Err(e) = rx.wait_batch_sync(ms, false, &mut batch)? {
+            return Some(Err(e.into()));
+        }
+        let mut answered = false;
+        for env in &batch {
+            on_frame(env);
+            answered |= is_answer(env, k);
+        }
+        if answered {
+            return Some(Ok(()));
+        }
+        left = timeout.saturating_sub(start.elapsed());
+        if left.is_zero() {
+            return Some(Err(LockstepError::Timeout { step: k, timeout_ms: timeout.as_millis() as u64 }));
         }
     }
 }

@@ -7,11 +7,19 @@
 //! - A full transmit queue (`ENOBUFS`, or `EAGAIN` on the non-blocking socket) is retried with a
 //!   short back-off; after `TX_RETRIES` the frame is counted as dropped and the send returns
 //!   [`LinkError::TxQueueFull`]. Nothing is dropped silently.
-//! - Receive timestamps are µs on a monotonic clock started when the interface was opened.
+//! - Receive timestamps are µs on a monotonic clock started when the interface was opened, one
+//!   clock read per batch of frames taken together.
+//! - Batches: [`CanTx::send_batch`] puts a step's frames on the bus with one `sendmmsg`, and
+//!   [`CanRx::recv_batch`] takes every queued frame with one `recvmmsg`; [`SocketCanRx::wait_batch`]
+//!   and [`SocketCanTx::send_batch_blocking`] do the same without a runtime, for a node that waits
+//!   in `poll` (regen-ecu in lockstep: one wake-up per step, no clock read).
 //!
 //! One socket serves both halves (its calls take `&self`), so a node does not receive its own
 //! frames (`CAN_RAW_RECV_OWN_MSGS` off) while other sockets on the host do (loopback on).
 
+mod mmsg;
+
+use std::os::fd::{AsRawFd, RawFd};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -20,6 +28,8 @@ use socketcan::{CanFilter, CanFrame, EmbeddedFrame, ExtendedId, Id, SocketOption
 
 use crate::frame::{Envelope, Frame};
 use crate::transport::{BusState, CanRx, CanTx, LinkError, LinkStats};
+
+pub use mmsg::stop_on_signals;
 
 /// Retries of a send that finds the transmit queue full.
 pub const TX_RETRIES: u32 = 50;
@@ -42,6 +52,10 @@ impl Shared {
 
     fn state(&self) -> std::sync::MutexGuard<'_, BusState> {
         self.state.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    fn fd(&self) -> RawFd {
+        self.sock.as_raw_fd()
     }
 
     fn io_error(&self, context: &str, e: std::io::Error) -> LinkError {
@@ -101,6 +115,70 @@ pub struct SocketCanTx {
     shared: Arc<Shared>,
 }
 
+/// Where a batched send stands: frames taken so far, retries made.
+#[derive(Default)]
+struct BatchSend {
+    sent: usize,
+    retries: u32,
+}
+
+impl SocketCanTx {
+    /// One `sendmmsg` of what is left of `frames`: `Ok(true)` when all are sent, `Ok(false)` when
+    /// the queue was full and a back-off is due (counted), an error when retries ran out.
+    fn send_some(&self, raw: &[libc::can_frame], ids: &[Frame], st: &mut BatchSend) -> Result<bool, LinkError> {
+        let sent = loop {
+            match mmsg::send(self.shared.fd(), &raw[st.sent..]) {
+                // Progress: go on at once with the rest (more than one call's batch, or a
+                // queue that took part of it).
+                Ok(n) if n > 0 => {
+                    st.sent += n;
+                    self.shared.stats().tx_frames += n as u64;
+                    if st.sent == raw.len() {
+                        return Ok(true);
+                    }
+                }
+                other => break other,
+            }
+        };
+        match sent {
+            Ok(_) => Ok(false),
+            Err(e) if e.raw_os_error() == Some(libc::ENOBUFS) || e.kind() == std::io::ErrorKind::WouldBlock => {
+                if st.retries >= TX_RETRIES {
+                    let dropped = (raw.len() - st.sent) as u64;
+                    self.shared.stats().tx_dropped += dropped;
+                    return Err(LinkError::TxQueueFull { id: ids[st.sent].id, retries: st.retries });
+                }
+                st.retries += 1;
+                self.shared.stats().tx_retries += 1;
+                Ok(false)
+            }
+            Err(e) => Err(self.shared.io_error("send", e)),
+        }
+    }
+
+    fn to_raw(&self, frames: &[Frame]) -> Result<Vec<libc::can_frame>, LinkError> {
+        frames
+            .iter()
+            .map(|f| {
+                to_socketcan(f).map(|_| mmsg::to_raw(f)).ok_or_else(|| LinkError::Io {
+                    context: format!("{}: frame {f:?}", self.shared.iface),
+                    source: std::io::Error::from(std::io::ErrorKind::InvalidInput),
+                })
+            })
+            .collect()
+    }
+
+    /// [`CanTx::send_batch`] without a runtime: the back-off sleeps the thread.
+    pub fn send_batch_blocking(&mut self, frames: &[Frame]) -> Result<(), LinkError> {
+        let raw = self.to_raw(frames)?;
+        let mut st = BatchSend::default();
+        while !raw.is_empty() && !self.send_some(&raw, frames, &mut st)? {
+            std::thread::sleep(TX_BACKOFF);
+        }
+        Ok(())
+    }
+}
+
 impl CanTx for SocketCanTx {
     async fn send(&mut self, frame: &Frame) -> Result<(), LinkError> {
         let Some(f) = to_socketcan(frame) else {
@@ -130,6 +208,15 @@ impl CanTx for SocketCanTx {
         }
     }
 
+    async fn send_batch(&mut self, frames: &[Frame]) -> Result<(), LinkError> {
+        let raw = self.to_raw(frames)?;
+        let mut st = BatchSend::default();
+        while !raw.is_empty() && !self.send_some(&raw, frames, &mut st)? {
+            tokio::time::sleep(TX_BACKOFF).await;
+        }
+        Ok(())
+    }
+
     fn stats(&self) -> LinkStats {
         *self.shared.stats()
     }
@@ -144,7 +231,7 @@ pub struct SocketCanRx {
 impl SocketCanRx {
     /// Handles one frame from the socket: data frames become envelopes, error frames update the
     /// bus state (bus-off is returned as an error), remote frames are skipped.
-    fn accept(&self, f: CanFrame) -> Result<Option<Envelope>, LinkError> {
+    fn accept(&self, f: CanFrame, time_us: u64) -> Result<Option<Envelope>, LinkError> {
         match f {
             CanFrame::Data(d) => {
                 let (id, extended) = match d.id() {
@@ -153,7 +240,6 @@ impl SocketCanRx {
                 };
                 let Some(frame) = Frame::new(id, extended, d.data()) else { return Ok(None) };
                 self.shared.stats().rx_frames += 1;
-                let time_us = self.shared.start.elapsed().as_micros() as u64;
                 Ok(Some(Envelope { frame, time_us }))
             }
             CanFrame::Remote(_) => Ok(None),
@@ -188,21 +274,74 @@ impl SocketCanRx {
     }
 }
 
+impl SocketCanRx {
+    fn now_us(&self) -> u64 {
+        self.shared.start.elapsed().as_micros() as u64
+    }
+
+    /// Appends every frame queued now (one `recvmmsg` per [`mmsg::BATCH`]), stamped `time_us`;
+    /// returns how many data frames it appended.
+    fn drain(&self, time_us: u64, out: &mut Vec<Envelope>) -> Result<usize, LinkError> {
+        let mut buf = [mmsg::empty(); mmsg::BATCH];
+        let mut taken = 0;
+        loop {
+            let n = mmsg::recv(self.shared.fd(), &mut buf).map_err(|e| self.shared.io_error("receive", e))?;
+            for raw in &buf[..n] {
+                if let Some(env) = self.accept(CanFrame::from(*raw), time_us)? {
+                    out.push(env);
+                    taken += 1;
+                }
+            }
+            if n < mmsg::BATCH {
+                return Ok(taken);
+            }
+        }
+    }
+
+    /// Without a runtime: waits up to `timeout_ms` (−1: without limit) for frames, then appends
+    /// every queued one. Returns how many it appended: 0 after the timeout, or when a signal
+    /// interrupted the wait (check the [`stop_on_signals`] flag). `stamp` says whether to read the
+    /// clock for their timestamps (a lockstep node does not: its frames carry simulated time).
+    pub fn wait_batch(&mut self, timeout_ms: i32, stamp: bool, out: &mut Vec<Envelope>) -> Result<usize, LinkError> {
+        if !mmsg::wait_readable(self.shared.fd(), timeout_ms).map_err(|e| self.shared.io_error("poll", e))? {
+            return Ok(0);
+        }
+        let time_us = if stamp { self.now_us() } else { 0 };
+        self.drain(time_us, out)
+    }
+}
+
 impl CanRx for SocketCanRx {
     async fn recv(&mut self) -> Result<Envelope, LinkError> {
         loop {
             let f = self.shared.sock.read_frame().await.map_err(|e| self.shared.io_error("receive", e))?;
-            if let Some(env) = self.accept(f)? {
+            if let Some(env) = self.accept(f, self.now_us())? {
                 return Ok(env);
             }
         }
+    }
+
+    async fn recv_batch(&mut self, out: &mut Vec<Envelope>) -> Result<(), LinkError> {
+        let first = self.recv().await?;
+        out.push(first);
+        self.drain(first.time_us, out)?;
+        Ok(())
+    }
+
+    fn wait_batch_sync(
+        &mut self,
+        timeout_ms: i32,
+        stamp: bool,
+        out: &mut Vec<Envelope>,
+    ) -> Option<Result<usize, LinkError>> {
+        Some(self.wait_batch(timeout_ms, stamp, out))
     }
 
     fn try_recv(&mut self) -> Result<Option<Envelope>, LinkError> {
         loop {
             match self.shared.sock.try_read_frame() {
                 Ok(f) => {
-                    if let Some(env) = self.accept(f)? {
+                    if let Some(env) = self.accept(f, self.now_us())? {
                         return Ok(Some(env));
                     }
                 }

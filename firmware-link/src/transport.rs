@@ -91,6 +91,16 @@ pub struct LinkStats {
 pub trait CanTx {
     /// Sends one frame.
     fn send(&mut self, frame: &Frame) -> impl Future<Output = Result<(), LinkError>>;
+    /// Sends `frames` in order, as one batch where the transport can (SocketCAN: one `sendmmsg`,
+    /// so the receiver wakes once for all of them). Stops at the first error.
+    fn send_batch(&mut self, frames: &[Frame]) -> impl Future<Output = Result<(), LinkError>> {
+        async move {
+            for f in frames {
+                self.send(f).await?;
+            }
+            Ok(())
+        }
+    }
     /// Counters.
     fn stats(&self) -> LinkStats;
 }
@@ -99,6 +109,27 @@ pub trait CanTx {
 pub trait CanRx {
     /// Waits for the next data frame.
     fn recv(&mut self) -> impl Future<Output = Result<Envelope, LinkError>>;
+    /// Waits for the next data frame and appends it to `out`, with, where the transport can take
+    /// them in one call (SocketCAN: one `recvmmsg`), the frames already queued behind it.
+    fn recv_batch(&mut self, out: &mut Vec<Envelope>) -> impl Future<Output = Result<(), LinkError>> {
+        async move {
+            out.push(self.recv().await?);
+            Ok(())
+        }
+    }
+    /// Without a runtime: waits up to `timeout_ms` for frames and appends every queued one to
+    /// `out`, stamped with the clock if `stamp` (0 otherwise: lockstep frames carry simulated
+    /// time). `Some(Ok(0))` after the timeout or a signal; `None` if this transport can only wait
+    /// in its runtime (then use [`CanRx::recv_batch`]). SocketCAN: one `poll`, one `recvmmsg`.
+    fn wait_batch_sync(
+        &mut self,
+        timeout_ms: i32,
+        stamp: bool,
+        out: &mut Vec<Envelope>,
+    ) -> Option<Result<usize, LinkError>> {
+        let _ = (timeout_ms, stamp, out);
+        None
+    }
     /// The next data frame if one is waiting.
     fn try_recv(&mut self) -> Result<Option<Envelope>, LinkError>;
     /// Bus state as last reported.
