@@ -24,6 +24,11 @@ use crate::BenchError;
 pub trait EcuPort {
     /// Puts one plant frame on the bus.
     fn send(&mut self, frame: &Frame) -> Result<(), BenchError>;
+    /// Puts a step's plant frames on the bus, in order: one batch where the link can (SocketCAN:
+    /// one system call, so the controller wakes once for the step, not once per frame).
+    fn send_all(&mut self, frames: &[Frame]) -> Result<(), BenchError> {
+        frames.iter().try_for_each(|f| self.send(f))
+    }
     /// Lets the controller act for step `k` and collects what the plant received since the last
     /// call. In lockstep it returns once the answer to `k` is in (or fails on timeout).
     fn exchange(&mut self, k: u32, now_us: u64, lockstep: bool, out: &mut Vec<Envelope>) -> Result<(), BenchError>;
@@ -300,6 +305,12 @@ mod external {
             r.map_err(|e| self.link(e))
         }
 
+        fn send_all(&mut self, frames: &[Frame]) -> Result<(), BenchError> {
+            let tx = &mut self.tx;
+            let r = self.rt.block_on(tx.send_batch(frames));
+            r.map_err(|e| self.link(e))
+        }
+
         fn exchange(&mut self, k: u32, now_us: u64, lockstep: bool, out: &mut Vec<Envelope>) -> Result<(), BenchError> {
             let name = self.name.clone();
             let link = |e| BenchError::link(&name, e);
@@ -346,8 +357,13 @@ mod external {
             out.append(&mut self.early);
             let rx = &mut self.rx;
             if lockstep {
-                self.rt
-                    .block_on(firmware_link::lockstep::wait_answer(rx, k, self.step_timeout, |env| out.push(*env)))?;
+                // In the kernel where the link can (SocketCAN: poll and recvmmsg, no runtime, one
+                // clock read a step), else in the runtime.
+                let t = self.step_timeout;
+                match firmware_link::lockstep::wait_answer_sync(rx, k, t, |env| out.push(*env)) {
+                    Some(r) => r?,
+                    None => self.rt.block_on(firmware_link::lockstep::wait_answer(rx, k, t, |env| out.push(*env)))?,
+                }
             } else {
                 while let Some(env) = rx.try_recv().map_err(link)? {
                     out.push(env);

@@ -611,8 +611,10 @@ impl<'s> Runner<'s> {
             b.bus.push(self.adapter.tick(k as u32, last));
         }
         let plant_off_bus = self.injector.bus_off(now_us);
+        // One batch: over SocketCAN the controller then wakes once for the step. A frame is
+        // recorded once the link has taken it.
+        port.send_all(&b.bus).map_err(|e| Status::Aborted(format!("step {k} (t = {t:.3} s): {e}")))?;
         for f in &b.bus {
-            port.send(f).map_err(|e| Status::Aborted(format!("step {k} (t = {t:.3} s): {e}")))?;
             obs.on_frame(now_us, f).map_err(|e| Status::OutputFailed(e.to_string()))?;
         }
         // The controller acts; what it sent comes back.

@@ -65,6 +65,54 @@ async fn run(_: Args) -> ExitCode {
     ExitCode::from(2)
 }
 
+/// Poll timeout in lockstep once the run is under way: only how soon a signal that arrives just
+/// before the wait is noticed (a signal during the wait ends it at once).
+#[cfg(target_os = "linux")]
+const STOP_CHECK_MS: i32 = 200;
+
+/// Lockstep without a runtime: one `poll` and one `recvmmsg` take a step's frames, one `sendmmsg`
+/// sends the answer, so the node wakes once per step and reads no clock (its frames carry
+/// simulated time). Until step 0 a heartbeat every EcuStatus cycle tells the plant the node is
+/// ready (the start-up handshake). Returns on SIGINT/SIGTERM or a link error.
+#[cfg(target_os = "linux")]
+fn lockstep(
+    node: &mut EcuNode,
+    tx: &mut firmware_link::socketcan::SocketCanTx,
+    rx: &mut firmware_link::socketcan::SocketCanRx,
+) -> Result<(), firmware_link::LinkError> {
+    use std::sync::atomic::Ordering;
+    let stop = firmware_link::socketcan::stop_on_signals()
+        .map_err(|e| firmware_link::LinkError::Io { context: "signal handlers".into(), source: e })?;
+    let beat_ms = u128::from(dbc::messages::EcuStatus::CYCLE_TIME_MS);
+    let mut last_beat: Option<Instant> = None;
+    let mut inbox = Vec::with_capacity(64);
+    let mut outbox = Vec::with_capacity(16);
+    while !stop.load(Ordering::SeqCst) {
+        let timeout_ms = if node.steps() == 0 {
+            let since = last_beat.map_or(beat_ms, |t| t.elapsed().as_millis());
+            if since >= beat_ms {
+                tx.send_batch_blocking(&[node.heartbeat()])?;
+                last_beat = Some(Instant::now());
+                beat_ms
+            } else {
+                beat_ms - since
+            }
+        } else {
+            STOP_CHECK_MS as u128
+        };
+        inbox.clear();
+        rx.wait_batch(timeout_ms as i32, false, &mut inbox)?;
+        outbox.clear();
+        for env in &inbox {
+            if let Some(frames) = node.receive(&env.frame) {
+                outbox.extend(frames.iter().copied());
+            }
+        }
+        tx.send_batch_blocking(&outbox)?;
+    }
+    Ok(())
+}
+
 #[cfg(target_os = "linux")]
 async fn run(args: Args) -> ExitCode {
     use firmware_link::transport::{CanRx, CanTx};
@@ -77,45 +125,27 @@ async fn run(args: Args) -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let (Ok(mut term), Ok(mut int)) = (signal(SignalKind::terminate()), signal(SignalKind::interrupt())) else {
-        eprintln!("regen-ecu: cannot install signal handlers");
-        return ExitCode::from(2);
-    };
     let mut node = EcuNode::new(args.strategy).with_step_us(args.step_ms * 1000);
-    let start = Instant::now();
-    let now_us = |start: &Instant| start.elapsed().as_micros() as u64;
     eprintln!(
         "regen-ecu: {} strategy on {}, {}",
         args.strategy.name(),
         args.iface,
         if args.lockstep { "lockstep" } else { "free-running at 1 kHz" }
     );
-    let mut interval = tokio::time::interval(std::time::Duration::from_micros(node.step_us()));
-    interval.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
-    // Lockstep start-up handshake: until step 0 arrives, a heartbeat every EcuStatus cycle tells
-    // the plant this node is ready.
-    let mut heartbeat =
-        tokio::time::interval(std::time::Duration::from_millis(u64::from(dbc::messages::EcuStatus::CYCLE_TIME_MS)));
-    let outcome: Result<(), firmware_link::LinkError> = loop {
-        let frames = if args.lockstep {
-            tokio::select! {
-                _ = term.recv() => break Ok(()),
-                _ = int.recv() => break Ok(()),
-                _ = heartbeat.tick(), if node.steps() == 0 => {
-                    let mut f = ecu::StepFrames::default();
-                    f.push(node.heartbeat());
-                    f
-                }
-                r = rx.recv() => match r {
-                    Err(e) => break Err(e),
-                    Ok(env) => match node.receive(&env.frame) {
-                        Some(frames) => frames,
-                        None => continue,
-                    },
-                },
-            }
-        } else {
-            tokio::select! {
+    let outcome: Result<(), firmware_link::LinkError> = if args.lockstep {
+        // Blocking inside the runtime is what this node wants: nothing else runs on it.
+        lockstep(&mut node, &mut tx, &mut rx)
+    } else {
+        let (Ok(mut term), Ok(mut int)) = (signal(SignalKind::terminate()), signal(SignalKind::interrupt())) else {
+            eprintln!("regen-ecu: cannot install signal handlers");
+            return ExitCode::from(2);
+        };
+        let start = Instant::now();
+        let now_us = |start: &Instant| start.elapsed().as_micros() as u64;
+        let mut interval = tokio::time::interval(std::time::Duration::from_micros(node.step_us()));
+        interval.set_missed_tick_behavior(tokio::time::MissedTickBehavior::Burst);
+        loop {
+            let frames = tokio::select! {
                 _ = term.recv() => break Ok(()),
                 _ = int.recv() => break Ok(()),
                 _ = interval.tick() => {
@@ -130,17 +160,17 @@ async fn run(args: Args) -> ExitCode {
                     if let Some(e) = failed { break Err(e); }
                     node.tick(now_us(&start))
                 }
+            };
+            let mut failed = None;
+            for f in frames.iter() {
+                if let Err(e) = tx.send(f).await {
+                    failed = Some(e);
+                    break;
+                }
             }
-        };
-        let mut failed = None;
-        for f in frames.iter() {
-            if let Err(e) = tx.send(f).await {
-                failed = Some(e);
-                break;
+            if let Some(e) = failed {
+                break Err(e);
             }
-        }
-        if let Some(e) = failed {
-            break Err(e);
         }
     };
     let c = node.link_counters();
