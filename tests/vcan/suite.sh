@@ -6,9 +6,20 @@
 # sentinel frame seen by candump, a capture's frame count reaching the log's, a file growing) with
 # a generous timeout that fails saying what it waited for. The machine may be loaded and the VM is
 # an emulator.
+#
+# Large captures and their decodings go to the guest's memory ($T), not to $O: $O is the host's
+# disk over 9p, where every line candump writes costs a round trip out of the emulator (ECE-15's
+# 694 000 lines took minutes). A failing check copies what it read into $O, so the evidence stays.
+#
+# `tests/vcan/suite.sh --long` (tools/test: VCAN_LONG=1) also runs the long checks: the candump
+# capture over all of ECE-15 (694 000 frames) and the C template on ECE-15. Without it those run
+# on brake_60kph_z05 (9 000 frames), and the suite fits in about 5 min on an idle machine.
 set -u
+LONG=0
+[ "${1:-}" = --long ] && LONG=1
 B=target/release
 O=${VCAN_OUT:?run me through tests/vcan/run}
+T=${TMPDIR:-/tmp}
 failures=0
 # candump must keep up with 3 600 frames/s under emulation: give its socket a large buffer.
 sysctl -qw net.core.rmem_max=33554432 net.core.rmem_default=8388608 2>/dev/null || true
@@ -17,8 +28,11 @@ pass() { echo "pass  $1  ($(( $(date +%s) - t_check )) s)"; t_check=$(date +%s);
 fail() {
     echo "FAIL  $1  ($(( $(date +%s) - t_check )) s)"; shift
     for f in "$@"; do [ -f "$f" ] && tail -n 25 "$f" | sed 's/^/      /'; done
+    keep "$@"
     failures=$((failures + 1)); t_check=$(date +%s)
 }
+# keep FILES...: copies those in guest memory ($T) to $O, the evidence kept after a failure.
+keep() { for f in "$@"; do case $f in "$T"/*) [ -f "$f" ] && cp "$f" "$O/"; esac; done; }
 stop() { kill -INT "$1" 2>/dev/null; wait "$1" 2>/dev/null; }
 
 # watch FILE WHAT TIMEOUT_S AWK_ARGS...: follows FILE (which may not exist yet) from its first line (tail -F, woken by inotify on
@@ -57,16 +71,14 @@ capture() { # capture IFACE LOG: starts candump (line-buffered), waits until it 
 if $B/examples/link_conformance --iface vcan0 > "$O/conformance.log" 2>&1; then pass "transport conformance over vcan0"; else fail "transport conformance over vcan0" "$O/conformance.log"; fi
 
 # 2. hilbench and regen-ecu as two processes: ECE-15 in lockstep, the same metrics as on the
-#    virtual bus; candump captures the traffic meanwhile. The bench waits for regen-ecu's
-#    heartbeat before step 0 (the lockstep start-up handshake), so no start-up sleep is needed.
-$B/hilbench run scenarios/ece15.toml --out "$O/ece15_virtual" > "$O/ece15_virtual.log" 2>&1
-capture vcan0 "$O/candump.log"
+#    virtual bus. The bench waits for regen-ecu's heartbeat before step 0 (the lockstep start-up
+#    handshake), so no start-up sleep is needed. (With --long candump captures it meanwhile, for
+#    step 3; a third process waking on every frame halves the speed of the two on 2 vCPUs.)
+$B/hilbench run scenarios/ece15.toml --no-frames --out "$O/ece15_virtual" > "$O/ece15_virtual.log" 2>&1
+[ $LONG = 1 ] && capture vcan0 "$T/candump.log"
 $B/regen-ecu --iface vcan0 --lockstep > "$O/ecu_lockstep.log" 2>&1 & ecu=$!
 if $B/hilbench run scenarios/ece15.toml --bus socketcan:vcan0 --ecu external --out "$O/ece15_vcan" > "$O/ece15_vcan.log" 2>&1; then rc=0; else rc=$?; fi
 stop $ecu
-logged=$(grep -c '#' "$O/ece15_vcan/frames.log" 2>/dev/null || echo 0)
-watch "$O/candump.log" "candump to capture the ${logged} frames of frames.log" 120 -v want="$logged" "$CAUGHT_UP"
-kill $dump 2>/dev/null; wait $dump 2>/dev/null
 if [ $rc = 0 ] && python3 - "$O/ece15_virtual/summary.json" "$O/ece15_vcan/summary.json" > "$O/compare.log" 2>&1 <<'PY'
 import json, sys
 a, b = (json.load(open(p)) for p in sys.argv[1:3])
@@ -79,14 +91,27 @@ sys.exit(1 if bad or b["verdict"] != "pass" else 0)
 PY
 then pass "ECE-15 lockstep, hilbench + regen-ecu over vcan0: metrics identical to the virtual bus ($(grep -o '[0-9.]*× real time' "$O/ece15_vcan.log"))"; else fail "ECE-15 lockstep over vcan0 (exit $rc)" "$O/ece15_vcan.log" "$O/compare.log" "$O/ecu_lockstep.log"; fi
 
-# 3. candump's capture is the bench's frames.log, frame for frame, and decodes with the DBC. A third
+# 3. candump's capture is the bench's frames.log, frame for frame, and decodes with the DBC (the
+#    ECE-15 run of step 2 with --long; else a lockstep run of brake_60kph_z05 captured now). A third
 #    socket on vcan sees each sender's frames in order, but no global order between two senders on
 #    an SMP guest (each frame is delivered on its sender's CPU), so the capture is compared as a
 #    multiset: no captured frame absent from frames.log, and nothing missing but the frames candump
 #    itself reports dropped (-d: the kernel's overflow counter for its socket). Every frame carries
 #    its own alive counter and CRC, so equal multisets mean the same traffic. The bench logs the
 #    heartbeats it received before step 0 too, so the handshake is in both.
-if python3 - "$O/candump.log" "$O/ece15_vcan/frames.log" > "$O/capture.log" 2>&1 <<'PY'
+if [ $LONG = 1 ]; then
+    captured=$O/ece15_vcan
+else
+    captured=$O/capture_run
+    capture vcan0 "$T/candump.log"
+    $B/regen-ecu --iface vcan0 --lockstep > "$O/ecu_capture.log" 2>&1 & ecu=$!
+    $B/hilbench run scenarios/brake_60kph_z05.toml --bus socketcan:vcan0 --ecu external --out "$captured" > "$O/capture_run.log" 2>&1
+    stop $ecu
+fi
+logged=$(grep -c '#' "$captured/frames.log" 2>/dev/null || echo 0)
+watch "$T/candump.log" "candump to capture the ${logged} frames of frames.log" 120 -v want="$logged" "$CAUGHT_UP"
+kill $dump 2>/dev/null; wait $dump 2>/dev/null
+if python3 - "$T/candump.log" "$captured/frames.log" > "$O/capture.log" 2>&1 <<'PY'
 import re, sys
 from collections import Counter
 cap, drops = [], 0
@@ -114,30 +139,32 @@ if extra:
 sys.exit(0 if not extra and missing == drops else 1)
 PY
 then
-    grep -v -e DROPCOUNT -e ' 7FE#5E' "$O/candump.log" > "$O/candump_frames.log"
-    $B/hilbench decode "$O/candump_frames.log" > "$O/capture.jsonl" 2> "$O/capture_decode.err"
-    if [ ! -s "$O/capture_decode.err" ] && ! grep -q '"message":null' "$O/capture.jsonl"; then
+    grep -v -e DROPCOUNT -e ' 7FE#5E' "$T/candump.log" > "$T/candump_frames.log"
+    $B/hilbench decode "$T/candump_frames.log" > "$T/capture.jsonl" 2> "$O/capture_decode.err"
+    if [ ! -s "$O/capture_decode.err" ] && ! grep -q '"message":null' "$T/capture.jsonl"; then
         pass "candump capture matches frames.log ($(head -1 "$O/capture.log")) and every frame decodes"
-    else fail "every captured frame decodes" "$O/capture_decode.err"; fi
-else fail "candump capture matches frames.log" "$O/capture.log" "$O/candump.log.err"; fi
+    else fail "every captured frame decodes" "$O/capture_decode.err" "$T/candump_frames.log"; fi
+else fail "candump capture matches frames.log" "$O/capture.log" "$T/candump.log.err" "$T/candump.log"; fi
+rm -f "$T/candump.log" "$T/candump_frames.log" "$T/capture.jsonl"
 
 # 4. A log replayed by canplayer is read back by the bench's decoder.
 $B/hilbench run scenarios/brake_30kph_z03.toml --out "$O/replay_src" > /dev/null 2>&1
-capture vcan1 "$O/replayed.log"
+capture vcan1 "$T/replayed.log"
 canplayer -I "$O/replay_src/frames.log" vcan1=vbus0
 logged=$(grep -c '#' "$O/replay_src/frames.log")
-watch "$O/replayed.log" "candump to capture the ${logged} replayed frames" 120 -v want="$logged" "$CAUGHT_UP"
+watch "$T/replayed.log" "candump to capture the ${logged} replayed frames" 120 -v want="$logged" "$CAUGHT_UP"
 kill $dump 2>/dev/null; wait $dump 2>/dev/null
-grep -v -e DROPCOUNT -e ' 7FE#5E' "$O/replayed.log" > "$O/replayed_frames.log"
-$B/hilbench decode "$O/replay_src/frames.log" > "$O/replay_src.jsonl" 2>/dev/null
-$B/hilbench decode "$O/replayed_frames.log" > "$O/replayed.jsonl" 2>/dev/null
-if python3 - "$O/replay_src.jsonl" "$O/replayed.jsonl" > "$O/replay.log" 2>&1 <<'PY'
+grep -v -e DROPCOUNT -e ' 7FE#5E' "$T/replayed.log" > "$T/replayed_frames.log"
+$B/hilbench decode "$O/replay_src/frames.log" > "$T/replay_src.jsonl" 2>/dev/null
+$B/hilbench decode "$T/replayed_frames.log" > "$T/replayed.jsonl" 2>/dev/null
+if python3 - "$T/replay_src.jsonl" "$T/replayed.jsonl" > "$O/replay.log" 2>&1 <<'PY'
 import json, sys
 a, b = ([ (o["message"], o.get("signals")) for o in map(json.loads, open(p))] for p in sys.argv[1:3])
 print(len(a), "logged,", len(b), "replayed")
 sys.exit(0 if a == b and a else 1)
 PY
-then pass "canplayer replay read back by hilbench decode ($(head -1 "$O/replay.log"))"; else fail "canplayer replay" "$O/replay.log"; fi
+then pass "canplayer replay read back by hilbench decode ($(head -1 "$O/replay.log"))"; else fail "canplayer replay" "$O/replay.log" "$T/replayed.log"; fi
+rm -f "$T/replayed.log" "$T/replayed_frames.log" "$T/replay_src.jsonl" "$T/replayed.jsonl"
 
 # 4b. can-utils' log2asc reads frames.log right: one header, every frame, times from 0 to the run's
 #     end (a log starting at timestamp 0 made it write a header per frame and shift the times).
@@ -207,7 +234,9 @@ then pass "hilbench monitor on vcan1: $(cat "$O/monitor_check.log")"; else fail 
 # 8. The emulated STM32F405 firmware (tools/firmware serve, its UART the VM's ttyS1) as slcan0:
 #    slcand turns the serial line into a SocketCAN interface, exactly as for a USB serial CAN
 #    adapter, and the bench runs unchanged over it, in lockstep, with the builtin controller's
-#    metrics. slcand -F says nothing once up; the interface appearing is the event.
+#    metrics. slcand -F says nothing once up; the interface appearing is the event. The scenario
+#    is a short stop (tests/vcan/firmware_stop.toml, 1.5 s simulated): over the emulated 115 200
+#    baud UART a step costs about 50 ms.
 if [ -f "$O/firmware-uart" ]; then
     tty=/dev/$(cat "$O/firmware-uart")
     # The interface appearing is the event: `ip monitor link`, started first, prints it.
@@ -216,9 +245,9 @@ if [ -f "$O/firmware-uart" ]; then
     up=0
     if ip link show slcan0 > /dev/null 2>&1 || watch "$O/iplink.log" "slcand to create slcan0" 60 -v pat=slcan0 "$LINE_WITH"; then up=1; fi
     kill $ipmon 2>/dev/null; wait $ipmon 2>/dev/null
-    s=brake_30kph_z05
-    $B/hilbench run "scenarios/$s.toml" --out "$O/fw_virtual" > "$O/fw_virtual.log" 2>&1
-    if [ $up = 1 ] && ip link set slcan0 up && $B/hilbench run "scenarios/$s.toml" --bus socketcan:slcan0 --ecu external \
+    s=firmware_stop_20kph
+    $B/hilbench run tests/vcan/firmware_stop.toml --out "$O/fw_virtual" > "$O/fw_virtual.log" 2>&1
+    if [ $up = 1 ] && ip link set slcan0 up && $B/hilbench run tests/vcan/firmware_stop.toml --bus socketcan:slcan0 --ecu external \
         --out "$O/fw_slcan" > "$O/fw_slcan.log" 2>&1 && python3 - "$O/fw_virtual/summary.json" "$O/fw_slcan/summary.json" > "$O/fw_compare.log" 2>&1 <<'PY'
 import json, sys
 a, b = (json.load(open(p))["metrics"] for p in sys.argv[1:3])
@@ -234,11 +263,13 @@ fi
 
 # 9. The C firmware template (firmware-c: cantools' generated C, the E2E and supervisor in C, a
 #    simple control law, the SocketCAN host shim regen-ecu-c) in lockstep on vcan0: a braking
-#    stop and ECE-15 pass every verdict of their scenario, with no link error on either side and
-#    the controller reporting Strategy External. Its law is not the paper's, so its metrics are
-#    its own; the Rust node's equality checks are steps 2 and 8.
+#    stop (and with --long ECE-15) passes every verdict of its scenario, with no link error on
+#    either side and the controller reporting Strategy External. Its law is not the paper's, so its
+#    metrics are its own; the Rust node's equality checks are steps 2 and 8.
 C=firmware-c/build/host/regen-ecu-c
-for s in brake_60kph_z05 ece15; do
+c_scenarios=(brake_60kph_z05)
+[ $LONG = 1 ] && c_scenarios+=(ece15)
+for s in "${c_scenarios[@]}"; do
     if [ ! -x $C ]; then fail "C template: $C not built (make -C firmware-c host)"; break; fi
     $C --iface vcan0 --lockstep > "$O/c_$s.ecu.log" 2>&1 & ecu=$!
     if $B/hilbench run "scenarios/$s.toml" --bus socketcan:vcan0 --ecu external --out "$O/c_$s" > "$O/c_$s.log" 2>&1; then rc=0; else rc=$?; fi
