@@ -84,10 +84,10 @@ for line in open(sys.argv[1]):
         runs[(pin, what)].append(float(us))
 print(f"\nmedians, µs per 1 ms step (lockstep over vcan0; {sys.argv[2]} for hilbench + regen-ecu):")
 for pin in ("in-process", "one-cpu", "split", "unpinned"):
-    base = statistics.median(runs[(pin, "C-batched")]) if runs[(pin, "C-batched")] else None
-    plain = statistics.median(runs[(pin, "C-plain")]) if runs[(pin, "C-plain")] else None
+    base = statistics.median(runs[(pin, "C-batched")]) if (pin, "C-batched") in runs else None
+    plain = statistics.median(runs[(pin, "C-plain")]) if (pin, "C-plain") in runs else None
     for (p, what), v in sorted(runs.items()):
-        if p != pin:
+        if p != pin or not v:
             continue
         m = statistics.median(v)
         ratio = f"{m / base:.2f}x C batched, {m / plain:.2f}x C plain" if base and plain else ""

@@ -67,6 +67,13 @@ capture() { # capture IFACE LOG: starts candump (line-buffered), waits until it 
     kill $gen 2>/dev/null; wait $gen 2>/dev/null
 }
 
+# The two-process lockstep runs (steps 2 and 9) put the plant on vCPU 0 and the controller on
+# vCPU 1 where the guest has two and taskset: in tools/bench-vcan that was 13 % faster than the
+# build before batching and no slower than unpinned (BENCHMARKS.md, issue 12). Both on one vCPU
+# is 2.4× slower: every exchange is then a context switch through the emulated scheduler.
+PIN_PLANT=() PIN_ECU=()
+if command -v taskset > /dev/null && [ "$(nproc)" -ge 2 ]; then PIN_PLANT=(taskset -c 0) PIN_ECU=(taskset -c 1); fi
+
 # 1. The transport conformance body over vcan0.
 if $B/examples/link_conformance --iface vcan0 > "$O/conformance.log" 2>&1; then pass "transport conformance over vcan0"; else fail "transport conformance over vcan0" "$O/conformance.log"; fi
 
@@ -76,8 +83,8 @@ if $B/examples/link_conformance --iface vcan0 > "$O/conformance.log" 2>&1; then 
 #    step 3; a third process waking on every frame halves the speed of the two on 2 vCPUs.)
 $B/hilbench run scenarios/ece15.toml --no-frames --out "$O/ece15_virtual" > "$O/ece15_virtual.log" 2>&1
 [ $LONG = 1 ] && capture vcan0 "$T/candump.log"
-$B/regen-ecu --iface vcan0 --lockstep > "$O/ecu_lockstep.log" 2>&1 & ecu=$!
-if $B/hilbench run scenarios/ece15.toml --bus socketcan:vcan0 --ecu external --out "$O/ece15_vcan" > "$O/ece15_vcan.log" 2>&1; then rc=0; else rc=$?; fi
+"${PIN_ECU[@]}" $B/regen-ecu --iface vcan0 --lockstep > "$O/ecu_lockstep.log" 2>&1 & ecu=$!
+if "${PIN_PLANT[@]}" $B/hilbench run scenarios/ece15.toml --bus socketcan:vcan0 --ecu external --out "$O/ece15_vcan" > "$O/ece15_vcan.log" 2>&1; then rc=0; else rc=$?; fi
 stop $ecu
 if [ $rc = 0 ] && python3 - "$O/ece15_virtual/summary.json" "$O/ece15_vcan/summary.json" > "$O/compare.log" 2>&1 <<'PY'
 import json, sys
@@ -271,8 +278,8 @@ c_scenarios=(brake_60kph_z05)
 [ $LONG = 1 ] && c_scenarios+=(ece15)
 for s in "${c_scenarios[@]}"; do
     if [ ! -x $C ]; then fail "C template: $C not built (make -C firmware-c host)"; break; fi
-    $C --iface vcan0 --lockstep > "$O/c_$s.ecu.log" 2>&1 & ecu=$!
-    if $B/hilbench run "scenarios/$s.toml" --bus socketcan:vcan0 --ecu external --out "$O/c_$s" > "$O/c_$s.log" 2>&1; then rc=0; else rc=$?; fi
+    "${PIN_ECU[@]}" $C --iface vcan0 --lockstep > "$O/c_$s.ecu.log" 2>&1 & ecu=$!
+    if "${PIN_PLANT[@]}" $B/hilbench run "scenarios/$s.toml" --bus socketcan:vcan0 --ecu external --out "$O/c_$s" > "$O/c_$s.log" 2>&1; then rc=0; else rc=$?; fi
     stop $ecu
     if [ $rc = 0 ] && python3 - "$O/c_$s/summary.json" "$O/c_$s.ecu.log" > "$O/c_$s.check.log" 2>&1 <<'PY'
 import json, re, sys
