@@ -45,6 +45,18 @@ pub fn is_answer(env: &Envelope, k: u32) -> bool {
         && EcuFast::from_bytes(env.frame.data()).is_ok_and(|m| u32::from(m.step_echo_raw()) == (k & 0xFF))
 }
 
+/// Hands every frame of `batch` to `on_frame`, in order; says whether the answer to `k` was among
+/// them (the frames after it are handed over too: they were already taken from the socket).
+#[cfg(feature = "std")]
+fn deliver(batch: &[Envelope], k: u32, on_frame: &mut impl FnMut(&Envelope)) -> bool {
+    let mut answered = false;
+    for env in batch {
+        on_frame(env);
+        answered |= is_answer(env, k);
+    }
+    answered
+}
+
 /// Receives frames until the answer to step `k`, handing every frame (the answer included) to
 /// `on_frame`; fails after `timeout` of wall-clock time without it. One deadline per step; frames
 /// are taken in batches where the transport can ([`CanRx::recv_batch`]).
@@ -63,12 +75,7 @@ pub async fn wait_answer<R: CanRx>(
             Ok(r) => r?,
             Err(_) => return Err(LockstepError::Timeout { step: k, timeout_ms: timeout.as_millis() as u64 }),
         }
-        let mut answered = false;
-        for env in &batch {
-            on_frame(env);
-            answered |= is_answer(env, k);
-        }
-        if answered {
+        if deliver(&batch, k, &mut on_frame) {
             return Ok(());
         }
     }
@@ -95,12 +102,7 @@ pub fn wait_answer_sync<R: CanRx>(
         if let Err(e) = rx.wait_batch_sync(ms, false, &mut batch)? {
             return Some(Err(e.into()));
         }
-        let mut answered = false;
-        for env in &batch {
-            on_frame(env);
-            answered |= is_answer(env, k);
-        }
-        if answered {
+        if deliver(&batch, k, &mut on_frame) {
             return Some(Ok(()));
         }
         left = timeout.saturating_sub(start.elapsed());
