@@ -139,9 +139,7 @@ impl EcuPort for BuiltinVirtual {
         if lockstep {
             self.bus.flush();
         }
-        while let Some(env) = self.plant_rx.try_recv().map_err(|e| BenchError::link("plant receive", e))? {
-            out.push(env);
-        }
+        self.plant_rx.drain_into(out);
         Ok(())
     }
 

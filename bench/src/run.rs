@@ -573,7 +573,9 @@ impl<'s> Runner<'s> {
         if let Some(p) = self.pacer.as_mut() {
             p.wait();
         }
-        let t0 = std::time::Instant::now();
+        // Real time times each step's compute; a lockstep step reads no clock (its mean is the
+        // loop's wall over its steps, worked out at the end).
+        let t0 = self.pacer.is_some().then(std::time::Instant::now);
         let (dt, now_us) = (self.dt, k * self.dt_us);
         let t = now_us as f64 * 1e-6;
         let (plant, sensors, end_us) = (&mut self.plant, &mut self.sensors, self.end_us);
@@ -638,7 +640,9 @@ impl<'s> Runner<'s> {
         }
         let act = self.adapter.actuation(now_us, &pedals_true, &self.scn.plant);
         self.plant.step(&act, dt);
-        self.compute_ns += t0.elapsed().as_nanos();
+        if let Some(t0) = t0 {
+            self.compute_ns += t0.elapsed().as_nanos();
+        }
         if let Err(major) = self.adapter.message_set() {
             return Err(Status::Aborted(format!(
                 "the controller speaks message set {major}.x (EcuStatus.MsgSetMajor), the bench {}.{}: refusing to judge a board built for another regen.dbc",
@@ -809,7 +813,11 @@ impl<'s> Runner<'s> {
             wall_s,
             sim_s,
             speedup: if wall_s > 0.0 { sim_s / wall_s } else { 0.0 },
-            step_mean_us: self.compute_ns as f64 / 1000.0 / self.steps_done.max(1) as f64,
+            step_mean_us: if realtime {
+                self.compute_ns as f64 / 1000.0 / self.steps_done.max(1) as f64
+            } else {
+                wall_s * 1e6 / self.steps_done.max(1) as f64
+            },
             steps: self.steps_done,
             late_commands: tracker.late_commands,
             judged_steps: tracker.judged_steps,

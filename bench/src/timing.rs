@@ -26,7 +26,9 @@ pub struct Timing {
     pub sim_s: f64,
     /// sim_s / wall_s.
     pub speedup: f64,
-    /// Mean plant+controller step compute time, µs.
+    /// Mean step time, µs: in real time a step's compute (plant, link, controller; not the wait
+    /// for its deadline), in lockstep the loop's wall over its steps (a lockstep step reads no
+    /// clock).
     pub step_mean_us: f64,
     /// Steps run.
     pub steps: u64,

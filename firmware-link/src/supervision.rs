@@ -148,8 +148,22 @@ struct Slot {
 pub struct Supervisor {
     cfg: SupervisorConfig,
     slots: [Option<Slot>; MAX_SUPERVISED],
+    /// Each live slot's id with bit 31 set for an extended one: a frame finds its slot in a scan
+    /// of a few words, not of the slots themselves (every frame and every validity query does).
+    keys: [u32; MAX_SUPERVISED],
     len: usize,
-    unknown: u64,
+    /// The sum of every slot's counters plus unknown ids, kept as frames arrive: the bench asks
+    /// for it every step, so it is read, not summed.
+    total: ErrorCounters,
+    /// No message can time out until after this: a lower bound on every not-yet-timed-out
+    /// message's deadline (a frame only moves its message's deadline later; a message leaving
+    /// Timeout lowers the bound), so a poll before it has nothing to look at.
+    next_deadline_us: u64,
+}
+
+/// A slot's lookup key: the id, bit 31 for an extended one (ids have 29 bits at most).
+const fn key(id: u32, extended: bool) -> u32 {
+    id | ((extended as u32) << 31)
 }
 
 /// Messages one supervisor can watch: the message set's count, so that any part of it fits in a
@@ -162,7 +176,9 @@ impl Supervisor {
     /// unknown (a subset of the message set always fits).
     pub fn new(messages: &[&'static MessageSpec], cfg: SupervisorConfig) -> Self {
         let mut slots = [None; MAX_SUPERVISED];
-        for (slot, spec) in slots.iter_mut().zip(messages) {
+        let mut keys = [u32::MAX; MAX_SUPERVISED];
+        for ((slot, k), spec) in slots.iter_mut().zip(keys.iter_mut()).zip(messages) {
+            *k = key(spec.id, spec.extended);
             *slot = Some(Slot {
                 spec,
                 timeout_us: u64::from(spec.cycle_time_ms) * 1000 * u64::from(cfg.timeout_cycles.max(1)),
@@ -174,28 +190,34 @@ impl Supervisor {
                 counters: ErrorCounters::default(),
             });
         }
-        Self { cfg, slots, len: messages.len().min(MAX_SUPERVISED), unknown: 0 }
-    }
-
-    fn live(&self) -> impl Iterator<Item = &Slot> {
-        self.slots[..self.len].iter().flatten()
+        Self {
+            cfg,
+            slots,
+            keys,
+            len: messages.len().min(MAX_SUPERVISED),
+            total: ErrorCounters::default(),
+            next_deadline_us: 0,
+        }
     }
 
     fn slot_index(&self, id: u32, extended: bool) -> Option<usize> {
-        self.live().position(|s| s.spec.id == id && s.spec.extended == extended)
+        let k = key(id, extended);
+        self.keys[..self.len].iter().position(|&x| x == k)
     }
 
     /// Classifies a frame and updates the message's state. Use the frame's data only if the
     /// verdict is [`Verdict::usable`].
     pub fn on_frame(&mut self, now_us: u64, id: u32, extended: bool, data: &[u8]) -> Verdict {
         let Some(i) = self.slot_index(id, extended) else {
-            self.unknown += 1;
+            self.total.unknown_id += 1;
             return Verdict::UnknownId;
         };
         let cfg = self.cfg;
         let Some(s) = self.slots[i].as_mut() else {
+            self.total.unknown_id += 1;
             return Verdict::UnknownId;
         };
+        let mut lost = 0;
         let verdict = if data.len() != usize::from(s.spec.dlc) {
             Verdict::WrongLength
         } else if !s.spec.e2e {
@@ -213,7 +235,7 @@ impl Supervisor {
                         } else if delta == 1 {
                             Verdict::Ok
                         } else if delta <= cfg.max_delta_counter + 1 {
-                            s.counters.lost_frames += u64::from(delta - 1);
+                            lost = u64::from(delta - 1);
                             Verdict::OkSomeLost
                         } else {
                             Verdict::WrongSequence
@@ -222,16 +244,18 @@ impl Supervisor {
                 },
             }
         };
-        let c = &mut s.counters;
-        match verdict {
-            Verdict::Ok => c.ok += 1,
-            Verdict::OkSomeLost => c.ok_some_lost += 1,
-            Verdict::Repeated => c.repeated += 1,
-            Verdict::WrongSequence => c.wrong_sequence += 1,
-            Verdict::WrongCrc => c.wrong_crc += 1,
-            Verdict::InvalidCounter => c.invalid_counter += 1,
-            Verdict::WrongLength => c.wrong_length += 1,
-            Verdict::UnknownId => {}
+        for c in [&mut s.counters, &mut self.total] {
+            c.lost_frames += lost;
+            match verdict {
+                Verdict::Ok => c.ok += 1,
+                Verdict::OkSomeLost => c.ok_some_lost += 1,
+                Verdict::Repeated => c.repeated += 1,
+                Verdict::WrongSequence => c.wrong_sequence += 1,
+                Verdict::WrongCrc => c.wrong_crc += 1,
+                Verdict::InvalidCounter => c.invalid_counter += 1,
+                Verdict::WrongLength => c.wrong_length += 1,
+                Verdict::UnknownId => {}
+            }
         }
         // A frame with a good CRC carries a counter the next one is judged against, even when
         // its sequence was wrong (resynchronisation, as Profile 1 does).
@@ -255,6 +279,9 @@ impl Supervisor {
                 s.validity = Validity::Invalid;
             }
         }
+        if s.validity != Validity::Timeout {
+            self.next_deadline_us = self.next_deadline_us.min(s.last_rx_us.unwrap_or(0) + s.timeout_us);
+        }
         verdict
     }
 
@@ -265,17 +292,29 @@ impl Supervisor {
 
     /// Advances time: messages not received within their timeout become [`Validity::Timeout`].
     pub fn poll(&mut self, now_us: u64) {
+        if now_us <= self.next_deadline_us {
+            return;
+        }
+        let mut next = u64::MAX;
         for s in self.slots[..self.len].iter_mut().flatten() {
+            if s.validity == Validity::Timeout {
+                continue;
+            }
             let last = s.last_rx_us.unwrap_or(0);
             // A message never received counts from t = 0; only a message that was valid and then
             // went missing counts as a timeout event: a fault that keeps a message invalid and then
             // silent is one fault, counted once (as its bad frames), not again as a timeout.
-            if s.validity != Validity::Timeout && now_us.saturating_sub(last) > s.timeout_us {
-                s.counters.timeouts += u64::from(s.validity == Validity::Valid);
+            if now_us.saturating_sub(last) > s.timeout_us {
+                let event = u64::from(s.validity == Validity::Valid);
+                s.counters.timeouts += event;
+                self.total.timeouts += event;
                 s.validity = Validity::Timeout;
                 s.good_run = 0;
+            } else {
+                next = next.min(last + s.timeout_us);
             }
         }
+        self.next_deadline_us = next;
     }
 
     /// Validity of a message by id.
@@ -284,7 +323,7 @@ impl Supervisor {
     }
 
     fn slot(&self, id: u32) -> Option<&Slot> {
-        self.live().find(|s| s.spec.id == id && !s.spec.extended)
+        self.slot_index(id, false).and_then(|i| self.slots[i].as_ref())
     }
 
     /// Counters of one message.
@@ -294,20 +333,7 @@ impl Supervisor {
 
     /// Counters summed over all messages (unknown ids included).
     pub fn totals(&self) -> ErrorCounters {
-        let mut t = ErrorCounters { unknown_id: self.unknown, ..ErrorCounters::default() };
-        for s in self.live() {
-            let c = &s.counters;
-            t.ok += c.ok;
-            t.ok_some_lost += c.ok_some_lost;
-            t.lost_frames += c.lost_frames;
-            t.repeated += c.repeated;
-            t.wrong_sequence += c.wrong_sequence;
-            t.wrong_crc += c.wrong_crc;
-            t.invalid_counter += c.invalid_counter;
-            t.wrong_length += c.wrong_length;
-            t.timeouts += c.timeouts;
-        }
-        t
+        self.total
     }
 }
 
@@ -401,6 +427,42 @@ mod tests {
         assert_eq!(s.validity(PlantFast::ID), Validity::Invalid);
     }
 
+    /// Every slot's counters added up, the way `totals` once computed them on every call.
+    fn summed(s: &Supervisor) -> ErrorCounters {
+        let mut t = ErrorCounters { unknown_id: s.totals().unknown_id, ..ErrorCounters::default() };
+        for m in plant_specs() {
+            let c = s.counters(m.id);
+            t.ok += c.ok;
+            t.ok_some_lost += c.ok_some_lost;
+            t.lost_frames += c.lost_frames;
+            t.repeated += c.repeated;
+            t.wrong_sequence += c.wrong_sequence;
+            t.wrong_crc += c.wrong_crc;
+            t.invalid_counter += c.invalid_counter;
+            t.wrong_length += c.wrong_length;
+            t.timeouts += c.timeouts;
+        }
+        t
+    }
+
+    #[test]
+    fn totals_add_up_over_messages_and_count_unknown_ids() {
+        let mut s = Supervisor::new(&plant_specs(), SupervisorConfig::default());
+        let chassis = |counter| {
+            let mut m = dbc::messages::PlantChassis::new();
+            m.protect(counter);
+            *m.bytes()
+        };
+        s.on_frame(0, PlantFast::ID, false, &fast(0));
+        s.on_frame(0, dbc::messages::PlantChassis::ID, false, &chassis(0));
+        s.on_frame(1000, PlantFast::ID, false, &fast(2));
+        s.on_frame(1000, PlantFast::ID, true, &fast(3));
+        s.poll(200_000);
+        let t = s.totals();
+        assert_eq!((t.ok, t.ok_some_lost, t.lost_frames, t.unknown_id, t.timeouts), (2, 1, 1, 1, 2));
+        assert_eq!(t, summed(&s));
+    }
+
     #[derive(Clone, Debug)]
     enum Event {
         Good,
@@ -476,6 +538,7 @@ mod tests {
                 }
                 if !matches!(e, Event::Corrupt) { have_counter = true; }
             }
+            prop_assert_eq!(s.totals(), summed(&s), "the running totals are the slots' sum");
             let c = s.counters(PlantFast::ID);
             prop_assert_eq!(c.ok + c.ok_some_lost + c.repeated + c.wrong_sequence + c.wrong_crc + c.invalid_counter + c.wrong_length, frames);
         }

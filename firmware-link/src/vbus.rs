@@ -64,6 +64,8 @@ struct NodeState<W> {
 struct Pending {
     ready_ns: u64,
     seq: u64,
+    /// Time on the wire at the bus's bitrate, worked out once when queued.
+    dur_ns: u64,
     frame: Frame,
 }
 
@@ -138,37 +140,49 @@ impl<W: Wake> Inner<W> {
 
     /// Transmits waiting frames whose transmission completes by `t_ns`.
     fn advance(&mut self, t_ns: u64) {
-        let Some(bps) = self.bitrate_bps else { return };
+        if self.bitrate_bps.is_none() {
+            return;
+        }
         while self.waiting > 0 {
             // Only the oldest frame of each node contends; the bus starts at the earliest of them
-            // (or when it frees), and of those ready then, the lowest id wins.
+            // (or when it frees), and of those ready then, the lowest id wins. With one node
+            // waiting (a lockstep step: the plant's batch, then the controller's answer) its head
+            // is the winner without a contest.
             let mut earliest = u64::MAX;
-            for q in &self.pending {
+            let mut heads = 0;
+            let mut node = 0;
+            for (i, q) in self.pending.iter().enumerate() {
                 if let Some(p) = q.front() {
                     earliest = earliest.min(p.ready_ns);
+                    heads += 1;
+                    node = i;
                 }
             }
             let start = self.busy_until_ns.max(earliest);
-            let mut winner: Option<(usize, Pending)> = None;
-            for (i, q) in self.pending.iter().enumerate() {
-                if let Some(p) = q.front().filter(|p| p.ready_ns <= start) {
-                    let key = (p.frame.id, p.frame.extended, p.seq);
-                    if winner.is_none_or(|(_, w)| key < (w.frame.id, w.frame.extended, w.seq)) {
-                        winner = Some((i, *p));
+            if heads > 1 {
+                let mut best: Option<(u32, bool, u64)> = None;
+                for (i, q) in self.pending.iter().enumerate() {
+                    if let Some(p) = q.front().filter(|p| p.ready_ns <= start) {
+                        let k = (p.frame.id, p.frame.extended, p.seq);
+                        if best.is_none_or(|b| k < b) {
+                            best = Some(k);
+                            node = i;
+                        }
                     }
                 }
             }
-            let Some((node, p)) = winner else { break };
-            let dur = Self::frame_ns(&p.frame, bps);
+            let Some(p) = self.pending[node].front() else { break };
+            let (ready_ns, dur) = (p.ready_ns, p.dur_ns);
             if start + dur > t_ns {
                 break;
             }
+            let frame = p.frame;
             self.pending[node].pop_front();
             self.waiting -= 1;
-            self.max_wait_ns = self.max_wait_ns.max(start - p.ready_ns);
+            self.max_wait_ns = self.max_wait_ns.max(start - ready_ns);
             self.busy_until_ns = start + dur;
             self.busy_total_ns += dur;
-            self.deliver(node, p.frame, start + dur);
+            self.deliver(node, frame, start + dur);
         }
     }
 
@@ -196,13 +210,14 @@ impl<W: Wake> Inner<W> {
         node.bus_off_until_us = None;
         node.stats.tx_frames += 1;
         let t = self.time_ns;
-        if self.bitrate_bps.is_some() {
+        if let Some(bps) = self.bitrate_bps {
             let seq = self.seq;
             self.seq += 1;
+            let dur_ns = Self::frame_ns(frame, bps);
             // Queued only: the clock has not moved since it last advanced (only `set_time_us`
             // moves it, and advances), and a frame queued now cannot complete now, nor let one
             // queued before it complete earlier.
-            self.pending[from].push_back(Pending { ready_ns: t, seq, frame: *frame });
+            self.pending[from].push_back(Pending { ready_ns: t, seq, dur_ns, frame: *frame });
             self.waiting += 1;
         } else {
             self.deliver(from, *frame, t);
@@ -461,6 +476,14 @@ pub struct LocalRx {
     index: usize,
 }
 
+impl LocalRx {
+    /// Moves every queued frame, oldest first, to the end of `out`: one borrow for a whole
+    /// step's frames, where `try_recv` takes one per frame.
+    pub fn drain_into(&mut self, out: &mut Vec<Envelope>) {
+        out.extend(self.bus.inner.borrow_mut().nodes[self.index].queue.drain(..));
+    }
+}
+
 impl CanRx for LocalRx {
     async fn recv(&mut self) -> Result<Envelope, LinkError> {
         std::future::poll_fn(|cx| {
@@ -518,6 +541,25 @@ mod tests {
         let load = bus.load();
         assert!((load.load - 0.405).abs() < 1e-9, "{load:?}");
         assert_eq!(load.max_wait_us, 270.0);
+    }
+
+    #[test]
+    fn a_local_drain_takes_every_queued_frame_in_order_and_appends() {
+        let bus = LocalBus::with_bitrate(1_000_000);
+        let (a, _) = bus.node();
+        let (_, mut rx) = bus.node();
+        for id in [0x300, 0x100, 0x200] {
+            a.send_now(&frame(id, 0)).unwrap();
+        }
+        bus.set_time_us(300); // two of the three frames (135 µs each) are on the other side
+        let mut out = vec![Envelope { frame: frame(0x7FF, 9), time_us: 7 }];
+        rx.drain_into(&mut out);
+        let got: Vec<(u32, u64)> = out.iter().map(|e| (e.frame.id, e.time_us)).collect();
+        assert_eq!(got, vec![(0x7FF, 7), (0x300, 135), (0x100, 270)], "kept what was there, then FIFO");
+        assert!(rx.try_recv().unwrap().is_none(), "drained");
+        bus.flush();
+        rx.drain_into(&mut out);
+        assert_eq!(out.last().map(|e| (e.frame.id, e.time_us)), Some((0x200, 405)));
     }
 
     #[test]

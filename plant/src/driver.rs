@@ -131,6 +131,9 @@ pub struct Driver {
     roll_n: f64,
     integral_m: f64,
     hint: usize,
+    /// The last cycle sample, `(t, v, a)`: the bench asks for the reference of the step the
+    /// driver has just stepped, and a sample is a search and an interpolation.
+    last_sample: Option<(f64, f64, f64)>,
 }
 
 impl Driver {
@@ -145,6 +148,7 @@ impl Driver {
             roll_n: v.rolling_coefficient * v.mass_kg * v.gravity_mps2,
             integral_m: 0.0,
             hint: 0,
+            last_sample: None,
         }
     }
 
@@ -157,8 +161,14 @@ impl Driver {
     pub fn reference(&mut self, t: f64) -> (f64, f64) {
         match &self.profile {
             Profile::Cycle(c) => {
+                if let Some((t0, v, a)) = self.last_sample
+                    && t0.to_bits() == t.to_bits()
+                {
+                    return (v, a);
+                }
                 let (v, a, i) = c.sample(t, self.hint);
                 self.hint = i;
+                self.last_sample = Some((t, v, a));
                 (v, a)
             }
             Profile::Braking { initial_speed_mps, deceleration_mps2, cruise_s } => {
