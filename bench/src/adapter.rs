@@ -13,7 +13,7 @@ use dbc::messages::{
     PlantDriver, PlantFast, PlantStatus, PlantStatusPlantMode, PlantStatusRunState,
 };
 use firmware_link::frame::Frame;
-use firmware_link::supervision::{ErrorCounters, Supervisor, SupervisorConfig, Validity};
+use firmware_link::supervision::{ErrorCounters, SlotId, Supervisor, SupervisorConfig, Validity};
 use plant::cycles::ideal_split_n;
 use plant::driver::Pedals;
 use plant::{Actuation, MotorMode, PlantParams, Sensors};
@@ -125,6 +125,9 @@ pub struct PlantAdapter {
     tick_counter: u8,
     next_due_us: [u64; 6],
     supervisor: Supervisor,
+    /// EcuFast, EcuBrake and EcuStatus in the supervisor (their validity decides every step's
+    /// actuation), looked up once.
+    command_slots: [Option<SlotId>; 3],
     fast: Option<EcuFast>,
     brake: Option<EcuBrake>,
     report: ControllerReport,
@@ -152,11 +155,13 @@ impl PlantAdapter {
     pub fn new(lockstep: bool) -> Self {
         let ecu: Vec<&'static dbc::spec::MessageSpec> =
             messages::MESSAGES.iter().copied().filter(|m| m.sender == "ECU").collect();
+        let supervisor = Supervisor::new(&ecu, SupervisorConfig::default());
         Self {
             counters: [0; 6],
             tick_counter: 0,
             next_due_us: [0; 6],
-            supervisor: Supervisor::new(&ecu, SupervisorConfig::default()),
+            command_slots: [EcuFast::ID, EcuBrake::ID, EcuStatus::ID].map(|id| supervisor.slot_id(id)),
+            supervisor,
             fast: None,
             brake: None,
             report: ControllerReport::default(),
@@ -343,11 +348,10 @@ impl PlantAdapter {
         let ok = |v: Validity| v == Validity::Valid;
         // The heartbeat is supervised like the commands: once heard, a frozen (repeated counter)
         // or lost EcuStatus means the controller cannot vouch for its commands.
-        let heartbeat = self.supervisor.validity(EcuStatus::ID);
+        let [fast, brake, heartbeat] = self.command_slots.map(|i| self.supervisor.validity_at(i));
         // Never heard is the start-up; the supervisor turns it into a timeout 200 ms after t = 0.
         let heartbeat_ok = ok(heartbeat) || heartbeat == Validity::NeverReceived;
-        let valid =
-            ok(self.supervisor.validity(EcuFast::ID)) && ok(self.supervisor.validity(EcuBrake::ID)) && heartbeat_ok;
+        let valid = ok(fast) && ok(brake) && heartbeat_ok;
         match (valid, self.fast, self.brake) {
             (true, Some(f), Some(b)) => {
                 self.safe = false;

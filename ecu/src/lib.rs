@@ -26,7 +26,7 @@ use dbc::messages::{
 
 use dbc::spec::MessageSpec;
 pub use firmware_link::frame::Frame;
-use firmware_link::supervision::{ErrorCounters, Supervisor, SupervisorConfig, Validity};
+use firmware_link::supervision::{ErrorCounters, SlotId, Supervisor, SupervisorConfig, Validity};
 
 /// Control period of the node, µs (the EcuFast cycle time).
 pub const STEP_US: u64 = EcuFast::CYCLE_TIME_MS as u64 * 1000;
@@ -84,6 +84,9 @@ fn health(v: Validity) -> Health {
 pub struct EcuNode {
     controller: Controller,
     supervisor: Supervisor,
+    /// PlantFast, PlantChassis, PlantDriver, PlantBattery, PlantBms in the supervisor, looked up
+    /// once: their validity is the controller's input health every step.
+    health_slots: [Option<SlotId>; 5],
     inputs: Inputs,
     counters: [u8; 3],
     time_us: u64,
@@ -114,9 +117,13 @@ impl EcuNode {
             *slot = m;
             n += 1;
         }
+        let supervisor = Supervisor::new(&plant_msgs[..n], cfg);
+        let health_slots = [PlantFast::ID, PlantChassis::ID, PlantDriver::ID, PlantBattery::ID, PlantBms::ID]
+            .map(|id| supervisor.slot_id(id));
         Self {
             controller: Controller::new(params, strategy),
-            supervisor: Supervisor::new(&plant_msgs[..n], cfg),
+            supervisor,
+            health_slots,
             inputs: Inputs::default(),
             counters: [0; 3],
             time_us: 0,
@@ -226,14 +233,8 @@ impl EcuNode {
     fn run(&mut self, now_us: u64, dt_s: f32) -> Outputs {
         self.time_us = now_us;
         self.supervisor.poll(now_us);
-        let s = &self.supervisor;
-        self.inputs.health = controller::InputHealth {
-            motor: health(s.validity(PlantFast::ID)),
-            chassis: health(s.validity(PlantChassis::ID)),
-            driver: health(s.validity(PlantDriver::ID)),
-            battery: health(s.validity(PlantBattery::ID)),
-            bms: health(s.validity(PlantBms::ID)),
-        };
+        let [motor, chassis, driver, battery, bms] = self.health_slots.map(|i| health(self.supervisor.validity_at(i)));
+        self.inputs.health = controller::InputHealth { motor, chassis, driver, battery, bms };
         let mut out = self.controller.step(&self.inputs, dt_s);
         if self.version_mismatch {
             out.fault_bits |= controller::fault::VERSION_MISMATCH;

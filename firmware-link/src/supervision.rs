@@ -161,6 +161,10 @@ pub struct Supervisor {
     next_deadline_us: u64,
 }
 
+/// A supervised message's place in its [`Supervisor`] (see [`Supervisor::slot_id`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SlotId(usize);
+
 /// A slot's lookup key: the id, bit 31 for an extended one (ids have 29 bits at most).
 const fn key(id: u32, extended: bool) -> u32 {
     id | ((extended as u32) << 31)
@@ -322,6 +326,18 @@ impl Supervisor {
         self.slot(id).map_or(Validity::NeverReceived, |s| s.validity)
     }
 
+    /// Where a standard-id message sits in this supervisor, for [`Self::validity_at`]: a node
+    /// that asks for the same messages' validity every step looks them up once.
+    pub fn slot_id(&self, id: u32) -> Option<SlotId> {
+        self.slot_index(id, false).map(SlotId)
+    }
+
+    /// Validity of the message at `slot` (from this supervisor's [`Self::slot_id`]; `None`, a
+    /// message it does not supervise, is never received).
+    pub fn validity_at(&self, slot: Option<SlotId>) -> Validity {
+        slot.and_then(|SlotId(i)| self.slots.get(i)?.as_ref()).map_or(Validity::NeverReceived, |s| s.validity)
+    }
+
     fn slot(&self, id: u32) -> Option<&Slot> {
         self.slot_index(id, false).and_then(|i| self.slots[i].as_ref())
     }
@@ -374,6 +390,22 @@ mod tests {
         let c = s.totals();
         assert_eq!((c.ok, c.repeated, c.ok_some_lost, c.lost_frames, c.wrong_sequence), (3, 1, 1, 1, 2));
         assert_eq!((c.wrong_crc, c.wrong_length, c.unknown_id), (1, 1, 2));
+    }
+
+    #[test]
+    fn a_slot_id_answers_as_the_id_does() {
+        let mut s = Supervisor::new(&plant_specs(), SupervisorConfig::default());
+        let fast_slot = s.slot_id(PlantFast::ID);
+        let chassis_slot = s.slot_id(dbc::messages::PlantChassis::ID);
+        assert!(fast_slot.is_some() && fast_slot != chassis_slot);
+        assert_eq!(s.slot_id(EcuFast::ID), None, "not supervised here");
+        s.on_frame(0, PlantFast::ID, false, &fast(0));
+        s.poll(150_000);
+        for (id, slot) in [(PlantFast::ID, fast_slot), (dbc::messages::PlantChassis::ID, chassis_slot)] {
+            assert_eq!(s.validity_at(slot), s.validity(id));
+        }
+        assert_eq!(s.validity_at(fast_slot), Validity::Timeout);
+        assert_eq!(s.validity_at(None), Validity::NeverReceived);
     }
 
     #[test]
