@@ -383,6 +383,9 @@ impl Controller {
 
     /// One control step of `dt_s` seconds: supervision, pedals, speed, demand (the slow layer
     /// every `slow_period_s`), slip protection, the regen current loop, drive, and blending.
+    // Out of line (one call a step) so that a profile of the bench separates the model from the
+    // bench around it (BENCHMARKS.md's overhead split), link-time optimisation or not.
+    #[inline(never)]
     pub fn step(&mut self, i: &Inputs, dt_s: f32) -> Outputs {
         let dt = if dt_s.is_finite() && dt_s > 0.0 { dt_s } else { 0.0 };
         let p = self.p;

@@ -69,6 +69,23 @@ struct Pending {
     frame: Frame,
 }
 
+/// Puts a frame that completed at `at_ns` in every node's receive queue but its sender's.
+fn deliver_to<W: Wake>(nodes: &mut [NodeState<W>], from: usize, frame: Frame, at_ns: u64) {
+    let env = Envelope { frame, time_us: at_ns / 1000 };
+    for (i, n) in nodes.iter_mut().enumerate() {
+        if i == from {
+            continue;
+        }
+        if n.queue.len() >= RX_QUEUE_FRAMES {
+            n.stats.rx_overflow += 1;
+            continue;
+        }
+        n.queue.push_back(env);
+        n.stats.rx_frames += 1;
+        n.wake.wake();
+    }
+}
+
 /// The bus itself, whichever way it is shared: queues, clock, bitrate model and counters.
 #[derive(Debug)]
 struct Inner<W> {
@@ -118,19 +135,7 @@ impl<W: Wake> Inner<W> {
     }
 
     fn deliver(&mut self, from: usize, frame: Frame, at_ns: u64) {
-        let env = Envelope { frame, time_us: at_ns / 1000 };
-        for (i, n) in self.nodes.iter_mut().enumerate() {
-            if i == from {
-                continue;
-            }
-            if n.queue.len() >= RX_QUEUE_FRAMES {
-                n.stats.rx_overflow += 1;
-                continue;
-            }
-            n.queue.push_back(env);
-            n.stats.rx_frames += 1;
-            n.wake.wake();
-        }
+        deliver_to(&mut self.nodes, from, frame, at_ns);
     }
 
     fn frame_ns(frame: &Frame, bps: u32) -> u64 {
@@ -159,15 +164,33 @@ impl<W: Wake> Inner<W> {
                 }
             }
             let start = self.busy_until_ns.max(earliest);
-            if heads > 1 {
-                let mut best: Option<(u32, bool, u64)> = None;
-                for (i, q) in self.pending.iter().enumerate() {
-                    if let Some(p) = q.front().filter(|p| p.ready_ns <= start) {
-                        let k = (p.frame.id, p.frame.extended, p.seq);
-                        if best.is_none_or(|b| k < b) {
-                            best = Some(k);
-                            node = i;
-                        }
+            if heads == 1 {
+                // One node waiting (a lockstep step: the plant's batch, then the controller's
+                // answer): its frames go in order, each as the bus frees, with no contest, until
+                // one would not complete by `t_ns` (then none after it can either).
+                let q = &mut self.pending[node];
+                while let Some(&p) = q.front() {
+                    let start = self.busy_until_ns.max(p.ready_ns);
+                    let end = start + p.dur_ns;
+                    if end > t_ns {
+                        break;
+                    }
+                    q.pop_front();
+                    self.waiting -= 1;
+                    self.max_wait_ns = self.max_wait_ns.max(start - p.ready_ns);
+                    self.busy_until_ns = end;
+                    self.busy_total_ns += p.dur_ns;
+                    deliver_to(&mut self.nodes, node, p.frame, end);
+                }
+                return;
+            }
+            let mut best: Option<(u32, bool, u64)> = None;
+            for (i, q) in self.pending.iter().enumerate() {
+                if let Some(p) = q.front().filter(|p| p.ready_ns <= start) {
+                    let k = (p.frame.id, p.frame.extended, p.seq);
+                    if best.is_none_or(|b| k < b) {
+                        best = Some(k);
+                        node = i;
                     }
                 }
             }
@@ -480,7 +503,12 @@ impl LocalRx {
     /// Moves every queued frame, oldest first, to the end of `out`: one borrow for a whole
     /// step's frames, where `try_recv` takes one per frame.
     pub fn drain_into(&mut self, out: &mut Vec<Envelope>) {
-        out.extend(self.bus.inner.borrow_mut().nodes[self.index].queue.drain(..));
+        let mut g = self.bus.inner.borrow_mut();
+        let q = &mut g.nodes[self.index].queue;
+        out.reserve(q.len());
+        while let Some(e) = q.pop_front() {
+            out.push(e);
+        }
     }
 }
 

@@ -186,6 +186,9 @@ impl Driver {
     }
 
     /// Pedals for time `t` at measured speed `speed_mps`, after `dt` since the last call.
+    // Out of line (one call a step) so that a profile of the bench separates the model from the
+    // bench around it (BENCHMARKS.md's overhead split), link-time optimisation or not.
+    #[inline(never)]
     pub fn step(&mut self, t: f64, speed_mps: f64, dt: f64) -> Pedals {
         let speed = if speed_mps.is_finite() { speed_mps } else { 0.0 };
         if let Profile::BrakePedal { brake_pct, at_s, .. } = self.profile {

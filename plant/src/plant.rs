@@ -486,6 +486,9 @@ impl Plant {
     /// // The energy ledger closes: what the wheels lost is accounted for.
     /// assert!(plant.ledger().residual_j().abs() < 1e-3 * plant.ledger().scale_j());
     /// ```
+    // Out of line (one call a step) so that a profile of the bench separates the model from the
+    // bench around it (BENCHMARKS.md's overhead split), link-time optimisation or not.
+    #[inline(never)]
     pub fn step(&mut self, actuation: &Actuation, dt: f64) {
         if !(dt.is_finite() && dt > 0.0) {
             self.faults.bad_dt += 1;
