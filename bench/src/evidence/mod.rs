@@ -329,11 +329,13 @@ impl Evidence {
 
     /// Flushes the streams and writes the final files; returns the summary written.
     pub fn finish(mut self, scn: &Scenario, header: &RunHeader, r: &RunResult) -> Result<Summary, BenchError> {
+        // The plots need only the rows kept in memory: drawn while the writer thread drains
+        // what the loop handed it last.
+        let plots = report::plots(&self.plot);
         self.streams.close()?;
         let dir = self.dir.clone();
         let mut summary = Summary::of(scn, header, r);
         summary.evidence_writer_waits = Some(self.streams.waits());
-        let plots = report::plots(&self.plot);
         write_atomic(&dir, "junit.xml", junit(scn, header, &summary, r).as_bytes())?;
         for (name, svg) in &plots {
             write_atomic(&dir, &format!("{name}.svg"), svg.as_bytes())?;
