@@ -69,23 +69,6 @@ struct Pending {
     frame: Frame,
 }
 
-/// Puts a frame that completed at `at_ns` in every node's receive queue but its sender's.
-fn deliver_to<W: Wake>(nodes: &mut [NodeState<W>], from: usize, frame: Frame, at_ns: u64) {
-    let env = Envelope { frame, time_us: at_ns / 1000 };
-    for (i, n) in nodes.iter_mut().enumerate() {
-        if i == from {
-            continue;
-        }
-        if n.queue.len() >= RX_QUEUE_FRAMES {
-            n.stats.rx_overflow += 1;
-            continue;
-        }
-        n.queue.push_back(env);
-        n.stats.rx_frames += 1;
-        n.wake.wake();
-    }
-}
-
 /// The bus itself, whichever way it is shared: queues, clock, bitrate model and counters.
 #[derive(Debug)]
 struct Inner<W> {
@@ -134,8 +117,21 @@ impl<W: Wake> Inner<W> {
         self.nodes.len() - 1
     }
 
+    /// Puts a frame that completed at `at_ns` in every node's receive queue but its sender's.
     fn deliver(&mut self, from: usize, frame: Frame, at_ns: u64) {
-        deliver_to(&mut self.nodes, from, frame, at_ns);
+        let env = Envelope { frame, time_us: at_ns / 1000 };
+        for (i, n) in self.nodes.iter_mut().enumerate() {
+            if i == from {
+                continue;
+            }
+            if n.queue.len() >= RX_QUEUE_FRAMES {
+                n.stats.rx_overflow += 1;
+                continue;
+            }
+            n.queue.push_back(env);
+            n.stats.rx_frames += 1;
+            n.wake.wake();
+        }
     }
 
     fn frame_ns(frame: &Frame, bps: u32) -> u64 {
@@ -150,63 +146,60 @@ impl<W: Wake> Inner<W> {
         }
         while self.waiting > 0 {
             // Only the oldest frame of each node contends; the bus starts at the earliest of them
-            // (or when it frees), and of those ready then, the lowest id wins. With one node
-            // waiting (a lockstep step: the plant's batch, then the controller's answer) its head
-            // is the winner without a contest.
+            // (or when it frees), and of those ready then, the lowest id wins.
             let mut earliest = u64::MAX;
             let mut heads = 0;
-            let mut node = 0;
+            let mut lone = 0;
             for (i, q) in self.pending.iter().enumerate() {
                 if let Some(p) = q.front() {
                     earliest = earliest.min(p.ready_ns);
                     heads += 1;
-                    node = i;
+                    lone = i;
                 }
             }
-            let start = self.busy_until_ns.max(earliest);
             if heads == 1 {
                 // One node waiting (a lockstep step: the plant's batch, then the controller's
-                // answer): its frames go in order, each as the bus frees, with no contest, until
-                // one would not complete by `t_ns` (then none after it can either).
-                let q = &mut self.pending[node];
-                while let Some(&p) = q.front() {
-                    let start = self.busy_until_ns.max(p.ready_ns);
-                    let end = start + p.dur_ns;
-                    if end > t_ns {
-                        break;
-                    }
-                    q.pop_front();
-                    self.waiting -= 1;
-                    self.max_wait_ns = self.max_wait_ns.max(start - p.ready_ns);
-                    self.busy_until_ns = end;
-                    self.busy_total_ns += p.dur_ns;
-                    deliver_to(&mut self.nodes, node, p.frame, end);
-                }
+                // answer): its frames go in order with no contest, until one would not complete
+                // by `t_ns` (then none after it can either).
+                while self.transmit_head(lone, t_ns) {}
                 return;
             }
-            let mut best: Option<(u32, bool, u64)> = None;
+            let start = self.busy_until_ns.max(earliest);
+            let mut winner: Option<(usize, (u32, bool, u64))> = None;
             for (i, q) in self.pending.iter().enumerate() {
                 if let Some(p) = q.front().filter(|p| p.ready_ns <= start) {
-                    let k = (p.frame.id, p.frame.extended, p.seq);
-                    if best.is_none_or(|b| k < b) {
-                        best = Some(k);
-                        node = i;
+                    let key = (p.frame.id, p.frame.extended, p.seq);
+                    if winner.is_none_or(|(_, w)| key < w) {
+                        winner = Some((i, key));
                     }
                 }
             }
-            let Some(p) = self.pending[node].front() else { break };
-            let (ready_ns, dur) = (p.ready_ns, p.dur_ns);
-            if start + dur > t_ns {
+            // The winner was ready by `start`, so it starts then.
+            let Some((node, _)) = winner else { break };
+            if !self.transmit_head(node, t_ns) {
                 break;
             }
-            let frame = p.frame;
-            self.pending[node].pop_front();
-            self.waiting -= 1;
-            self.max_wait_ns = self.max_wait_ns.max(start - ready_ns);
-            self.busy_until_ns = start + dur;
-            self.busy_total_ns += dur;
-            self.deliver(node, frame, start + dur);
         }
+    }
+
+    /// Sends `node`'s oldest waiting frame as soon as both it and the bus are ready, if it then
+    /// completes by `t_ns`; says whether it did.
+    // Always inlined: out of line, the call cost ECE-15 about 80 instructions a step (callgrind).
+    #[inline(always)]
+    fn transmit_head(&mut self, node: usize, t_ns: u64) -> bool {
+        let Some(&p) = self.pending[node].front() else { return false };
+        let start = self.busy_until_ns.max(p.ready_ns);
+        let end = start + p.dur_ns;
+        if end > t_ns {
+            return false;
+        }
+        self.pending[node].pop_front();
+        self.waiting -= 1;
+        self.max_wait_ns = self.max_wait_ns.max(start - p.ready_ns);
+        self.busy_until_ns = end;
+        self.busy_total_ns += p.dur_ns;
+        self.deliver(node, p.frame, end);
+        true
     }
 
     fn set_time_us(&mut self, t_us: u64) {
@@ -504,6 +497,8 @@ impl LocalRx {
     /// step's frames, where `try_recv` takes one per frame.
     pub fn drain_into(&mut self, out: &mut Vec<Envelope>) {
         let mut g = self.bus.inner.borrow_mut();
+        // A pop loop: `extend(drain(..))` and copying the two slices both measured more
+        // instructions a step here (callgrind, ECE-15).
         let q = &mut g.nodes[self.index].queue;
         out.reserve(q.len());
         while let Some(e) = q.pop_front() {
