@@ -293,7 +293,7 @@ impl PlantAdapter {
         if !self.supervisor.on_link_frame(now_us, f).usable() {
             return;
         }
-        match f.id {
+        match f.id() {
             EcuFast::ID => {
                 if let Ok(m) = EcuFast::from_bytes(f.data()) {
                     self.report.regen_current_cmd_a = m.regen_current_cmd_a();
@@ -434,7 +434,7 @@ mod tests {
     fn published_safe_flag(a: &mut PlantAdapter, now_us: u64) -> bool {
         let mut out = Vec::new();
         a.outbound(now_us, &Sensors::default(), &Pedals::default(), RunState::Running, &mut out);
-        let f = out.iter().find(|f| f.id == PlantStatus::ID).unwrap();
+        let f = out.iter().find(|f| f.id() == PlantStatus::ID).unwrap();
         PlantStatus::from_bytes(f.data()).unwrap().plant_safe_state()
     }
 

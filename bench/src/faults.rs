@@ -17,7 +17,7 @@
 //! random choices of the others.
 
 use dbc::messages::{MESSAGES, PlantStep};
-use firmware_link::frame::Frame;
+use firmware_link::frame::{Frame, Id};
 
 use crate::scenario::{DropMode, Fault, FaultKind};
 
@@ -70,7 +70,7 @@ impl Rng {
 #[derive(Clone, Debug)]
 struct Active {
     fault: Fault,
-    id: Option<u32>,
+    id: Option<Id>,
     from_us: u64,
     until_us: u64,
     burst_left: u32,
@@ -116,11 +116,11 @@ pub struct Injector {
     held_in: Vec<(u64, Frame)>,
     reorder_out: Vec<Frame>,
     reorder_in: Vec<Frame>,
-    last_seen: Vec<(u32, Frame)>,
+    last_seen: Vec<(Id, Frame)>,
     counts: FaultCounts,
 }
 
-fn is_plant(id: u32) -> bool {
+fn is_plant(id: Id) -> bool {
     MESSAGES.iter().any(|m| m.id == id && m.sender == "PLANT")
 }
 
@@ -180,9 +180,9 @@ impl Injector {
     }
 
     fn remember(&mut self, f: &Frame) {
-        match self.last_seen.iter_mut().find(|(id, _)| *id == f.id) {
+        match self.last_seen.iter_mut().find(|(id, _)| *id == f.id()) {
             Some(slot) => slot.1 = *f,
-            None => self.last_seen.push((f.id, *f)),
+            None => self.last_seen.push((f.id(), *f)),
         }
     }
 
@@ -197,7 +197,7 @@ impl Injector {
         let mut hold: Option<u64> = None;
         let mut reorder = false;
         for a in &mut self.faults {
-            if !a.open(now_us) || a.id.is_some_and(|id| id != frame.id) {
+            if !a.open(now_us) || a.id.is_some_and(|id| id != frame.id()) {
                 continue;
             }
             match a.fault.kind {
@@ -231,7 +231,7 @@ impl Injector {
                 }
                 FaultKind::Freeze => {
                     if a.frozen.is_none() {
-                        a.frozen = self.last_seen.iter().find(|(id, _)| *id == f.id).map(|(_, fr)| *fr).or(Some(f));
+                        a.frozen = self.last_seen.iter().find(|(id, _)| *id == f.id()).map(|(_, fr)| *fr).or(Some(f));
                     }
                     if let Some(fr) = a.frozen {
                         f = fr;
@@ -239,7 +239,7 @@ impl Injector {
                     }
                 }
                 FaultKind::Misaddress { as_message } => {
-                    if let Some(m) = Frame::new(as_message.id, as_message.extended, f.data()) {
+                    if let Some(m) = Frame::new(as_message.id, f.data()) {
                         f = m;
                         self.counts.misaddressed += 1;
                     }
@@ -265,7 +265,7 @@ impl Injector {
         // Reorder swaps two frames of the same message (the receiver's sequence is per message):
         // one is held until the next of its id has gone out.
         let held = if inbound { &mut self.reorder_in } else { &mut self.reorder_out };
-        let prev = held.iter().position(|h| h.id == f.id).map(|i| held.swap_remove(i));
+        let prev = held.iter().position(|h| h.id() == f.id()).map(|i| held.swap_remove(i));
         if reorder && prev.is_none() {
             held.push(f);
             self.counts.reordered += 1;
@@ -288,20 +288,20 @@ impl Injector {
         }
         release(&mut self.held_out, now_us, out);
         for f in frames {
-            if f.id == PlantStep::ID {
+            if f.id() == PlantStep::ID {
                 out.push(*f);
                 continue;
             }
-            let before = self.last_seen.iter().any(|(id, _)| *id == f.id);
+            let before = self.last_seen.iter().any(|(id, _)| *id == f.id());
             self.apply(now_us, *f, false, out);
-            if !before || !self.freezing(now_us, f.id) {
+            if !before || !self.freezing(now_us, f.id()) {
                 self.remember(f);
             }
         }
         self.third_node(now_us, false, out);
     }
 
-    fn freezing(&self, now_us: u64, id: u32) -> bool {
+    fn freezing(&self, now_us: u64, id: Id) -> bool {
         self.faults.iter().any(|a| a.fault.kind == FaultKind::Freeze && a.id.is_none_or(|x| x == id) && a.open(now_us))
     }
 
@@ -314,13 +314,13 @@ impl Injector {
         }
         release(&mut self.held_in, now_us, out);
         for f in frames {
-            let before = self.last_seen.iter().any(|(id, _)| *id == f.id);
-            if is_plant(f.id) {
+            let before = self.last_seen.iter().any(|(id, _)| *id == f.id());
+            if is_plant(f.id()) {
                 out.push(*f);
                 continue;
             }
             self.apply(now_us, *f, true, out);
-            if !before || !self.freezing(now_us, f.id) {
+            if !before || !self.freezing(now_us, f.id()) {
                 self.remember(f);
             }
         }
@@ -340,7 +340,7 @@ impl Injector {
                 FaultKind::Babble { rate_per_ms } => {
                     for _ in 0..rate_per_ms {
                         let bytes = self.rng.next_u64().to_le_bytes();
-                        if let Some(f) = Frame::new(spec.id, spec.extended, &bytes[..dlc.min(8)]) {
+                        if let Some(f) = Frame::new(spec.id, &bytes[..dlc.min(8)]) {
                             out.push(f);
                             self.counts.babbled += 1;
                         }
@@ -358,9 +358,9 @@ impl Injector {
                     let mut bytes = self.rng.next_u64().to_le_bytes();
                     let data = &mut bytes[..dlc.min(8)];
                     if spec.e2e {
-                        dbc::e2e::protect(spec.id as u16, data, counter);
+                        dbc::e2e::protect(spec.raw_id() as u16, data, counter);
                     }
-                    if let Some(f) = Frame::new(spec.id, spec.extended, data) {
+                    if let Some(f) = Frame::new(spec.id, data) {
                         out.push(f);
                         self.counts.masqueraded += 1;
                     }
@@ -402,7 +402,7 @@ mod tests {
         let mut m = PlantFast::new();
         m.set_hall_sector_raw(1).unwrap();
         m.protect(c);
-        Frame::new(PlantFast::ID, false, m.bytes()).unwrap()
+        Frame::new(PlantFast::ID, m.bytes()).unwrap()
     }
 
     fn run(inj: &mut Injector, steps: u8) -> Vec<(u64, Frame)> {
@@ -466,7 +466,7 @@ mod tests {
         s.from_s = 0.0;
         let mut inj = Injector::new(&[s], 1, 1_000_000);
         let mut out = Vec::new();
-        let ecu = Frame::new(EcuFast::ID, false, &[0; 8]).unwrap();
+        let ecu = Frame::new(EcuFast::ID, &[0; 8]).unwrap();
         inj.inbound(1000, &[ecu, fast(0)], &mut out);
         assert_eq!(out, vec![fast(0)]);
         let mut b = spec(FaultKind::BusOff, "*");
@@ -531,11 +531,11 @@ mod tests {
         let mut out = Vec::new();
         inj.inbound(1000, &[genuine], &mut out);
         assert_eq!(out.len(), 1);
-        assert_eq!(out[0].id, EcuBrake::ID);
+        assert_eq!(out[0].id(), EcuBrake::ID);
         assert_eq!(out[0].data(), genuine.data());
         assert_ne!(
-            dbc::e2e::check(EcuBrake::ID as u16, out[0].data()),
-            dbc::e2e::check(EcuFast::ID as u16, genuine.data())
+            dbc::e2e::check(EcuBrake::RAW_ID as u16, out[0].data()),
+            dbc::e2e::check(EcuFast::RAW_ID as u16, genuine.data())
         );
     }
 
@@ -549,7 +549,7 @@ mod tests {
         assert_eq!(out, vec![fast(0)], "nothing towards the controller");
         inj.inbound(1000, &[], &mut out);
         assert_eq!(out.len(), 3);
-        assert!(out[1..].iter().all(|f| f.id == EcuBrake::ID));
+        assert!(out[1..].iter().all(|f| f.id() == EcuBrake::ID));
         let _ = PlantChassis::ID;
     }
 }

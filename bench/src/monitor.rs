@@ -11,6 +11,7 @@ use std::collections::{BTreeMap, VecDeque};
 
 use dbc::messages::MESSAGES;
 use dbc::runtime::{DecodeError, Decoder};
+use firmware_link::frame::{Id, raw_id};
 use firmware_link::supervision::{ErrorCounters, Supervisor, SupervisorConfig, Verdict};
 use serde_json::{Value, json};
 
@@ -79,7 +80,7 @@ impl Row {
 pub struct Monitor {
     decoder: Decoder,
     e2e: Option<Supervisor>,
-    rows: BTreeMap<(u32, bool), Row>,
+    rows: BTreeMap<Id, Row>,
     frames: u64,
     undecodable: u64,
     first_us: Option<u64>,
@@ -93,30 +94,29 @@ impl Monitor {
         let ours: Vec<_> = MESSAGES
             .iter()
             .copied()
-            .filter(|m| decoder.message(m.id, false).is_some_and(|d| d.name == m.name && d.e2e))
+            .filter(|m| decoder.message(m.id).is_some_and(|d| d.name == m.name && d.e2e))
             .collect();
         let e2e = (!ours.is_empty()).then(|| Supervisor::new(&ours, SupervisorConfig::default()));
         Self { decoder, e2e, rows: BTreeMap::new(), frames: 0, undecodable: 0, first_us: None, last_us: 0 }
     }
 
     /// One frame received at `time_us`.
-    pub fn on_frame(&mut self, time_us: u64, id: u32, extended: bool, data: &[u8]) {
+    pub fn on_frame(&mut self, time_us: u64, id: Id, data: &[u8]) {
         self.frames += 1;
         self.first_us.get_or_insert(time_us);
         self.last_us = self.last_us.max(time_us);
-        let row = self.rows.entry((id, extended)).or_default();
+        let row = self.rows.entry(id).or_default();
         row.count += 1;
         row.recent_us.push_back(time_us);
         while row.recent_us.front().is_some_and(|&t| t + RATE_WINDOW_US <= time_us) {
             row.recent_us.pop_front();
         }
         if let Some(sup) = self.e2e.as_mut()
-            && !extended
-            && sup.on_frame(time_us, id, false, data) != Verdict::UnknownId
+            && sup.on_frame(time_us, id, data) != Verdict::UnknownId
         {
             row.e2e = Some(sup.counters(id));
         }
-        match self.decoder.decode(id, extended, data) {
+        match self.decoder.decode(id, data) {
             Ok(d) => {
                 row.name = Some(d.message.name.clone());
                 row.error = None;
@@ -139,7 +139,7 @@ impl Monitor {
             }
             Err(e) => {
                 self.undecodable += 1;
-                row.name = self.decoder.message(id, extended).map(|m| m.name.clone());
+                row.name = self.decoder.message(id).map(|m| m.name.clone());
                 row.error = Some(match e {
                     DecodeError::UnknownId { .. } => "not in the DBC".into(),
                     e => e.to_string(),
@@ -149,7 +149,7 @@ impl Monitor {
     }
 
     /// Rows by id.
-    pub fn rows(&self) -> impl Iterator<Item = (&(u32, bool), &Row)> {
+    pub fn rows(&self) -> impl Iterator<Item = (&Id, &Row)> {
         self.rows.iter()
     }
 
@@ -167,9 +167,9 @@ impl Monitor {
         let messages: Vec<Value> = self
             .rows
             .iter()
-            .map(|(&(id, ext), r)| {
+            .map(|(&id, r)| {
                 json!({
-                    "id": id_text(id, ext),
+                    "id": id_text(id),
                     "name": r.name,
                     "count": r.count,
                     "rate_hz": r.rate_hz(),
@@ -195,10 +195,10 @@ impl Monitor {
             "COUNT",
             "RATE Hz"
         );
-        for (&(id, ext), r) in &self.rows {
+        for (&id, r) in &self.rows {
             out.push_str(&format!(
                 "{:<10} {:<16} {:>8} {:>9.1}  {}\n",
-                id_text(id, ext),
+                id_text(id),
                 r.name.as_deref().unwrap_or("?"),
                 r.count,
                 r.rate_hz(),
@@ -219,8 +219,11 @@ impl Monitor {
     }
 }
 
-fn id_text(id: u32, extended: bool) -> String {
-    if extended { format!("0x{id:08X}") } else { format!("0x{id:03X}") }
+fn id_text(id: Id) -> String {
+    match id {
+        Id::Extended(_) => format!("0x{:08X}", raw_id(id)),
+        Id::Standard(_) => format!("0x{:03X}", raw_id(id)),
+    }
 }
 
 /// Integers as integers, others with up to 4 decimals.
@@ -249,12 +252,12 @@ mod tests {
     fn rates_values_and_e2e_per_message() {
         let mut mon = Monitor::new(Decoder::regen());
         for k in 0..3000u64 {
-            mon.on_frame(k * 1000, PlantFast::ID, false, &plant_fast((k % 15) as u8));
+            mon.on_frame(k * 1000, PlantFast::ID, &plant_fast((k % 15) as u8));
         }
         let mut bad = plant_fast(0);
         bad[7] ^= 0xFF;
-        mon.on_frame(3_000_000, PlantFast::ID, false, &bad);
-        mon.on_frame(3_000_000, 0x7AB, false, &[1, 2]);
+        mon.on_frame(3_000_000, PlantFast::ID, &bad);
+        mon.on_frame(3_000_000, firmware_link::frame::standard(0x7AB), &[1, 2]);
         let rows: Vec<_> = mon.rows().collect();
         assert_eq!(rows.len(), 2);
         let (_, pf) = rows[0];

@@ -277,14 +277,14 @@ mod external {
                         Err(_) => {
                             return Err(Ok(BenchError::Controller(format!(
                                 "{name}: no controller heartbeat (EcuStatus {:#x}) within {} s: is the board, the emulator or regen-ecu running on it?",
-                                EcuStatus::ID,
+                                EcuStatus::RAW_ID,
                                 timeout.as_secs()
                             ))));
                         }
                         Ok(Err(e)) => return Err(Err(e)),
                         Ok(Ok(env)) => {
                             early.push(env);
-                            if env.frame.id == EcuStatus::ID {
+                            if env.frame.id() == EcuStatus::ID {
                                 tracing::info!(port = %name, "controller heartbeat seen: the run can start");
                                 return Ok(());
                             }

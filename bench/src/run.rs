@@ -627,7 +627,7 @@ impl<'s> Runner<'s> {
         let mut got_fast = false;
         for env in &b.received {
             obs.on_frame(now_us, &env.frame).map_err(|e| Status::OutputFailed(e.to_string()))?;
-            got_fast |= env.frame.id == EcuFast::ID;
+            got_fast |= env.frame.id() == EcuFast::ID;
             b.ecu.push(env.frame);
         }
         b.adapter.clear();

@@ -81,7 +81,7 @@ fn a_braking_scenario_passes_and_leaves_all_its_evidence() {
     let decoder = dbc::runtime::Decoder::regen();
     for line in log.lines() {
         let f = dbc::candump::parse_line(line).unwrap();
-        decoder.decode(f.id, f.extended, &f.data).unwrap();
+        decoder.decode_raw(f.id, f.extended, &f.data).unwrap();
     }
 }
 

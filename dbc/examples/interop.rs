@@ -47,8 +47,8 @@ fn check(path: &str) -> Result<usize, String> {
         let id = v["id"].as_u64().ok_or(format!("vector {i}: no id"))? as u32;
         let data = v["data"].as_str().and_then(unhex).ok_or(format!("vector {i}: bad data"))?;
         let signals = v["signals"].as_object().ok_or(format!("vector {i}: no signals"))?;
-        let decoded = Message::decode(id, false, &data).map_err(|e| format!("vector {i}: {e}"))?;
-        let mut encoded = Message::decode(id, false, &vec![0u8; data.len()]).map_err(|e| format!("vector {i}: {e}"))?;
+        let decoded = Message::decode(sid(id)?, &data).map_err(|e| format!("vector {i}: {e}"))?;
+        let mut encoded = Message::decode(sid(id)?, &vec![0u8; data.len()]).map_err(|e| format!("vector {i}: {e}"))?;
         for (name, want) in signals {
             let want = want.as_f64().ok_or(format!("vector {i}: {name} not a number"))?;
             match decoded.signal(name) {
@@ -84,7 +84,7 @@ fn generate(seed: u64, count: usize) -> Value {
     let mut out = Vec::new();
     for spec in MESSAGES {
         for _ in 0..count {
-            let Ok(mut msg) = Message::decode(spec.id, false, &vec![0u8; usize::from(spec.dlc)]) else { continue };
+            let Ok(mut msg) = Message::decode(spec.id, &vec![0u8; usize::from(spec.dlc)]) else { continue };
             let mut signals = serde_json::Map::new();
             for s in spec.signals {
                 let lo = s.layout.raw_of(s.min).round().max(s.layout.raw_min() as f64) as i64;
@@ -94,7 +94,7 @@ fn generate(seed: u64, count: usize) -> Value {
                     signals.insert(s.name.into(), json!(value));
                 }
             }
-            out.push(json!({"message": spec.name, "id": spec.id, "signals": signals, "data": hex(msg.bytes())}));
+            out.push(json!({"message": spec.name, "id": spec.raw_id(), "signals": signals, "data": hex(msg.bytes())}));
         }
     }
     Value::Array(out)
@@ -128,4 +128,13 @@ fn main() -> ExitCode {
             ExitCode::from(2)
         }
     }
+}
+
+/// A standard id from a test vector's number.
+fn sid(raw: u32) -> Result<embedded_can::Id, String> {
+    u16::try_from(raw)
+        .ok()
+        .and_then(embedded_can::StandardId::new)
+        .map(embedded_can::Id::Standard)
+        .ok_or_else(|| format!("id {raw:#x} is not a standard CAN id"))
 }

@@ -12,14 +12,18 @@ fn fuzz_one(decoder: &dbc::runtime::Decoder, input: &[u8]) -> bool {
     let len = usize::from(len % 10).min(payload.len());
     let data = &payload[..len];
     let messages = &decoder.database().messages;
-    let (id, extended) = if usize::from(sel) < messages.len() * 20 {
+    let id = if usize::from(sel) < messages.len() * 20 {
         let m = &messages[usize::from(sel) % messages.len()];
-        (m.id, m.extended)
+        m.can_id().expect("regen.dbc's ids fit their format")
     } else {
         let raw = u32::from_le_bytes([sel, *payload.first().unwrap_or(&0), *payload.get(1).unwrap_or(&0), 0]);
-        (raw & 0x7FF, sel & 1 == 1)
+        if sel & 1 == 1 {
+            embedded_can::Id::Extended(embedded_can::ExtendedId::new(raw & 0x7FF).expect("11 bits fit 29"))
+        } else {
+            embedded_can::Id::Standard(embedded_can::StandardId::new((raw & 0x7FF) as u16).expect("11 bits"))
+        }
     };
-    let ok = match decoder.decode(id, extended, data) {
+    let ok = match decoder.decode(id, data) {
         Ok(decoded) => {
             assert_eq!(data.len(), decoded.message.size, "decoded a frame of the wrong length");
             // Writing every decoded raw value back reproduces the payload bit for bit where
@@ -32,14 +36,14 @@ fn fuzz_one(decoder: &dbc::runtime::Decoder, input: &[u8]) -> bool {
             }
             assert_eq!(again, data);
             // The generated codec agrees with the run-time decoder on every signal.
-            let typed = Message::decode(id, extended, data).expect("generated codec decodes what the runtime decodes");
+            let typed = Message::decode(id, data).expect("generated codec decodes what the runtime decodes");
             for d in &decoded.signals {
                 assert_eq!(typed.signal(d.name), Some(d.value));
             }
             true
         }
         Err(_) => {
-            assert!(Message::decode(id, extended, data).is_err(), "runtime rejected what the codec accepts");
+            assert!(Message::decode(id, data).is_err(), "runtime rejected what the codec accepts");
             false
         }
     };

@@ -32,7 +32,21 @@ fn err<T>(what: impl Into<String>) -> Result<T, ParseError> {
     Err(ParseError(what.into()))
 }
 
-/// Parses one log line.
+impl LogFrame {
+    /// The frame's identifier; `None` for an error frame, whose id field holds error classes.
+    pub fn can_id(&self) -> Option<embedded_can::Id> {
+        if self.error {
+            return None;
+        }
+        if self.extended {
+            embedded_can::ExtendedId::new(self.id).map(embedded_can::Id::Extended)
+        } else {
+            u16::try_from(self.id).ok().and_then(embedded_can::StandardId::new).map(embedded_can::Id::Standard)
+        }
+    }
+}
+
+/// Parses one line of a candump `-L` log (or `-x`'s R/T variant).
 pub fn parse_line(line: &str) -> Result<LogFrame, ParseError> {
     let mut parts = line.split_whitespace();
     let (Some(ts), Some(iface), Some(frame), extra, None) =

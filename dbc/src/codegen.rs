@@ -114,9 +114,6 @@ pub fn generate(db: &Database) -> Result<(String, String), String> {
         return Err(list.join("\n"));
     }
     for m in &db.messages {
-        if m.extended {
-            return Err(format!("{}: extended ids are not used by this message set", m.name));
-        }
         for s in &m.signals {
             if unit_suffix(&s.unit).is_none() {
                 return Err(format!(
@@ -277,12 +274,19 @@ fn messages_source(db: &Database) -> String {
     let _ = writeln!(out, "}}\n");
     let _ = writeln!(out, "impl Message {{");
     let _ = writeln!(out, "    /// Decodes a frame of the set; an unknown id or a wrong length is an error.");
-    let _ = writeln!(out, "    pub fn decode(id: u32, extended: bool, data: &[u8]) -> Result<Self, CodecError> {{");
-    let _ = writeln!(out, "        match (id, extended) {{");
+    let _ = writeln!(out, "    pub fn decode(id: embedded_can::Id, data: &[u8]) -> Result<Self, CodecError> {{");
+    let _ = writeln!(out, "        match id {{");
     for m in &db.messages {
-        let _ = writeln!(out, "            ({}, false) => {}::from_bytes(data).map(Self::{}),", m.id, m.name, m.name);
+        let _ = writeln!(out, "            {}::ID => {}::from_bytes(data).map(Self::{}),", m.name, m.name, m.name);
     }
-    let _ = writeln!(out, "            _ => Err(CodecError::UnknownId {{ id, extended }}),");
+    let _ = writeln!(
+        out,
+        "            embedded_can::Id::Standard(s) => Err(CodecError::UnknownId {{ id: u32::from(s.as_raw()), extended: false }}),"
+    );
+    let _ = writeln!(
+        out,
+        "            embedded_can::Id::Extended(e) => Err(CodecError::UnknownId {{ id: e.as_raw(), extended: true }}),"
+    );
     let _ = writeln!(out, "        }}\n    }}\n");
     let methods: [(&str, &str, &str); 3] = [
         ("The message's static description.", "spec(&self) -> &'static MessageSpec", "&{}::SPEC"),
@@ -393,18 +397,33 @@ fn message_source(out: &mut String, m: &Message) {
     let _ =
         writeln!(out, "impl Default for {} {{\n    fn default() -> Self {{\n        Self::new()\n    }}\n}}\n", m.name);
     let _ = writeln!(out, "impl {} {{", m.name);
-    let _ = writeln!(out, "    /// CAN id.\n    pub const ID: u32 = {};", m.id);
+    let id_expr = if m.extended {
+        format!(
+            "match embedded_can::ExtendedId::new({:#x}) {{\n        Some(id) => embedded_can::Id::Extended(id),\n        None => panic!(\"id checked by the generator\"),\n    }}",
+            m.id
+        )
+    } else {
+        format!(
+            "match embedded_can::StandardId::new({:#x}) {{\n        Some(id) => embedded_can::Id::Standard(id),\n        None => panic!(\"id checked by the generator\"),\n    }}",
+            m.id
+        )
+    };
+    let _ = writeln!(
+        out,
+        "    /// CAN id (`embedded_can::Id`: its order is the arbitration order).\n    pub const ID: embedded_can::Id = {id_expr};"
+    );
+    let _ = writeln!(
+        out,
+        "    /// The id's raw number ({} bits).\n    pub const RAW_ID: u32 = {:#x};",
+        if m.extended { 29 } else { 11 },
+        m.id
+    );
     let _ = writeln!(out, "    /// Data length in bytes.\n    pub const DLC: usize = {n};");
     let _ = writeln!(out, "    /// `GenMsgCycleTime`, ms.\n    pub const CYCLE_TIME_MS: u32 = {cycle};");
     let _ = writeln!(
         out,
-        "    /// Static description.\n    pub const SPEC: MessageSpec = MessageSpec {{ name: \"{}\", id: {}, extended: false, dlc: {n}, cycle_time_ms: {cycle}, sender: \"{}\", e2e: {}, signals: &{up}_SIGNALS }};",
-        m.name, m.id, m.sender, m.e2e
-    );
-    let _ = writeln!(
-        out,
-        "    const STD_ID: embedded_can::StandardId = match embedded_can::StandardId::new({}) {{\n        Some(id) => id,\n        None => panic!(\"id checked by the generator\"),\n    }};\n",
-        m.id
+        "    /// Static description.\n    pub const SPEC: MessageSpec = MessageSpec {{ name: \"{}\", id: Self::ID, dlc: {n}, cycle_time_ms: {cycle}, sender: \"{}\", e2e: {}, signals: &{up}_SIGNALS }};",
+        m.name, m.sender, m.e2e
     );
     let _ =
         writeln!(out, "    /// All bits zero (the CRC and counter then still need [`Self::protect`] where protected).");
@@ -418,7 +437,7 @@ fn message_source(out: &mut String, m: &Message) {
     let _ = writeln!(out, "    /// From a frame's id and payload; another id or a wrong length is an error.");
     let _ = writeln!(
         out,
-        "    pub fn from_frame(id: u32, extended: bool, data: &[u8]) -> Result<Self, CodecError> {{\n        if id != Self::ID || extended {{\n            return Err(CodecError::WrongId {{ message: \"{}\", id }});\n        }}\n        Self::from_bytes(data)\n    }}\n",
+        "    pub fn from_frame(id: embedded_can::Id, data: &[u8]) -> Result<Self, CodecError> {{\n        if id != Self::ID {{\n            return Err(CodecError::WrongId {{ message: \"{}\", id: match id {{ embedded_can::Id::Standard(s) => u32::from(s.as_raw()), embedded_can::Id::Extended(e) => e.as_raw() }} }});\n        }}\n        Self::from_bytes(data)\n    }}\n",
         m.name
     );
     let _ = writeln!(
@@ -429,12 +448,12 @@ fn message_source(out: &mut String, m: &Message) {
         let _ = writeln!(out, "    /// Writes the alive counter and the CRC (E2E Profile 1 style, data id = CAN id).");
         let _ = writeln!(
             out,
-            "    pub fn protect(&mut self, counter: u8) -> &mut Self {{\n        crate::e2e::protect(Self::ID as u16, &mut self.raw, counter);\n        self\n    }}\n"
+            "    pub fn protect(&mut self, counter: u8) -> &mut Self {{\n        crate::e2e::protect(Self::RAW_ID as u16, &mut self.raw, counter);\n        self\n    }}\n"
         );
         let _ = writeln!(out, "    /// Checks CRC and counter range.");
         let _ = writeln!(
             out,
-            "    pub fn check_e2e(&self) -> crate::e2e::E2eCheck {{\n        crate::e2e::check(Self::ID as u16, &self.raw)\n    }}\n"
+            "    pub fn check_e2e(&self) -> crate::e2e::E2eCheck {{\n        crate::e2e::check(Self::RAW_ID as u16, &self.raw)\n    }}\n"
         );
     }
     word_helpers(out, m);
@@ -565,18 +584,15 @@ fn message_source(out: &mut String, m: &Message) {
     let _ = writeln!(out, "impl embedded_can::Frame for {} {{", m.name);
     let _ = writeln!(
         out,
-        "    fn new(id: impl Into<embedded_can::Id>, data: &[u8]) -> Option<Self> {{\n        match id.into() {{\n            embedded_can::Id::Standard(sid) if sid == Self::STD_ID => Self::from_bytes(data).ok(),\n            _ => None,\n        }}\n    }}"
+        "    fn new(id: impl Into<embedded_can::Id>, data: &[u8]) -> Option<Self> {{\n        if id.into() == Self::ID {{ Self::from_bytes(data).ok() }} else {{ None }}\n    }}"
     );
     let _ = writeln!(
         out,
         "    fn new_remote(_id: impl Into<embedded_can::Id>, _dlc: usize) -> Option<Self> {{\n        None\n    }}"
     );
-    let _ = writeln!(out, "    fn is_extended(&self) -> bool {{\n        false\n    }}");
+    let _ = writeln!(out, "    fn is_extended(&self) -> bool {{\n        {}\n    }}", m.extended);
     let _ = writeln!(out, "    fn is_remote_frame(&self) -> bool {{\n        false\n    }}");
-    let _ = writeln!(
-        out,
-        "    fn id(&self) -> embedded_can::Id {{\n        embedded_can::Id::Standard(Self::STD_ID)\n    }}"
-    );
+    let _ = writeln!(out, "    fn id(&self) -> embedded_can::Id {{\n        Self::ID\n    }}");
     let _ = writeln!(out, "    fn dlc(&self) -> usize {{\n        Self::DLC\n    }}");
     let _ = writeln!(out, "    fn data(&self) -> &[u8] {{\n        &self.raw\n    }}\n}}\n");
 }
@@ -626,7 +642,7 @@ fn tests_source(db: &Database) -> String {
             }
         }
         let _ =
-            writeln!(out, "        let decoded = db.decode({}, false, msg.bytes()).expect(\"runtime decode\");", m.id);
+            writeln!(out, "        let decoded = db.decode({}::ID, msg.bytes()).expect(\"runtime decode\");", m.name);
         for (i, s) in m.signals.iter().enumerate() {
             let sn = snake(&s.name);
             let acc = accessor_name(s);

@@ -99,6 +99,16 @@ pub struct Message {
 }
 
 impl Message {
+    /// The identifier, `None` if the DBC writes one that does not fit its format (a problem
+    /// [`Database::problems`] reports).
+    pub fn can_id(&self) -> Option<embedded_can::Id> {
+        if self.extended {
+            embedded_can::ExtendedId::new(self.id).map(embedded_can::Id::Extended)
+        } else {
+            u16::try_from(self.id).ok().and_then(embedded_can::StandardId::new).map(embedded_can::Id::Standard)
+        }
+    }
+
     /// A signal by name.
     pub fn signal(&self, name: &str) -> Option<&Signal> {
         self.signals.iter().find(|s| s.name == name)
@@ -368,8 +378,8 @@ impl Database {
     }
 
     /// A message by id.
-    pub fn message(&self, id: u32, extended: bool) -> Option<&Message> {
-        self.messages.iter().find(|m| m.id == id && m.extended == extended)
+    pub fn message(&self, id: embedded_can::Id) -> Option<&Message> {
+        self.messages.iter().find(|m| m.can_id() == Some(id))
     }
 
     /// A message by name.

@@ -19,10 +19,12 @@ pub const REGEN_DBC: &str = include_str!("../regen.dbc");
 #[non_exhaustive]
 pub enum DecodeError {
     /// No message has this id.
-    #[error("unknown id {id:#x}")]
+    #[error("unknown id {id:#x}{}", if *.extended { " (extended)" } else { "" })]
     UnknownId {
-        /// Frame id.
+        /// Frame id's raw number.
         id: u32,
+        /// Whether it is a 29-bit id.
+        extended: bool,
     },
     /// Payload length differs from the DLC in the DBC.
     #[error("{message}: expected {expected} data bytes, got {actual}")]
@@ -58,11 +60,22 @@ pub struct Decoded<'a> {
     pub signals: Vec<DecodedSignal<'a>>,
 }
 
+fn raw(id: embedded_can::Id) -> u32 {
+    match id {
+        embedded_can::Id::Standard(s) => u32::from(s.as_raw()),
+        embedded_can::Id::Extended(e) => e.as_raw(),
+    }
+}
+
+fn is_ext(id: embedded_can::Id) -> bool {
+    matches!(id, embedded_can::Id::Extended(_))
+}
+
 /// A DBC indexed by id.
 #[derive(Debug, Clone)]
 pub struct Decoder {
     db: Database,
-    index: HashMap<(u32, bool), usize>,
+    index: HashMap<embedded_can::Id, usize>,
 }
 
 impl Decoder {
@@ -70,7 +83,10 @@ impl Decoder {
     pub fn new(db: Database) -> Self {
         let mut index = HashMap::new();
         for (i, m) in db.messages.iter().enumerate() {
-            index.entry((m.id, m.extended)).or_insert(i);
+            // An id the DBC writes out of its format's range names no frame that can exist.
+            if let Some(id) = m.can_id() {
+                index.entry(id).or_insert(i);
+            }
         }
         Self { db, index }
     }
@@ -101,13 +117,27 @@ impl Decoder {
     }
 
     /// The message for an id.
-    pub fn message(&self, id: u32, extended: bool) -> Option<&Message> {
-        self.index.get(&(id, extended)).map(|&i| &self.db.messages[i])
+    pub fn message(&self, id: embedded_can::Id) -> Option<&Message> {
+        self.index.get(&id).map(|&i| &self.db.messages[i])
+    }
+
+    /// [`Self::decode`] for an id read from a log as a number and a format; an id that does not fit
+    /// its format is an unknown id.
+    pub fn decode_raw(&self, raw_id: u32, extended: bool, data: &[u8]) -> Result<Decoded<'_>, DecodeError> {
+        let id = if extended {
+            embedded_can::ExtendedId::new(raw_id).map(embedded_can::Id::Extended)
+        } else {
+            u16::try_from(raw_id).ok().and_then(embedded_can::StandardId::new).map(embedded_can::Id::Standard)
+        };
+        match id {
+            Some(id) => self.decode(id, data),
+            None => Err(DecodeError::UnknownId { id: raw_id, extended }),
+        }
     }
 
     /// Decodes a frame. Payload length must equal the DLC.
-    pub fn decode(&self, id: u32, extended: bool, data: &[u8]) -> Result<Decoded<'_>, DecodeError> {
-        let message = self.message(id, extended).ok_or(DecodeError::UnknownId { id })?;
+    pub fn decode(&self, id: embedded_can::Id, data: &[u8]) -> Result<Decoded<'_>, DecodeError> {
+        let message = self.message(id).ok_or(DecodeError::UnknownId { id: raw(id), extended: is_ext(id) })?;
         if data.len() != message.size {
             return Err(DecodeError::WrongLength {
                 message: message.name.clone(),
@@ -159,6 +189,10 @@ mod tests {
     use super::*;
     use crate::messages::{EcuFast, EcuFastMode, PlantFast};
 
+    fn sid(raw: u16) -> embedded_can::Id {
+        embedded_can::Id::Standard(embedded_can::StandardId::new(raw).unwrap())
+    }
+
     const MUX_DBC: &str = r#"VERSION ""
 NS_ :
 BS_:
@@ -184,19 +218,19 @@ BO_ 512 Wide: 8 A
     fn only_the_active_multiplexed_branch_is_decoded() {
         let d = mux_decoder();
         let names = |data: &[u8]| -> Vec<String> {
-            d.decode(256, false, data).unwrap().signals.iter().map(|s| s.name.to_string()).collect()
+            d.decode(sid(256), data).unwrap().signals.iter().map(|s| s.name.to_string()).collect()
         };
         assert_eq!(names(&[1, 0x10, 0, 7, 0, 0, 0, 0]), ["Switch", "Speed", "Always"]);
         assert_eq!(names(&[2, 0xFE, 0, 7, 0, 0, 0, 0]), ["Switch", "Temp", "Always"]);
         assert_eq!(names(&[9, 0, 0, 7, 0, 0, 0, 0]), ["Switch", "Always"]);
-        let temp = d.decode(256, false, &[2, 0xFE, 0, 7, 0, 0, 0, 0]).unwrap();
+        let temp = d.decode(sid(256), &[2, 0xFE, 0, 7, 0, 0, 0, 0]).unwrap();
         assert_eq!(temp.signals[1].value, -2.0);
     }
 
     #[test]
     fn unsigned_64_bit_signals_read_as_unsigned() {
         let d = mux_decoder();
-        let v = d.decode(512, false, &[0xFF; 8]).unwrap().signals[0].value;
+        let v = d.decode(sid(512), &[0xFF; 8]).unwrap().signals[0].value;
         assert_eq!(v, u64::MAX as f64);
     }
 
@@ -206,7 +240,7 @@ BO_ 512 Wide: 8 A
         f.set_motor_speed_rpm(-1234.0).unwrap().set_armature_current_a(-250.5).unwrap().set_hall_sector_raw(5).unwrap();
         f.protect(9);
         let d = Decoder::regen();
-        let decoded = d.decode(PlantFast::ID, false, f.bytes()).unwrap();
+        let decoded = d.decode(PlantFast::ID, f.bytes()).unwrap();
         let get = |n: &str| decoded.signals.iter().find(|s| s.name == n).unwrap().value;
         assert_eq!(get("MotorSpeed"), -1234.0);
         assert_eq!(get("ArmatureCurrent"), -250.5);
@@ -219,18 +253,22 @@ BO_ 512 Wide: 8 A
         let mut f = EcuFast::new();
         f.set_mode(EcuFastMode::Regen);
         let d = Decoder::regen();
-        let decoded = d.decode(EcuFast::ID, false, f.bytes()).unwrap();
+        let decoded = d.decode(EcuFast::ID, f.bytes()).unwrap();
         assert_eq!(decoded.signals.iter().find(|s| s.name == "Mode").unwrap().label, Some("Regen"));
     }
 
     #[test]
     fn unknown_ids_and_wrong_lengths_are_errors() {
         let d = Decoder::regen();
-        assert_eq!(d.decode(0x7FF, false, &[0; 8]).unwrap_err(), DecodeError::UnknownId { id: 0x7FF });
+        assert_eq!(d.decode(sid(0x7FF), &[0; 8]).unwrap_err(), DecodeError::UnknownId { id: 0x7FF, extended: false });
         assert!(matches!(
-            d.decode(PlantFast::ID, false, &[0; 7]),
+            d.decode(PlantFast::ID, &[0; 7]),
             Err(DecodeError::WrongLength { expected: 8, actual: 7, .. })
         ));
-        assert!(d.decode(PlantFast::ID, true, &[0; 8]).is_err(), "an extended id is another frame");
+        assert!(
+            d.decode(embedded_can::Id::Extended(embedded_can::ExtendedId::new(PlantFast::RAW_ID).unwrap()), &[0; 8])
+                .is_err(),
+            "an extended id is another frame"
+        );
     }
 }

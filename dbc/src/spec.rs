@@ -141,10 +141,8 @@ pub struct SignalSpec {
 pub struct MessageSpec {
     /// Name in the DBC.
     pub name: &'static str,
-    /// CAN identifier without flags.
-    pub id: u32,
-    /// 29-bit identifier.
-    pub extended: bool,
+    /// CAN identifier (its `Ord` is the arbitration order).
+    pub id: embedded_can::Id,
     /// Data length in bytes.
     pub dlc: u8,
     /// `GenMsgCycleTime`, milliseconds.
@@ -158,6 +156,19 @@ pub struct MessageSpec {
 }
 
 impl MessageSpec {
+    /// The id's raw number (11 or 29 bits).
+    pub fn raw_id(&self) -> u32 {
+        match self.id {
+            embedded_can::Id::Standard(s) => u32::from(s.as_raw()),
+            embedded_can::Id::Extended(e) => e.as_raw(),
+        }
+    }
+
+    /// A 29-bit identifier.
+    pub const fn is_extended(&self) -> bool {
+        matches!(self.id, embedded_can::Id::Extended(_))
+    }
+
     /// A signal by its DBC name.
     pub fn signal(&self, name: &str) -> Option<&'static SignalSpec> {
         self.signals.iter().find(|s| s.name == name)

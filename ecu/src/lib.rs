@@ -173,12 +173,12 @@ impl EcuNode {
 
     /// Takes one received frame. Returns `Some(step)` for a valid PlantStep tick (lockstep).
     pub fn on_frame(&mut self, now_us: u64, frame: &Frame) -> Option<u32> {
-        let (id, extended, data) = (frame.id, frame.extended, frame.data());
-        if id == PlantStep::ID && !extended {
+        let (id, data) = (frame.id(), frame.data());
+        if id == PlantStep::ID {
             let m = PlantStep::from_bytes(data).ok()?;
             return matches!(m.check_e2e(), e2e::E2eCheck::Ok { .. }).then(|| m.step_raw());
         }
-        if !self.supervisor.on_frame(now_us, id, extended, data).usable() {
+        if !self.supervisor.on_frame(now_us, id, data).usable() {
             return None;
         }
         let i = &mut self.inputs;

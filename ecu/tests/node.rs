@@ -20,7 +20,7 @@ fn plant_step_frames(k: u32, brake_pct: f64) -> Vec<Frame> {
     let mut f = PlantFast::new();
     f.set_motor_speed_rpm(500.0).unwrap().set_dc_link_voltage_v(74.0).unwrap().set_hall_sector_raw(1).unwrap();
     f.protect(c);
-    out.push(Frame::new(PlantFast::ID, false, f.bytes()).unwrap());
+    out.push(Frame::new(PlantFast::ID, f.bytes()).unwrap());
     if k.is_multiple_of(10) {
         let c = ((k / 10) % 15) as u8;
         let mut ch = PlantChassis::new();
@@ -46,7 +46,7 @@ fn plant_step_frames(k: u32, brake_pct: f64) -> Vec<Frame> {
             (PlantBattery::ID, &b.bytes()[..]),
             (PlantBms::ID, &m.bytes()[..]),
         ] {
-            out.push(Frame::new(id, false, bytes).unwrap());
+            out.push(Frame::new(id, bytes).unwrap());
         }
     }
     out
@@ -73,7 +73,7 @@ async fn lockstep_over_the_virtual_bus_answers_every_step_with_ecufast_last() {
             }
         }
         let mut ids = Vec::new();
-        lockstep::wait_answer(&mut plant_rx, k, Duration::from_secs(1), |e| ids.push(e.frame.id)).await.unwrap();
+        lockstep::wait_answer(&mut plant_rx, k, Duration::from_secs(1), |e| ids.push(e.frame.id())).await.unwrap();
         assert_eq!(ids.last(), Some(&EcuFast::ID), "EcuFast comes last in step {k}");
         seen.push(ids);
     }
@@ -98,12 +98,12 @@ fn malformed_frames_are_counted_and_rejected_never_fatal() {
     // Wrong length, bad CRC, unknown id, stale counter, an empty frame, an extended id.
     let mut corrupt = good[0];
     corrupt.data_mut()[3] ^= 0x08;
-    let frame = |id, extended, data: &[u8]| Frame::new(id, extended, data).unwrap();
-    node.on_frame(1000, &frame(good[0].id, false, &good[0].data()[..5]));
+    let frame = |id, extended, data: &[u8]| Frame::from_raw(id, extended, data).unwrap();
+    node.on_frame(1000, &frame(good[0].raw_id(), false, &good[0].data()[..5]));
     node.on_frame(1000, &corrupt);
     node.on_frame(1000, &frame(0x7AB, false, &[1, 2, 3]));
     node.on_frame(1000, &good[0]);
-    node.on_frame(1000, &frame(good[0].id, false, &[]));
+    node.on_frame(1000, &frame(good[0].raw_id(), false, &[]));
     node.on_frame(1000, &frame(0x1234_5678, true, &[0; 8]));
     let c = node.link_counters();
     assert_eq!(c.wrong_length - before.wrong_length, 2);
@@ -118,7 +118,10 @@ fn malformed_frames_are_counted_and_rejected_never_fatal() {
         x ^= x << 5;
         let len = (x % 9) as usize;
         let data = x.to_le_bytes().repeat(2);
-        node.on_frame(2000, &frame([PlantFast::ID, PlantChassis::ID, 0x555][(x % 3) as usize], false, &data[..len]));
+        node.on_frame(
+            2000,
+            &frame([PlantFast::RAW_ID, PlantChassis::RAW_ID, 0x555][(x % 3) as usize], false, &data[..len]),
+        );
     }
     let after = node.link_counters();
     assert_eq!(

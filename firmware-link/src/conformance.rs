@@ -29,7 +29,7 @@ fn mixed_frames() -> Vec<Frame> {
         let len = (i % 9) as usize;
         let data: Vec<u8> = (0..len).map(|k| (i as u8).wrapping_mul(31).wrapping_add(k as u8)).collect();
         let (id, ext) = if i % 5 == 4 { (0x1ABC_0000 + i, true) } else { ((i * 37) % 0x800, false) };
-        out.extend(Frame::new(id, ext, &data));
+        out.extend(Frame::from_raw(id, ext, &data));
     }
     out
 }
@@ -42,10 +42,10 @@ async fn expect<R: CanRx>(rx: &mut R, want: &Frame, who: &str, i: usize, last: &
     if env.frame != *want {
         return Err(format!("{who}: frame {i}: got {:?}, sent {want:?}", env.frame));
     }
-    if env.time_us < *last {
-        return Err(format!("{who}: timestamps went backwards at frame {i}: {} after {}", env.time_us, last));
+    if env.time.as_micros() < *last {
+        return Err(format!("{who}: timestamps went backwards at frame {i}: {} after {}", env.time.as_micros(), last));
     }
-    *last = env.time_us;
+    *last = env.time.as_micros();
     Ok(())
 }
 
@@ -57,10 +57,10 @@ fn check_batch(who: &str, got: &[Envelope], sent: &[Frame], last: &mut u64) -> R
         if env.frame != *want {
             return Err(format!("{who}: batch frame {i}: got {:?}, sent {want:?}", env.frame));
         }
-        if env.time_us < *last {
+        if env.time.as_micros() < *last {
             return Err(format!("{who}: timestamps went backwards at batch frame {i}"));
         }
-        *last = env.time_us;
+        *last = env.time.as_micros();
     }
     Ok(())
 }
@@ -94,7 +94,7 @@ where
     // The flood goes out in bursts of 100 with the receiver reading between them: a SocketCAN
     // receive buffer holds a few hundred frames (default rmem), and a receiver that does not read
     // loses the rest in the kernel, as a real one would.
-    let flood: Vec<Frame> = (0..2000u32).filter_map(|i| Frame::new(0x123, false, &i.to_le_bytes())).collect();
+    let flood: Vec<Frame> = (0..2000u32).filter_map(|i| Frame::from_raw(0x123, false, &i.to_le_bytes())).collect();
     let mut ta = 0;
     for (c, chunk) in flood.chunks(100).enumerate() {
         for f in chunk {

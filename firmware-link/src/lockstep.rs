@@ -40,8 +40,7 @@ pub enum LockstepError {
 
 /// Whether `env` is the ECU's answer to step `k`.
 pub fn is_answer(env: &Envelope, k: u32) -> bool {
-    env.frame.id == EcuFast::ID
-        && !env.frame.extended
+    env.frame.id() == EcuFast::ID
         && EcuFast::from_bytes(env.frame.data()).is_ok_and(|m| u32::from(m.step_echo_raw()) == (k & 0xFF))
 }
 

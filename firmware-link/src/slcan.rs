@@ -82,7 +82,7 @@ pub fn parse(line: &[u8]) -> Result<Line, LineError> {
             for (b, pair) in bytes.iter_mut().zip(data.chunks_exact(2)) {
                 *b = hex_field(pair)? as u8;
             }
-            Frame::new(id, kind == b'T', &bytes[..dlc]).map(Line::Frame).ok_or(LineError::Range)
+            Frame::from_raw(id, kind == b'T', &bytes[..dlc]).map(Line::Frame).ok_or(LineError::Range)
         }
         b'O' if rest.is_empty() => Ok(Line::Open),
         b'C' if rest.is_empty() => Ok(Line::Close),
@@ -102,10 +102,11 @@ const HEX: &[u8; 16] = b"0123456789ABCDEF";
 /// A frame as one slcan line, `\r` included; returns the buffer and the line's length.
 pub fn encode(frame: &Frame) -> ([u8; MAX_LINE], usize) {
     let mut out = [0u8; MAX_LINE];
-    let (kind, digits) = if frame.extended { (b'T', 8) } else { (b't', 3) };
+    let (kind, digits) = if frame.is_extended() { (b'T', 8) } else { (b't', 3) };
+    let id = frame.raw_id();
     out[0] = kind;
     for i in 0..digits {
-        out[1 + i] = HEX[((frame.id >> (4 * (digits - 1 - i))) & 0xF) as usize];
+        out[1 + i] = HEX[((id >> (4 * (digits - 1 - i))) & 0xF) as usize];
     }
     let data = frame.data();
     let mut n = 1 + digits;
@@ -178,8 +179,8 @@ mod tests {
     #[test]
     fn frames_and_commands_parse_as_lawicel_writes_them() {
         let f = parse(b"t1234DEADBEEF").unwrap();
-        assert_eq!(f, Line::Frame(Frame::new(0x123, false, &[0xDE, 0xAD, 0xBE, 0xEF]).unwrap()));
-        assert_eq!(parse(b"T1ABCDEF00").unwrap(), Line::Frame(Frame::new(0x1ABC_DEF0, true, &[]).unwrap()));
+        assert_eq!(f, Line::Frame(Frame::from_raw(0x123, false, &[0xDE, 0xAD, 0xBE, 0xEF]).unwrap()));
+        assert_eq!(parse(b"T1ABCDEF00").unwrap(), Line::Frame(Frame::from_raw(0x1ABC_DEF0, true, &[]).unwrap()));
         assert_eq!(parse(b"O"), Ok(Line::Open));
         assert_eq!(parse(b"S8"), Ok(Line::Bitrate(8)));
         assert_eq!(parse(b""), Ok(Line::Ack));
@@ -208,7 +209,7 @@ mod tests {
         #[test]
         fn every_frame_survives_a_round_trip(id in 0u32..0x2000_0000, ext: bool, data in proptest::collection::vec(any::<u8>(), 0..=8)) {
             let id = if ext { id } else { id & 0x7FF };
-            let f = Frame::new(id, ext, &data).unwrap();
+            let f = Frame::from_raw(id, ext, &data).unwrap();
             let (buf, n) = encode(&f);
             prop_assert_eq!(buf[n - 1], b'\r');
             let mut lb = LineBuffer::default();

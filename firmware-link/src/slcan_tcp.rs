@@ -87,7 +87,7 @@ impl SlcanRx {
                 Ok(Line::Frame(frame)) => {
                     self.stats.rx_frames += 1;
                     let time_us = self.epoch.elapsed().as_micros() as u64;
-                    return Some(Envelope { frame, time_us });
+                    return Some(Envelope::at(frame, time_us));
                 }
                 Ok(_) => {}
                 Err(_) => self.stats.rx_error_frames += 1,

@@ -24,7 +24,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use socketcan::tokio::CanSocket;
-use socketcan::{CanFilter, CanFrame, EmbeddedFrame, ExtendedId, Id, SocketOptions, StandardId};
+use socketcan::{CanFilter, CanFrame, EmbeddedFrame, Id, SocketOptions};
 
 use crate::frame::{Envelope, Frame};
 use crate::transport::{BusState, CanRx, CanTx, LinkError, LinkStats};
@@ -71,7 +71,7 @@ impl Shared {
 /// Opens `iface` and returns its two halves. `ids`, if not empty, installs exact-match receive
 /// filters (error frames are always received). Must be called within a Tokio runtime (the socket
 /// registers with its reactor); outside one it is an error, not a panic.
-pub fn open(iface: &str, ids: &[u32]) -> Result<(SocketCanTx, SocketCanRx), LinkError> {
+pub fn open(iface: &str, ids: &[Id]) -> Result<(SocketCanTx, SocketCanRx), LinkError> {
     if tokio::runtime::Handle::try_current().is_err() {
         return Err(LinkError::Io {
             context: format!("{iface}: open"),
@@ -90,7 +90,20 @@ pub fn open(iface: &str, ids: &[u32]) -> Result<(SocketCanTx, SocketCanRx), Link
     setup(sock.set_recv_own_msgs(false), "recv_own_msgs")?;
     setup(sock.set_loopback(true), "loopback")?;
     if !ids.is_empty() {
-        let filters: Vec<CanFilter> = ids.iter().map(|&id| CanFilter::new(id, 0x7FF)).collect();
+        // Match the format too (EFF flag in the mask), so a standard filter never passes an
+        // extended frame with the same low bits, and drop remote frames (RTR in the mask).
+        let filters: Vec<CanFilter> = ids
+            .iter()
+            .map(|&id| match id {
+                Id::Standard(s) => {
+                    CanFilter::new(u32::from(s.as_raw()), libc::CAN_SFF_MASK | libc::CAN_EFF_FLAG | libc::CAN_RTR_FLAG)
+                }
+                Id::Extended(e) => CanFilter::new(
+                    e.as_raw() | libc::CAN_EFF_FLAG,
+                    libc::CAN_EFF_MASK | libc::CAN_EFF_FLAG | libc::CAN_RTR_FLAG,
+                ),
+            })
+            .collect();
         setup(sock.set_filters(&filters), "filters")?;
     }
     let shared = Arc::new(Shared {
@@ -104,9 +117,7 @@ pub fn open(iface: &str, ids: &[u32]) -> Result<(SocketCanTx, SocketCanRx), Link
 }
 
 fn to_socketcan(frame: &Frame) -> Option<CanFrame> {
-    let id: Id =
-        if frame.extended { ExtendedId::new(frame.id)?.into() } else { StandardId::new(frame.id as u16)?.into() };
-    CanFrame::new(id, frame.data())
+    CanFrame::new(frame.id(), frame.data())
 }
 
 /// Transmit half.
@@ -146,7 +157,7 @@ impl SocketCanTx {
                 if st.retries >= TX_RETRIES {
                     let dropped = (raw.len() - st.sent) as u64;
                     self.shared.stats().tx_dropped += dropped;
-                    return Err(LinkError::TxQueueFull { id: ids[st.sent].id, retries: st.retries });
+                    return Err(LinkError::TxQueueFull { id: ids[st.sent].raw_id(), retries: st.retries });
                 }
                 st.retries += 1;
                 self.shared.stats().tx_retries += 1;
@@ -197,7 +208,7 @@ impl CanTx for SocketCanTx {
                 Err(e) if e.raw_os_error() == Some(libc::ENOBUFS) || e.kind() == std::io::ErrorKind::WouldBlock => {
                     if retries >= TX_RETRIES {
                         self.shared.stats().tx_dropped += 1;
-                        return Err(LinkError::TxQueueFull { id: frame.id, retries });
+                        return Err(LinkError::TxQueueFull { id: frame.raw_id(), retries });
                     }
                     retries += 1;
                     self.shared.stats().tx_retries += 1;
@@ -234,15 +245,15 @@ impl SocketCanRx {
     fn accept(&self, f: CanFrame, time_us: u64) -> Result<Option<Envelope>, LinkError> {
         match f {
             CanFrame::Data(d) => {
-                let (id, extended) = match d.id() {
-                    Id::Standard(s) => (u32::from(s.as_raw()), false),
-                    Id::Extended(e) => (e.as_raw(), true),
-                };
-                let Some(frame) = Frame::new(id, extended, d.data()) else { return Ok(None) };
+                let Some(frame) = Frame::new(d.id(), d.data()) else { return Ok(None) };
                 self.shared.stats().rx_frames += 1;
-                Ok(Some(Envelope { frame, time_us }))
+                Ok(Some(Envelope::at(frame, time_us)))
             }
-            CanFrame::Remote(_) => Ok(None),
+            CanFrame::Remote(_) => {
+                // Nothing in a message set asks for a remote frame; it is counted, never carried.
+                self.shared.stats().rx_remote_frames += 1;
+                Ok(None)
+            }
             CanFrame::Error(e) => {
                 self.shared.stats().rx_error_frames += 1;
                 let err = e.into_error();
@@ -324,7 +335,7 @@ impl CanRx for SocketCanRx {
     async fn recv_batch(&mut self, out: &mut Vec<Envelope>) -> Result<(), LinkError> {
         let first = self.recv().await?;
         out.push(first);
-        self.drain(first.time_us, out)?;
+        self.drain(first.time.as_micros(), out)?;
         Ok(())
     }
 

@@ -138,9 +138,9 @@ struct Slot {
 ///     m.protect(counter);
 ///     *m.bytes()
 /// };
-/// assert_eq!(sup.on_frame(0, PlantFast::ID, false, &frame(0)), Verdict::Ok);
-/// assert_eq!(sup.on_frame(1_000, PlantFast::ID, false, &frame(0)), Verdict::Repeated);
-/// assert_eq!(sup.on_frame(2_000, PlantFast::ID, false, &frame(2)), Verdict::OkSomeLost);
+/// assert_eq!(sup.on_frame(0, PlantFast::ID, &frame(0)), Verdict::Ok);
+/// assert_eq!(sup.on_frame(1_000, PlantFast::ID, &frame(0)), Verdict::Repeated);
+/// assert_eq!(sup.on_frame(2_000, PlantFast::ID, &frame(2)), Verdict::OkSomeLost);
 /// sup.poll(2_000 + 10_001); // 10 cycles of 1 ms without a frame
 /// assert_eq!(sup.validity(PlantFast::ID), Validity::Timeout);
 /// ```
@@ -165,10 +165,7 @@ pub struct Supervisor {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SlotId(usize);
 
-/// A slot's lookup key: the id, bit 31 for an extended one (ids have 29 bits at most).
-const fn key(id: u32, extended: bool) -> u32 {
-    id | ((extended as u32) << 31)
-}
+use crate::frame::{Id, id_key as key, raw_id};
 
 /// Messages one supervisor can watch: the message set's count, so that any part of it fits in a
 /// fixed table (no allocation on a board).
@@ -182,7 +179,7 @@ impl Supervisor {
         let mut slots = [None; MAX_SUPERVISED];
         let mut keys = [u32::MAX; MAX_SUPERVISED];
         for ((slot, k), spec) in slots.iter_mut().zip(keys.iter_mut()).zip(messages) {
-            *k = key(spec.id, spec.extended);
+            *k = key(spec.id);
             *slot = Some(Slot {
                 spec,
                 timeout_us: u64::from(spec.cycle_time_ms) * 1000 * u64::from(cfg.timeout_cycles.max(1)),
@@ -204,15 +201,15 @@ impl Supervisor {
         }
     }
 
-    fn slot_index(&self, id: u32, extended: bool) -> Option<usize> {
-        let k = key(id, extended);
+    fn slot_index(&self, id: Id) -> Option<usize> {
+        let k = key(id);
         self.keys[..self.len].iter().position(|&x| x == k)
     }
 
     /// Classifies a frame and updates the message's state. Use the frame's data only if the
     /// verdict is [`Verdict::usable`].
-    pub fn on_frame(&mut self, now_us: u64, id: u32, extended: bool, data: &[u8]) -> Verdict {
-        let Some(i) = self.slot_index(id, extended) else {
+    pub fn on_frame(&mut self, now_us: u64, id: Id, data: &[u8]) -> Verdict {
+        let Some(i) = self.slot_index(id) else {
             self.total.unknown_id += 1;
             return Verdict::UnknownId;
         };
@@ -222,30 +219,35 @@ impl Supervisor {
             return Verdict::UnknownId;
         };
         let mut lost = 0;
+        // The counter the check found, which the next frame is judged against.
+        let mut seen_counter = None;
         let verdict = if data.len() != usize::from(s.spec.dlc) {
             Verdict::WrongLength
         } else if !s.spec.e2e {
             Verdict::Ok
         } else {
-            match e2e::check(s.spec.id as u16, data) {
+            match e2e::check(raw_id(s.spec.id) as u16, data) {
                 E2eCheck::WrongCrc | E2eCheck::TooShort => Verdict::WrongCrc,
                 E2eCheck::InvalidCounter => Verdict::InvalidCounter,
-                E2eCheck::Ok { counter } => match s.last_counter {
-                    None => Verdict::Ok,
-                    Some(last) => {
-                        let delta = (counter + 15 - last) % 15;
-                        if delta == 0 {
-                            Verdict::Repeated
-                        } else if delta == 1 {
-                            Verdict::Ok
-                        } else if delta <= cfg.max_delta_counter + 1 {
-                            lost = u64::from(delta - 1);
-                            Verdict::OkSomeLost
-                        } else {
-                            Verdict::WrongSequence
+                E2eCheck::Ok { counter } => {
+                    seen_counter = Some(counter);
+                    match s.last_counter {
+                        None => Verdict::Ok,
+                        Some(last) => {
+                            let delta = (counter + 15 - last) % 15;
+                            if delta == 0 {
+                                Verdict::Repeated
+                            } else if delta == 1 {
+                                Verdict::Ok
+                            } else if delta <= cfg.max_delta_counter + 1 {
+                                lost = u64::from(delta - 1);
+                                Verdict::OkSomeLost
+                            } else {
+                                Verdict::WrongSequence
+                            }
                         }
                     }
-                },
+                }
             }
         };
         for c in [&mut s.counters, &mut self.total] {
@@ -262,11 +264,9 @@ impl Supervisor {
             }
         }
         // A frame with a good CRC carries a counter the next one is judged against, even when
-        // its sequence was wrong (resynchronisation, as Profile 1 does).
-        if matches!(verdict, Verdict::Ok | Verdict::OkSomeLost | Verdict::WrongSequence | Verdict::Repeated)
-            && s.spec.e2e
-        {
-            s.last_counter = Some(data[1] & 0x0F);
+        // its sequence was wrong (resynchronisation, as Profile 1 does): the one the check read.
+        if let Some(c) = seen_counter {
+            s.last_counter = Some(c);
         }
         if verdict.usable() {
             s.last_rx_us = Some(now_us);
@@ -291,7 +291,7 @@ impl Supervisor {
 
     /// [`Self::on_frame`] for a link frame.
     pub fn on_link_frame(&mut self, now_us: u64, f: &crate::frame::Frame) -> Verdict {
-        self.on_frame(now_us, f.id, f.extended, f.data())
+        self.on_frame(now_us, f.id(), f.data())
     }
 
     /// Advances time: messages not received within their timeout become [`Validity::Timeout`].
@@ -322,14 +322,14 @@ impl Supervisor {
     }
 
     /// Validity of a message by id.
-    pub fn validity(&self, id: u32) -> Validity {
+    pub fn validity(&self, id: Id) -> Validity {
         self.slot(id).map_or(Validity::NeverReceived, |s| s.validity)
     }
 
-    /// Where a standard-id message sits in this supervisor, for [`Self::validity_at`]: a node
-    /// that asks for the same messages' validity every step looks them up once.
-    pub fn slot_id(&self, id: u32) -> Option<SlotId> {
-        self.slot_index(id, false).map(SlotId)
+    /// Where a message sits in this supervisor, for [`Self::validity_at`]: a node that asks for
+    /// the same messages' validity every step looks them up once.
+    pub fn slot_id(&self, id: Id) -> Option<SlotId> {
+        self.slot_index(id).map(SlotId)
     }
 
     /// Validity of the message at `slot` (from this supervisor's [`Self::slot_id`]; `None`, a
@@ -338,12 +338,12 @@ impl Supervisor {
         slot.and_then(|SlotId(i)| self.slots.get(i)?.as_ref()).map_or(Validity::NeverReceived, |s| s.validity)
     }
 
-    fn slot(&self, id: u32) -> Option<&Slot> {
-        self.slot_index(id, false).and_then(|i| self.slots[i].as_ref())
+    fn slot(&self, id: Id) -> Option<&Slot> {
+        self.slot_index(id).and_then(|i| self.slots[i].as_ref())
     }
 
     /// Counters of one message.
-    pub fn counters(&self, id: u32) -> ErrorCounters {
+    pub fn counters(&self, id: Id) -> ErrorCounters {
         self.slot(id).map_or_else(ErrorCounters::default, |s| s.counters)
     }
 
@@ -374,19 +374,19 @@ mod tests {
     fn classifies_in_profile_1_terms() {
         let mut s = Supervisor::new(&plant_specs(), SupervisorConfig::default());
         let id = PlantFast::ID;
-        assert_eq!(s.on_frame(0, id, false, &fast(0)), Verdict::Ok);
-        assert_eq!(s.on_frame(1000, id, false, &fast(1)), Verdict::Ok);
-        assert_eq!(s.on_frame(2000, id, false, &fast(1)), Verdict::Repeated);
-        assert_eq!(s.on_frame(3000, id, false, &fast(3)), Verdict::OkSomeLost);
-        assert_eq!(s.on_frame(4000, id, false, &fast(9)), Verdict::WrongSequence);
-        assert_eq!(s.on_frame(5000, id, false, &fast(10)), Verdict::Ok, "resynchronised");
-        assert_eq!(s.on_frame(6000, id, false, &fast(0)), Verdict::WrongSequence);
+        assert_eq!(s.on_frame(0, id, &fast(0)), Verdict::Ok);
+        assert_eq!(s.on_frame(1000, id, &fast(1)), Verdict::Ok);
+        assert_eq!(s.on_frame(2000, id, &fast(1)), Verdict::Repeated);
+        assert_eq!(s.on_frame(3000, id, &fast(3)), Verdict::OkSomeLost);
+        assert_eq!(s.on_frame(4000, id, &fast(9)), Verdict::WrongSequence);
+        assert_eq!(s.on_frame(5000, id, &fast(10)), Verdict::Ok, "resynchronised");
+        assert_eq!(s.on_frame(6000, id, &fast(0)), Verdict::WrongSequence);
         let mut bad = fast(1);
         bad[4] ^= 0x10;
-        assert_eq!(s.on_frame(7000, id, false, &bad), Verdict::WrongCrc);
-        assert_eq!(s.on_frame(8000, id, false, &fast(1)[..7]), Verdict::WrongLength);
-        assert_eq!(s.on_frame(9000, 0x7AB, false, &[0]), Verdict::UnknownId);
-        assert_eq!(s.on_frame(9000, EcuFast::ID, false, &[0; 8]), Verdict::UnknownId, "not supervised here");
+        assert_eq!(s.on_frame(7000, id, &bad), Verdict::WrongCrc);
+        assert_eq!(s.on_frame(8000, id, &fast(1)[..7]), Verdict::WrongLength);
+        assert_eq!(s.on_frame(9000, crate::frame::standard(0x7AB), &[0]), Verdict::UnknownId);
+        assert_eq!(s.on_frame(9000, EcuFast::ID, &[0; 8]), Verdict::UnknownId, "not supervised here");
         let c = s.totals();
         assert_eq!((c.ok, c.repeated, c.ok_some_lost, c.lost_frames, c.wrong_sequence), (3, 1, 1, 1, 2));
         assert_eq!((c.wrong_crc, c.wrong_length, c.unknown_id), (1, 1, 2));
@@ -399,7 +399,7 @@ mod tests {
         let chassis_slot = s.slot_id(dbc::messages::PlantChassis::ID);
         assert!(fast_slot.is_some() && fast_slot != chassis_slot);
         assert_eq!(s.slot_id(EcuFast::ID), None, "not supervised here");
-        s.on_frame(0, PlantFast::ID, false, &fast(0));
+        s.on_frame(0, PlantFast::ID, &fast(0));
         s.poll(150_000);
         for (id, slot) in [(PlantFast::ID, fast_slot), (dbc::messages::PlantChassis::ID, chassis_slot)] {
             assert_eq!(s.validity_at(slot), s.validity(id));
@@ -411,21 +411,21 @@ mod tests {
     #[test]
     fn counter_wraps_from_fourteen_to_zero() {
         let mut s = Supervisor::new(&plant_specs(), SupervisorConfig::default());
-        assert_eq!(s.on_frame(0, PlantFast::ID, false, &fast(14)), Verdict::Ok);
-        assert_eq!(s.on_frame(1000, PlantFast::ID, false, &fast(0)), Verdict::Ok);
+        assert_eq!(s.on_frame(0, PlantFast::ID, &fast(14)), Verdict::Ok);
+        assert_eq!(s.on_frame(1000, PlantFast::ID, &fast(0)), Verdict::Ok);
     }
 
     #[test]
     fn times_out_after_ten_cycles_and_recovers_after_two_good_frames() {
         let mut s = Supervisor::new(&plant_specs(), SupervisorConfig::default());
-        s.on_frame(0, PlantFast::ID, false, &fast(0));
+        s.on_frame(0, PlantFast::ID, &fast(0));
         s.poll(10_000);
         assert_eq!(s.validity(PlantFast::ID), Validity::Valid, "exactly 10 ms is not yet late");
         s.poll(10_001);
         assert_eq!(s.validity(PlantFast::ID), Validity::Timeout);
-        s.on_frame(11_000, PlantFast::ID, false, &fast(1));
+        s.on_frame(11_000, PlantFast::ID, &fast(1));
         assert_eq!(s.validity(PlantFast::ID), Validity::Timeout, "one good frame is not enough");
-        s.on_frame(12_000, PlantFast::ID, false, &fast(2));
+        s.on_frame(12_000, PlantFast::ID, &fast(2));
         assert_eq!(s.validity(PlantFast::ID), Validity::Valid);
         assert_eq!(s.counters(PlantFast::ID).timeouts, 1);
     }
@@ -433,11 +433,11 @@ mod tests {
     #[test]
     fn a_fault_that_goes_from_invalid_to_silent_counts_once() {
         let mut s = Supervisor::new(&plant_specs(), SupervisorConfig::default());
-        s.on_frame(0, PlantFast::ID, false, &fast(0));
+        s.on_frame(0, PlantFast::ID, &fast(0));
         let mut bad = fast(1);
         bad[3] ^= 1;
         for t in 1..=3 {
-            s.on_frame(t * 1000, PlantFast::ID, false, &bad);
+            s.on_frame(t * 1000, PlantFast::ID, &bad);
         }
         assert_eq!(s.validity(PlantFast::ID), Validity::Invalid);
         s.poll(50_000);
@@ -449,13 +449,13 @@ mod tests {
     #[test]
     fn one_corrupt_frame_is_tolerated_three_make_it_invalid() {
         let mut s = Supervisor::new(&plant_specs(), SupervisorConfig::default());
-        s.on_frame(0, PlantFast::ID, false, &fast(0));
+        s.on_frame(0, PlantFast::ID, &fast(0));
         let mut bad = fast(1);
         bad[2] ^= 1;
-        s.on_frame(1000, PlantFast::ID, false, &bad);
+        s.on_frame(1000, PlantFast::ID, &bad);
         assert_eq!(s.validity(PlantFast::ID), Validity::Valid);
-        s.on_frame(2000, PlantFast::ID, false, &bad);
-        s.on_frame(3000, PlantFast::ID, false, &bad);
+        s.on_frame(2000, PlantFast::ID, &bad);
+        s.on_frame(3000, PlantFast::ID, &bad);
         assert_eq!(s.validity(PlantFast::ID), Validity::Invalid);
     }
 
@@ -485,10 +485,10 @@ mod tests {
             m.protect(counter);
             *m.bytes()
         };
-        s.on_frame(0, PlantFast::ID, false, &fast(0));
-        s.on_frame(0, dbc::messages::PlantChassis::ID, false, &chassis(0));
-        s.on_frame(1000, PlantFast::ID, false, &fast(2));
-        s.on_frame(1000, PlantFast::ID, true, &fast(3));
+        s.on_frame(0, PlantFast::ID, &fast(0));
+        s.on_frame(0, dbc::messages::PlantChassis::ID, &chassis(0));
+        s.on_frame(1000, PlantFast::ID, &fast(2));
+        s.on_frame(1000, crate::frame::extended(PlantFast::RAW_ID), &fast(3));
         s.poll(200_000);
         let t = s.totals();
         assert_eq!((t.ok, t.ok_some_lost, t.lost_frames, t.unknown_id, t.timeouts), (2, 1, 1, 1, 2));
@@ -544,7 +544,7 @@ mod tests {
                 };
                 now += 1000;
                 frames += 1;
-                let v = s.on_frame(now, PlantFast::ID, false, &data);
+                let v = s.on_frame(now, PlantFast::ID, &data);
                 if v.usable() {
                     last_good = Some(now);
                     bad_run = 0;

@@ -80,6 +80,8 @@ pub struct LinkStats {
     pub rx_frames: u64,
     /// Error frames received.
     pub rx_error_frames: u64,
+    /// Remote frames received (counted and dropped: no message set here uses them).
+    pub rx_remote_frames: u64,
     /// Frames the receiver had no room for (virtual bus queue limit).
     pub rx_overflow: u64,
 }

@@ -119,7 +119,7 @@ impl<W: Wake> Inner<W> {
 
     /// Puts a frame that completed at `at_ns` in every node's receive queue but its sender's.
     fn deliver(&mut self, from: usize, frame: Frame, at_ns: u64) {
-        let env = Envelope { frame, time_us: at_ns / 1000 };
+        let env = Envelope::at(frame, at_ns / 1000);
         for (i, n) in self.nodes.iter_mut().enumerate() {
             if i == from {
                 continue;
@@ -135,7 +135,7 @@ impl<W: Wake> Inner<W> {
     }
 
     fn frame_ns(frame: &Frame, bps: u32) -> u64 {
-        let bits = dbc::spec::worst_case_frame_bits(frame.data().len(), frame.extended);
+        let bits = dbc::spec::worst_case_frame_bits(frame.data().len(), frame.is_extended());
         u64::from(bits) * 1_000_000_000 / u64::from(bps)
     }
 
@@ -165,10 +165,12 @@ impl<W: Wake> Inner<W> {
                 return;
             }
             let start = self.busy_until_ns.max(earliest);
-            let mut winner: Option<(usize, (u32, bool, u64))> = None;
+            // Arbitration: the lowest id in the bus's order (`Id`'s `Ord`: base id first, then a
+            // standard frame before an extended one), then the older frame.
+            let mut winner: Option<(usize, (crate::frame::Id, u64))> = None;
             for (i, q) in self.pending.iter().enumerate() {
                 if let Some(p) = q.front().filter(|p| p.ready_ns <= start) {
-                    let key = (p.frame.id, p.frame.extended, p.seq);
+                    let key = (p.frame.id(), p.seq);
                     if winner.is_none_or(|(_, w)| key < w) {
                         winner = Some((i, key));
                     }
@@ -541,7 +543,7 @@ mod tests {
     use super::*;
 
     fn frame(id: u32, n: u8) -> Frame {
-        Frame::new(id, false, &[n; 8]).expect("valid frame")
+        Frame::from_raw(id, false, &[n; 8]).expect("valid frame")
     }
 
     #[test]
@@ -559,11 +561,29 @@ mod tests {
         // Queued at the same instant: A's head (0x300) contends with B's 0x100; B wins. Then A's
         // 0x300 goes before A's 0x200: a node's own frames keep their order.
         let order: Vec<(u32, u64)> =
-            std::iter::from_fn(|| rx.try_recv().unwrap()).map(|e| (e.frame.id, e.time_us)).collect();
+            std::iter::from_fn(|| rx.try_recv().unwrap()).map(|e| (e.frame.raw_id(), e.time.as_micros())).collect();
         assert_eq!(order, vec![(0x100, 135), (0x300, 270), (0x200, 405)]);
         let load = bus.load();
         assert!((load.load - 0.405).abs() < 1e-9, "{load:?}");
         assert_eq!(load.max_wait_us, 270.0);
+    }
+
+    #[test]
+    fn lower_ids_win_arbitration_by_base_id_with_the_extended_bit_after() {
+        // Regression (issue 32): arbitration keyed on (raw id, extended) let a standard 0x001
+        // beat an extended 0x7FF, whose base id (its top 11 bits) is 0 and which wins on a real
+        // bus. With the same base id, the standard frame wins (IDE is recessive).
+        let bus = VirtualBus::with_bitrate(1_000_000);
+        let (a, b, c, d) = (bus.node(), bus.node(), bus.node(), bus.node());
+        let (_, mut rx) = d.split();
+        let ext = |raw| Frame::from_raw(raw, true, &[0; 8]).expect("29-bit id");
+        a.send_now(&frame(0x001, 0)).unwrap();
+        b.send_now(&ext(0x7FF)).unwrap();
+        c.send_now(&ext(0x001 << 18)).unwrap();
+        bus.flush();
+        let order: Vec<(u32, bool)> =
+            std::iter::from_fn(|| rx.try_recv().unwrap()).map(|e| (e.frame.raw_id(), e.frame.is_extended())).collect();
+        assert_eq!(order, vec![(0x7FF, true), (0x001, false), (0x001 << 18, true)]);
     }
 
     #[test]
@@ -575,14 +595,14 @@ mod tests {
             a.send_now(&frame(id, 0)).unwrap();
         }
         bus.set_time_us(300); // two of the three frames (135 µs each) are on the other side
-        let mut out = vec![Envelope { frame: frame(0x7FF, 9), time_us: 7 }];
+        let mut out = vec![Envelope::at(frame(0x7FF, 9), 7)];
         rx.drain_into(&mut out);
-        let got: Vec<(u32, u64)> = out.iter().map(|e| (e.frame.id, e.time_us)).collect();
+        let got: Vec<(u32, u64)> = out.iter().map(|e| (e.frame.raw_id(), e.time.as_micros())).collect();
         assert_eq!(got, vec![(0x7FF, 7), (0x300, 135), (0x100, 270)], "kept what was there, then FIFO");
         assert!(rx.try_recv().unwrap().is_none(), "drained");
         bus.flush();
         rx.drain_into(&mut out);
-        assert_eq!(out.last().map(|e| (e.frame.id, e.time_us)), Some((0x200, 405)));
+        assert_eq!(out.last().map(|e| (e.frame.raw_id(), e.time.as_micros())), Some((0x200, 405)));
     }
 
     #[test]
@@ -595,7 +615,7 @@ mod tests {
         assert_eq!(a.bus_state(), BusState::BusOff);
         bus.set_time_us(500);
         a.send_now(&frame(1, 0)).unwrap();
-        assert_eq!(rx.try_recv().unwrap().map(|e| e.frame.id), Some(1));
+        assert_eq!(rx.try_recv().unwrap().map(|e| e.frame.raw_id()), Some(1));
         assert_eq!(a.stats().tx_dropped, 1);
     }
 

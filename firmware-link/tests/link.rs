@@ -47,7 +47,7 @@ async fn a_parked_local_receiver_wakes_when_a_frame_arrives() {
     let bus = LocalBus::new();
     let (a_tx, _a_rx) = bus.node();
     let (_b_tx, mut b_rx) = bus.node();
-    let frame = firmware_link::frame::Frame::new(0x42, false, &[7]).unwrap();
+    let frame = firmware_link::frame::Frame::from_raw(0x42, false, &[7]).unwrap();
     let local = tokio::task::LocalSet::new();
     local
         .run_until(async move {
@@ -102,7 +102,7 @@ async fn slcan_over_tcp_carries_frames_counts_bad_lines_and_reports_a_closed_ada
         text
     });
     let (mut tx, mut rx) = slcan_tcp::connect(&addr).await.unwrap();
-    let frame = Frame::new(0x123, false, &[0xAB, 0xCD]).unwrap();
+    let frame = Frame::from_raw(0x123, false, &[0xAB, 0xCD]).unwrap();
     tx.send(&frame).await.unwrap();
     let env = tokio::time::timeout(Duration::from_secs(10), rx.recv()).await.unwrap().unwrap();
     assert_eq!(env.frame, frame);

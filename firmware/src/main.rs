@@ -105,7 +105,7 @@ fn main() -> ! {
 
 fn is_last_step(frame: &firmware_link::Frame) -> bool {
     use dbc::messages::PlantStep;
-    frame.id == PlantStep::ID && PlantStep::from_bytes(frame.data()).is_ok_and(|m| m.last_step())
+    frame.id() == PlantStep::ID && PlantStep::from_bytes(frame.data()).is_ok_and(|m| m.last_step())
 }
 
 fn report(board: &mut Board, cost: &StepCost) {

@@ -102,7 +102,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             out.write_all(b"\n")?;
             continue;
         }
-        match decoder.decode(frame.id, frame.extended, &frame.data) {
+        match decoder.decode_raw(frame.id, frame.extended, &frame.data) {
             Ok(d) if !frame.remote => {
                 obj.insert("message".into(), json!(d.message.name));
                 let mut signals = Map::new();
@@ -136,7 +136,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 eprintln!("{name}:{line_no}: {e}");
                 obj.insert(
                     "message".into(),
-                    decoder.message(frame.id, frame.extended).map_or(Value::Null, |m| json!(m.name)),
+                    frame.can_id().and_then(|id| decoder.message(id)).map_or(Value::Null, |m| json!(m.name)),
                 );
                 obj.insert("data".into(), json!(hex(&frame.data)));
                 obj.insert("error".into(), json!(e.to_string()));
@@ -182,7 +182,7 @@ fn table(
         writeln!(out, "{head} :: remote request")?;
         return Ok(());
     }
-    match decoder.decode(frame.id, frame.extended, &frame.data) {
+    match decoder.decode_raw(frame.id, frame.extended, &frame.data) {
         Ok(d) => {
             writeln!(out, "{head} ::\n{}(", d.message.name)?;
             for (k, s) in d.signals.iter().enumerate() {

@@ -121,7 +121,7 @@ fn read_log(path: &std::path::Path) -> Result<Vec<(u64, Frame)>, String> {
         if f.remote || f.error {
             continue;
         }
-        match Frame::new(f.id, f.extended, &f.data) {
+        match Frame::from_raw(f.id, f.extended, &f.data) {
             Some(frame) => {
                 let t0 = *t0.get_or_insert(f.time_s);
                 frames.push((((f.time_s - t0).max(0.0) * 1e6).round() as u64, frame));
@@ -182,7 +182,7 @@ async fn watch(
                 bus.set_time_us(t_us);
                 tx.send_now(&frame).map_err(|e| e.to_string())?;
                 while let Some(env) = rx.try_recv().map_err(|e| e.to_string())? {
-                    mon.on_frame(env.time_us, env.frame.id, env.frame.extended, env.frame.data());
+                    mon.on_frame(env.time.as_micros(), env.frame.id(), env.frame.data());
                 }
                 screen.show(mon, false);
                 if over() {
@@ -199,7 +199,7 @@ async fn watch(
                 tokio::select! {
                     r = rx.recv() => {
                         let env: Envelope = r.map_err(|e| format!("{iface}: {e}"))?;
-                        mon.on_frame(env.time_us, env.frame.id, env.frame.extended, env.frame.data());
+                        mon.on_frame(env.time.as_micros(), env.frame.id(), env.frame.data());
                     }
                     _ = tick.tick() => {}
                 }
@@ -207,7 +207,7 @@ async fn watch(
             }
             // Frames already queued when the stop came are counted too.
             while let Some(env) = rx.try_recv().map_err(|e| format!("{iface}: {e}"))? {
-                mon.on_frame(env.time_us, env.frame.id, env.frame.extended, env.frame.data());
+                mon.on_frame(env.time.as_micros(), env.frame.id(), env.frame.data());
             }
         }
         _ => return Err("expected --bus socketcan:IFACE or --replay LOG".into()),

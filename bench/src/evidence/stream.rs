@@ -249,7 +249,7 @@ impl Writer {
             while let Ok(f) = rx.pop() {
                 busy = true;
                 let fr = &f.frame;
-                self.candump.write(&mut self.line, f.time_us, fr.id, fr.extended, fr.data());
+                self.candump.write(&mut self.line, f.time_us, fr.raw_id(), fr.is_extended(), fr.data());
                 if self.line.len() >= STREAM_BUFFER {
                     sink.write_all(&self.line).map_err(|e| io_err(&self.dir, "frames.log", e))?;
                     self.line.clear();
@@ -331,7 +331,7 @@ mod tests {
         let n = FRAME_RING as u64 + 20_000;
         let producer = std::thread::spawn(move || {
             for k in 0..n {
-                let frame = Frame::new(0x80, false, &k.to_le_bytes()).unwrap();
+                let frame = Frame::from_raw(0x80, false, &k.to_le_bytes()).unwrap();
                 s.frame(FrameRecord { time_us: k * 1000, frame }).unwrap();
             }
             s.close().unwrap();

@@ -345,7 +345,8 @@ impl Dataset {
             if frames.last().is_some_and(|(t, ..)| f.time_s < *t) {
                 return Err(FitError::input(name, format!("line {line}: time goes backwards ({} s)", f.time_s)));
             }
-            let decoded = match decoder.decode(f.id, f.extended, &f.data) {
+            let Some(can_id) = f.can_id() else { continue };
+            let decoded = match decoder.decode(can_id, &f.data) {
                 Ok(d) => d,
                 Err(e) => {
                     rejected += 1;

@@ -152,7 +152,7 @@ async fn run(args: Args) -> ExitCode {
                     let mut failed = None;
                     loop {
                         match rx.try_recv() {
-                            Ok(Some(env)) => { node.on_frame(env.time_us, &env.frame); }
+                            Ok(Some(env)) => { node.on_frame(env.time.as_micros(), &env.frame); }
                             Ok(None) => break,
                             Err(e) => { failed = Some(e); break; }
                         }

@@ -27,7 +27,7 @@ pub fn empty() -> libc::can_frame {
 /// The kernel's frame for `f` (SFF, or EFF with its flag).
 pub fn to_raw(f: &Frame) -> libc::can_frame {
     let mut r = empty();
-    r.can_id = if f.extended { f.id | libc::CAN_EFF_FLAG } else { f.id };
+    r.can_id = if f.is_extended() { f.raw_id() | libc::CAN_EFF_FLAG } else { f.raw_id() };
     let data = f.data();
     r.can_dlc = data.len() as u8;
     r.data[..data.len()].copy_from_slice(data);

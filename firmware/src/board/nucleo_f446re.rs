@@ -116,7 +116,7 @@ impl Board {
         if ri & (1 << 1) != 0 {
             return None;
         }
-        Frame::new(id, extended, &data[..dlc])
+        Frame::from_raw(id, extended, &data[..dlc])
     }
 
     /// Nothing: the free-running image has work every 1 ms and polls the mailboxes.
@@ -137,7 +137,7 @@ impl Board {
         Reg(base + 4).write(f.data().len() as u32);
         Reg(base + 8).write(u32::from_le_bytes([d[0], d[1], d[2], d[3]]));
         Reg(base + 12).write(u32::from_le_bytes([d[4], d[5], d[6], d[7]]));
-        let id = if f.extended { (f.id << 3) | (1 << 2) } else { f.id << 21 };
+        let id = if f.is_extended() { (f.raw_id() << 3) | (1 << 2) } else { f.raw_id() << 21 };
         Reg(base).write(id | 1);
     }
 
