@@ -13,7 +13,7 @@ pub extern "C" fn nostd_check_encode(duty: f64) -> u8 {
         return 0;
     }
     m.protect(1);
-    match Message::decode(EcuFast::ID, false, m.bytes()) {
+    match Message::decode(EcuFast::ID, m.bytes()) {
         Ok(msg) => msg.bytes()[0],
         Err(_) => 0,
     }
