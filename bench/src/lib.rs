@@ -1,4 +1,8 @@
-//! The bench behind `hilbench`: scenarios, the run loop, fault injection, evidence.
+//! The bench's core behind `hilbench`: scenarios, the run loop, fault injection, verdicts,
+//! evidence. The tools around it are crates of their own, so the core builds and tests without
+//! their dependencies: `bench-live` (the web view, axum), `bench-fit` (parameter fitting,
+//! nalgebra), `bench-reproduce` (the paper's results, PNG rendering with resvg) and `hilbench`
+//! (the command line, clap).
 //!
 //! Data flows one way: [`scenario`] → [`run`] → plant ↔ [`adapter`] ↔ dbc codec ↔ [`port`]
 //! (transport) ↔ controller. [`faults`] sits on the adapter's side of the transport. Each step
@@ -31,17 +35,13 @@ pub mod convert;
 pub mod evidence;
 pub mod expect;
 pub mod faults;
-pub mod fit;
 pub mod fuzzing;
-pub mod live;
 pub mod logs;
 pub mod metrics;
 pub mod monitor;
 pub mod plot;
-pub mod png;
 pub mod port;
 pub mod record;
-pub mod reproduce;
 pub mod rt;
 pub mod run;
 pub mod scenario;

@@ -315,6 +315,38 @@ impl PlantParams {
         Ok(params)
     }
 
+    /// These parameters with the `[plant]` tables of a TOML text (a `hilbench fit` file, or any
+    /// scenario-style file) merged over them: keys the text names replace these, the rest stay.
+    /// The result is validated; a problem names `file`, and the field as `plant.…`.
+    pub fn merged_with_toml(&self, text: &str, file: &str) -> Result<Self, ParamError> {
+        let toml_err = |message: String| ParamError::Toml { file: file.to_string(), message };
+        let over: toml::Table = toml::from_str(text).map_err(|e| toml_err(e.message().trim().to_string()))?;
+        let Some(toml::Value::Table(over)) = over.get("plant") else {
+            return Err(toml_err("no [plant] tables (expected the output of `hilbench fit`)".into()));
+        };
+        fn merge(into: &mut toml::Table, from: &toml::Table) {
+            for (k, v) in from {
+                match (into.get_mut(k), v) {
+                    (Some(toml::Value::Table(a)), toml::Value::Table(b)) => merge(a, b),
+                    _ => {
+                        into.insert(k.clone(), v.clone());
+                    }
+                }
+            }
+        }
+        let mut table = match toml::Value::try_from(self) {
+            Ok(toml::Value::Table(t)) => t,
+            Ok(_) => return Err(toml_err("the plant parameters are not a table".into())),
+            Err(e) => return Err(toml_err(format!("the plant parameters do not serialise: {e}"))),
+        };
+        merge(&mut table, over);
+        let p: Self = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| toml_err(format!("[plant]: {}", e.message().trim())))?;
+        p.validate().map_err(|e| toml_err(format!("plant.{e}")))?;
+        Ok(p)
+    }
+
     /// Checks every parameter; the first problem found is returned with its field path.
     pub fn validate(&self) -> Result<(), ParamError> {
         match self.problems().into_iter().next() {

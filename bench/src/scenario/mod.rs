@@ -213,7 +213,7 @@ pub struct InitialSpec {
 }
 
 /// The builtin controller's strategy, by its command-line name.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize, Serialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Deserialize, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum StrategyName {
     /// The paper's fuzzy + PID strategy.
@@ -228,6 +228,10 @@ pub enum StrategyName {
 }
 
 impl StrategyName {
+    /// Every strategy, in the order `--help` lists them.
+    pub const ALL: [StrategyName; 4] =
+        [StrategyName::Paper, StrategyName::FrictionOnly, StrategyName::ConstantCurrent, StrategyName::LimitsOnly];
+
     /// The controller's strategy.
     pub fn strategy(self) -> Strategy {
         match self {
@@ -694,6 +698,16 @@ fn num(v: f64) -> String {
     if v != 0.0 && v.is_finite() && !(1e-4..1e9).contains(&v.abs()) { format!("{v:e}") } else { format!("{v}") }
 }
 
+impl std::str::FromStr for StrategyName {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        Self::ALL.into_iter().find(|n| n.name() == s).ok_or_else(|| {
+            let names: Vec<&str> = Self::ALL.iter().map(|n| n.name()).collect();
+            format!("unknown strategy {s:?}: expected one of {}", names.join(", "))
+        })
+    }
+}
+
 fn message_by_name(name: &str) -> Option<&'static MessageSpec> {
     MESSAGES.iter().copied().find(|m| m.name == name)
 }
@@ -705,8 +719,10 @@ impl Scenario {
     pub fn with_plant_file(mut self, path: &Path) -> Result<Self, ScenarioError> {
         let file = path.display().to_string();
         let text = read_limited(path, MAX_FILE_BYTES).map_err(|e| ScenarioError::whole(&file, e))?;
-        self.plant = crate::fit::merge_plant(&self.plant, &text, &file)
-            .map_err(|e| ScenarioError::whole(&file, e.to_string()))?;
+        self.plant = self.plant.merged_with_toml(&text, &file).map_err(|e| match e {
+            plant::ParamError::Toml { message, .. } => ScenarioError::whole(&file, message),
+            e => ScenarioError::whole(&file, e.to_string()),
+        })?;
         self.plant_file = Some(file);
         Ok(self)
     }

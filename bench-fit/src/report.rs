@@ -5,7 +5,7 @@
 use std::fmt::Write as _;
 
 use super::{FitReport, Trace};
-use crate::plot::{Series, esc, line_chart};
+use bench::plot::{Series, esc, line_chart};
 
 /// The JSON report.
 pub fn json(r: &FitReport) -> String {

@@ -13,11 +13,11 @@ use std::process::ExitCode;
 use bench::BenchError;
 use bench::evidence::{Evidence, RunHeader, Summary, write_atomic};
 use bench::expect::{Source, fmt_value};
-use bench::live::{FINAL_WAIT, LiveServer};
 use bench::metrics::{Metric, Metrics};
 use bench::port::{BuiltinVirtual, DEFAULT_BITRATE_BPS, EcuPort, calibration};
 use bench::run::{RunOptions, Status, StopFlag, Tee, run};
 use bench::scenario::{Scenario, StrategyName};
+use bench_live::{FINAL_WAIT, LiveServer};
 
 /// lockstep or realtime.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -103,7 +103,7 @@ pub struct Args {
     #[arg(long, value_name = "FIT.toml")]
     pub plant: Option<PathBuf>,
     /// Strategy of the builtin controller (default: the scenario's).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::strategy_parser())]
     pub strategy: Option<StrategyName>,
     /// Loop rate (default: the scenario's, 1000 Hz unless it says otherwise).
     #[arg(long)]

@@ -335,7 +335,7 @@ impl Dataset {
         let mut rejected = 0usize;
         let mut frames: Vec<(f64, (u32, bool), u32, u32)> = Vec::new();
         let mut flat: Vec<(Quantity, f64)> = Vec::new();
-        for item in crate::logs::log_frames(reader, name) {
+        for item in bench::logs::log_frames(reader, name) {
             let (line, f) = item.map_err(|e| FitError::input(name, e.to_string()))?;
             let key = (f.id, f.extended);
             let Some(signals) = wanted.get(&key) else { continue };

@@ -23,3 +23,11 @@ pub fn load_dbc(path: Option<&Path>) -> Result<Decoder, dbc::model::LoadError> {
         None => Ok(Decoder::regen()),
     }
 }
+
+/// `--strategy`'s parser: the builtin controller's strategies by name, listed in `--help`.
+pub fn strategy_parser() -> impl clap::builder::TypedValueParser<Value = bench::scenario::StrategyName> {
+    use clap::builder::TypedValueParser as _;
+    let names = bench::scenario::StrategyName::ALL.map(|s| s.name());
+    // Only the listed names get through the first parser, and each parses.
+    clap::builder::PossibleValuesParser::new(names).map(|s| s.parse().unwrap_or_default())
+}

@@ -1,5 +1,5 @@
 //! `hilbench fit`: the plant's parameters from a recorded run, written as `[plant]` tables and a
-//! report (`bench::fit` has the models).
+//! report (`bench_fit` has the models).
 //!
 //! Exit codes: 0 fitted; 2 unreadable input, a missing quantity, or data that do not excite what
 //! was asked for (the error says what is missing; nothing is written).
@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use bench::fit::{self, What, data::ColumnMap, data::Dataset};
+use bench_fit::{self as fit, What, data::ColumnMap, data::Dataset};
 use plant::PlantParams;
 
 /// Arguments.

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use bench::reproduce::{markdown, reproduce};
+use bench_reproduce::{markdown, reproduce};
 
 /// Arguments.
 #[derive(clap::Args)]
@@ -37,7 +37,7 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
         let svg = args.out.join(format!("{}.svg", f.name));
         std::fs::write(&svg, &f.svg)?;
         // Rasterised in-process (resvg): no external program, no system fonts.
-        match bench::png::svg_to_png(&f.svg, 900) {
+        match bench_reproduce::png::svg_to_png(&f.svg, 900) {
             Ok(png) => std::fs::write(args.out.join(format!("{}.png", f.name)), png)?,
             Err(e) => png_missing = Some(format!("{}: {e}", f.name)),
         }

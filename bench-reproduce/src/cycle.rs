@@ -397,7 +397,7 @@ struct Decomposition {
 fn decomposition(out: &mut Out, scn: &Scenario, stock_run: &Sim) -> Result<Decomposition, BenchError> {
     let stock = metric(stock_run, Metric::EnergyRecoveryRatio);
     let lift_bms = |x: &mut Scenario| {
-        x.events.push(crate::scenario::EventSpec { at_s: Some(0.0), max_charge_a: Some(600.0), ..Default::default() });
+        x.events.push(bench::scenario::EventSpec { at_s: Some(0.0), max_charge_a: Some(600.0), ..Default::default() });
     };
     let lossless = |x: &mut Scenario| {
         // The smallest resistance the parameters accept: copper and converter losses vanish.

@@ -13,8 +13,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
-use bench::live::{FINAL_WAIT, LiveServer};
 use bench::monitor::Monitor;
+use bench_live::{FINAL_WAIT, LiveServer};
 use firmware_link::frame::{Envelope, Frame};
 use firmware_link::transport::CanRx;
 use firmware_link::vbus::VirtualBus;

@@ -63,17 +63,17 @@ pub(super) fn outcomes(out: &mut Out, quick: bool) -> Result<(), BenchError> {
         Strategy::Paper,
     );
     // One braking event from SOC 0.6 with a plant event applied at t = 0.
-    let with_event = |event: crate::scenario::EventSpec| -> Result<f64, BenchError> {
+    let with_event = |event: bench::scenario::EventSpec| -> Result<f64, BenchError> {
         let r = simulate(&base, Strategy::Paper, |x| {
             x.plant.battery.initial_soc = 0.6;
-            x.events.push(crate::scenario::EventSpec { at_s: Some(0.0), ..event });
+            x.events.push(bench::scenario::EventSpec { at_s: Some(0.0), ..event });
         })?;
         Ok(metric(&r, Metric::EnergyRecoveryRatio))
     };
     let scales: &[f64] = if quick { &[1.0, 2.0, 3.0] } else { &[1.0, 1.5, 2.0, 2.5, 3.0] };
     let mut share_r = Vec::new();
     for &scale in scales {
-        share_r.push(with_event(crate::scenario::EventSpec {
+        share_r.push(with_event(bench::scenario::EventSpec {
             battery_resistance_scale: Some(scale),
             ..Default::default()
         })?);
@@ -89,7 +89,7 @@ pub(super) fn outcomes(out: &mut Out, quick: bool) -> Result<(), BenchError> {
     let limits: &[f64] = if quick { &[20.0, 100.0, 200.0] } else { &[20.0, 50.0, 100.0, 150.0, 200.0] };
     let mut share_i = Vec::new();
     for &limit in limits {
-        share_i.push(with_event(crate::scenario::EventSpec { max_charge_a: Some(limit), ..Default::default() })?);
+        share_i.push(with_event(bench::scenario::EventSpec { max_charge_a: Some(limit), ..Default::default() })?);
     }
     let by_i = [share_i[0], share_i[share_i.len() - 1]];
     out.row("report.outcome2.current_limit", "recovered share with a 200 A BMS charge limit minus with 20 A")

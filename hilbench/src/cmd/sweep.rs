@@ -42,7 +42,7 @@ pub struct Args {
     #[arg(long, default_value = "out/sweep")]
     out: PathBuf,
     /// Builtin controller strategy (default: the scenario's).
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::strategy_parser())]
     strategy: Option<StrategyName>,
     /// Fitted plant parameters (`hilbench fit --out`), merged over every point's plant.
     #[arg(long, value_name = "FIT.toml")]

@@ -1,5 +1,5 @@
 //! SVG to PNG in-process (resvg), so figures need nothing outside Cargo: no `rsvg-convert`, no
-//! system fonts. The text font, DejaVu Sans (Bitstream Vera licence, `bench/assets/fonts`), is
+//! system fonts. The text font, DejaVu Sans (Bitstream Vera licence, `bench-reproduce/assets/fonts`), is
 //! compiled in and stands for the generic `sans-serif` the plots ask for, so a PNG looks the same
 //! on a bare CI machine as on a desktop.
 

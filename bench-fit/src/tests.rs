@@ -8,7 +8,7 @@ use plant::{Actuation, MotorMode, Plant, PlantParams};
 
 use super::data::{Column, Dataset, Quantity as Q};
 use super::{FitError, What, fit};
-use crate::faults::Rng;
+use bench::faults::Rng;
 
 /// One phase of the test sequence.
 #[derive(Clone, Copy)]
@@ -307,7 +307,7 @@ fn every_model_is_fitted_back_within_its_tolerance() {
     // The written file is accepted by a scenario's [plant] as it stands.
     let text = r.plant_toml().unwrap();
     let scn = format!("[driver]\nbraking = {{ initial_speed_kph = 30, z = 0.3 }}\n{text}");
-    let s = crate::scenario::Scenario::parse(&scn, "fit.toml", std::path::Path::new(".")).unwrap();
+    let s = bench::scenario::Scenario::parse(&scn, "fit.toml", std::path::Path::new(".")).unwrap();
     assert_eq!(s.plant.motor.ke_vs_per_rad, r.fitted.motor.ke_vs_per_rad);
 }
 

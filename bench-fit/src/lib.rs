@@ -94,7 +94,8 @@ impl Trace {
 }
 
 /// What to fit.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[cfg_attr(feature = "clap", derive(clap::ValueEnum))]
 #[serde(rename_all = "kebab-case")]
 pub enum What {
     /// K_e, winding + converter resistance, inductance, gear ratio.
@@ -398,38 +399,13 @@ impl FitReport {
     }
 }
 
-/// Merges the `[plant]` tables of a TOML text (a fit file, or any scenario-style file) over
-/// `base`: keys it names replace `base`'s, the rest stay. The result is validated.
+/// Merges the `[plant]` tables of a TOML text over `base` ([`PlantParams::merged_with_toml`],
+/// where the merge lives beside the parameters it merges).
 pub fn merge_plant(base: &PlantParams, text: &str, file: &str) -> Result<PlantParams, FitError> {
-    let over: toml::Table = toml::from_str(text).map_err(|e| FitError::input(file, e.message().trim().to_string()))?;
-    let Some(toml::Value::Table(over)) = over.get("plant") else {
-        return Err(FitError::input(file, "no [plant] tables (expected the output of `hilbench fit`)"));
-    };
-    fn merge(into: &mut toml::Table, from: &toml::Table) {
-        for (k, v) in from {
-            match (into.get_mut(k), v) {
-                (Some(toml::Value::Table(a)), toml::Value::Table(b)) => merge(a, b),
-                _ => {
-                    into.insert(k.clone(), v.clone());
-                }
-            }
-        }
-    }
-    let mut table = match toml::Value::try_from(base) {
-        Ok(toml::Value::Table(t)) => t,
-        _ => {
-            return Err(FitError::Numeric {
-                what: "merge".into(),
-                detail: "the plant parameters are not a table".into(),
-            });
-        }
-    };
-    merge(&mut table, over);
-    let p: PlantParams = toml::Value::Table(table)
-        .try_into()
-        .map_err(|e: toml::de::Error| FitError::input(file, format!("[plant]: {}", e.message().trim())))?;
-    p.validate().map_err(|e| FitError::input(file, format!("plant.{e}")))?;
-    Ok(p)
+    base.merged_with_toml(text, file).map_err(|e| match e {
+        plant::ParamError::Toml { file, message } => FitError::Input { file, message },
+        e => FitError::input(file, e.to_string()),
+    })
 }
 
 #[cfg(test)]

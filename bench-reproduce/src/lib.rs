@@ -15,20 +15,21 @@ use plant::cycles::{Cycle, ideal_split_n, required_force_n};
 use plant::driver::Profile;
 use serde::Serialize;
 
-use crate::BenchError;
-use crate::evidence::TableRecorder;
-use crate::metrics::{Metric, Metrics};
-use crate::plot::{Series, chart};
-use crate::port::BuiltinVirtual;
-use crate::port::calibration;
-use crate::record::{Column, SignalTable};
-use crate::run::{RunOptions, Status, StopFlag, run};
-use crate::scenario::{RunSpec, Scenario, StrategyName};
+use bench::BenchError;
+use bench::evidence::TableRecorder;
+use bench::metrics::{Metric, Metrics};
+use bench::plot::{Series, chart};
+use bench::port::BuiltinVirtual;
+use bench::port::calibration;
+use bench::record::{Column, SignalTable};
+use bench::run::{RunOptions, Status, StopFlag, run};
+use bench::scenario::{RunSpec, Scenario, StrategyName};
 
 mod braking;
 mod converter;
 mod cycle;
 mod fuzzy;
+pub mod png;
 mod report;
 mod vehicle;
 

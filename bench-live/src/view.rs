@@ -10,9 +10,9 @@
 
 use serde_json::{Value, json};
 
-use crate::record::StepRecord;
-use crate::rt::Histogram;
-use crate::run::{Health, RxCounters};
+use bench::record::StepRecord;
+use bench::rt::Histogram;
+use bench::run::{Health, RxCounters};
 
 /// Points the history keeps at most.
 pub const HISTORY_CAP: usize = 4000;

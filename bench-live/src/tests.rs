@@ -2,9 +2,9 @@ use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
 
 use super::*;
-use crate::port::{BuiltinVirtual, calibration};
-use crate::run::{RunOptions, StopFlag, run};
-use crate::scenario::Scenario;
+use bench::port::{BuiltinVirtual, calibration};
+use bench::run::{RunOptions, StopFlag, run};
+use bench::scenario::Scenario;
 
 fn get(addr: SocketAddr, path: &str) -> (String, String) {
     let mut s = TcpStream::connect(addr).expect("connect");

@@ -27,9 +27,9 @@ use axum::routing::get;
 use futures_util::Stream;
 use serde_json::{Value, json};
 
-use crate::BenchError;
-use crate::record::StepRecord;
-use crate::run::{Health, Observer};
+use bench::BenchError;
+use bench::record::StepRecord;
+use bench::run::{Health, Observer};
 use view::View;
 
 /// Steps the ring holds (4 s at 1 kHz) before the feed starts dropping them.
