@@ -76,6 +76,8 @@ pub enum E2eCheck {
     InvalidCounter,
     /// Too short to carry CRC and counter.
     TooShort,
+    /// The message carries no protection (nothing to check).
+    NotProtected,
 }
 
 /// Checks CRC and counter range of a protected frame.

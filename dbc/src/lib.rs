@@ -34,6 +34,7 @@
 pub mod bits;
 pub mod codec;
 pub mod e2e;
+pub mod message;
 pub mod spec;
 
 /// The codec generated from `regen.dbc`.

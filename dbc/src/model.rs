@@ -9,7 +9,7 @@
 use std::collections::BTreeMap;
 use std::fmt;
 
-use crate::spec::{ByteOrder, Layout, worst_case_frame_bits};
+use crate::spec::{ByteOrder, Layout, SendType, worst_case_frame_bits};
 
 /// A DBC that could not be read at all.
 #[derive(Debug, Clone, PartialEq)]
@@ -65,6 +65,9 @@ pub struct Signal {
     pub values: Vec<(i64, String)>,
     /// `CM_ SG_` comment.
     pub comment: Option<String>,
+    /// Names of the bits of a bit-field signal, bit 0 first (the `BitNames` signal attribute, a
+    /// comma-separated list); empty for other signals.
+    pub bit_names: Vec<String>,
     /// Part of a multiplexed group (not supported by the generated codec).
     pub multiplexed: bool,
     /// Its role in multiplexing: plain, the switch, or present when the switch has a value.
@@ -90,6 +93,8 @@ pub struct Message {
     pub cycle_time_ms: Option<u32>,
     /// `E2EProtected` is "Yes".
     pub e2e: bool,
+    /// `GenMsgSendType` (default `Cyclic`).
+    pub send_type: SendType,
     /// `CM_ BO_` comment.
     pub comment: Option<String>,
     /// Signals in file order.
@@ -206,6 +211,23 @@ fn attribute_number(v: &can_dbc::AttributeValue) -> Option<f64> {
     }
 }
 
+/// The label of an ENUM attribute's value, which a DBC may write as the label or as its index.
+fn enum_label(dbc: &can_dbc::Dbc, name: &str, v: Option<&can_dbc::AttributeValue>) -> Option<String> {
+    let labels = dbc.attribute_definitions.iter().find_map(|d| match d {
+        can_dbc::AttributeDefinition::Message(n, can_dbc::AttributeValueType::Enum(values)) if n == name => {
+            Some(values)
+        }
+        _ => None,
+    });
+    match v? {
+        can_dbc::AttributeValue::String(s) => Some(s.clone()),
+        v => {
+            let i = attribute_number(v)?;
+            labels.and_then(|l| l.get(i as usize)).cloned()
+        }
+    }
+}
+
 /// 1-based line of the first line that starts (after blanks) with `prefix`, searching from line
 /// `from` (1-based); `from` itself when nothing matches.
 /// The id a `BO_ ID NAME:` line writes for message `name` (without bit 31, the extended flag).
@@ -281,6 +303,19 @@ impl Database {
                 .or(cycle_default)
                 .filter(|c| *c > 0.0 && *c <= f64::from(u32::MAX))
                 .map(|c| c as u32);
+            let send_label = enum_label(&dbc, "GenMsgSendType", dbc.message_attribute(m.id, "GenMsgSendType"))
+                .or_else(|| enum_label(&dbc, "GenMsgSendType", dbc.attribute_default("GenMsgSendType")));
+            let send_type = match send_label.as_deref() {
+                None => SendType::Cyclic,
+                Some(l) => SendType::from_label(l).ok_or_else(|| LoadError {
+                    file: file.to_string(),
+                    line: Some(msg_line),
+                    detail: format!(
+                        "{}: GenMsgSendType {l:?} is not a send type this bench knows (Cyclic, Spontaneous, CyclicIfActive, NoMsgSendType and their Vector spellings)",
+                        m.name
+                    ),
+                })?,
+            };
             let e2e = match dbc.message_attribute(m.id, "E2EProtected") {
                 // ENUM attributes are stored by index ("No","Yes") or by label.
                 Some(can_dbc::AttributeValue::String(s)) => s == "Yes",
@@ -324,6 +359,12 @@ impl Database {
                     receivers: s.receivers.clone(),
                     values,
                     comment: dbc.signal_comment(m.id, &s.name).map(str::to_string),
+                    bit_names: match dbc.signal_attribute(m.id, &s.name, "BitNames") {
+                        Some(can_dbc::AttributeValue::String(names)) => {
+                            names.split(',').map(|n| n.trim().to_string()).filter(|n| !n.is_empty()).collect()
+                        }
+                        _ => Vec::new(),
+                    },
                     multiplexed: !matches!(s.multiplexer_indicator, can_dbc::MultiplexIndicator::Plain),
                     mux: match s.multiplexer_indicator {
                         can_dbc::MultiplexIndicator::Plain => Mux::Plain,
@@ -342,6 +383,7 @@ impl Database {
                 sender: m.transmitter.clone().unwrap_or_default(),
                 cycle_time_ms: cycle,
                 e2e,
+                send_type,
                 comment: dbc.message_comment(m.id).map(str::to_string),
                 signals,
                 line: msg_line,
@@ -390,6 +432,19 @@ impl Database {
     /// Everything that would make the codec wrong or the schedule unknowable.
     pub fn problems(&self) -> Vec<Problem> {
         let mut out = self.load_problems.clone();
+        // An empty VERSION is what most tools write (and the generator refuses it); a written one
+        // that is not MAJOR.MINOR is a mistake worth a lint.
+        if !self.version.trim().is_empty() && crate::spec::parse_version(&self.version).is_none() {
+            out.push(Problem {
+                line: 1,
+                place: "VERSION".into(),
+                text: format!(
+                    "{:?} is not MAJOR.MINOR (each 0..=255): boards compare the message set's version, so it must be one",
+                    self.version
+                ),
+                severity: Severity::Lint,
+            });
+        }
         let mut by_id: BTreeMap<(u32, bool), &Message> = BTreeMap::new();
         let mut by_name: BTreeMap<&str, &Message> = BTreeMap::new();
         for m in &self.messages {
@@ -558,6 +613,11 @@ impl Database {
         let messages: Vec<MessageLoad> = self
             .messages
             .iter()
+            // The schedule of a run: cyclic messages on their cycle, event messages at their
+            // fastest (a cycle time on an event message is its shortest interval). Messages sent
+            // only while their sender is in some state (CyclicIfActive: regen.dbc's handshake,
+            // never on the bus during a run) and NoMsgSendType are left out of the total.
+            .filter(|m| matches!(m.send_type, SendType::Cyclic | SendType::Event))
             .filter_map(|m| {
                 let cycle = m.cycle_time_ms?;
                 let bits = worst_case_frame_bits(m.size, m.extended);
@@ -568,6 +628,91 @@ impl Database {
         let total = messages.iter().map(|m| m.load).sum();
         BusLoad { bitrate_bps, messages, total }
     }
+}
+
+/// What a newer layout of a message set changes that a reader of the older one cannot ignore.
+///
+/// The rule a minor version bump must keep: every message of the older layout is still there
+/// under the same id, from the same sender, with the same length, cycle time, send type and
+/// protection; every signal of it keeps its bits, byte order, sign, scale, offset, range, unit and
+/// value table; and signals the newer layout adds sit only in bits no older signal used. A newer
+/// layout may add messages. Anything this returns needs a major bump. Comments are not layout.
+pub fn layout_changes(old: &Database, new: &Database) -> Vec<String> {
+    let mut out = Vec::new();
+    for om in &old.messages {
+        let Some(nm) = new.messages.iter().find(|m| m.id == om.id && m.extended == om.extended) else {
+            out.push(format!("{} ({:#x}): removed", om.name, om.id));
+            continue;
+        };
+        let what = |field: &str, a: String, b: String| format!("{} ({:#x}): {field} {a} became {b}", om.name, om.id);
+        if nm.name != om.name {
+            out.push(what("name", om.name.clone(), nm.name.clone()));
+        }
+        if nm.size != om.size {
+            out.push(what("length", om.size.to_string(), nm.size.to_string()));
+        }
+        if nm.sender != om.sender {
+            out.push(what("sender", om.sender.clone(), nm.sender.clone()));
+        }
+        if nm.cycle_time_ms != om.cycle_time_ms {
+            out.push(what("cycle time", format!("{:?} ms", om.cycle_time_ms), format!("{:?} ms", nm.cycle_time_ms)));
+        }
+        if nm.send_type != om.send_type {
+            out.push(what("send type", format!("{:?}", om.send_type), format!("{:?}", nm.send_type)));
+        }
+        if nm.e2e != om.e2e {
+            out.push(what("E2E protection", om.e2e.to_string(), nm.e2e.to_string()));
+        }
+        let mut old_bits = 0u64;
+        for os in &om.signals {
+            old_bits |= os.layout.occupied_bits().unwrap_or(0);
+            let Some(ns) = nm.signal(&os.name) else {
+                out.push(format!("{}.{}: removed", om.name, os.name));
+                continue;
+            };
+            let sig = |field: &str, a: String, b: String| format!("{}.{}: {field} {a} became {b}", om.name, os.name);
+            if ns.layout != os.layout {
+                out.push(sig("layout", layout_text(&os.layout), layout_text(&ns.layout)));
+            }
+            if ns.min != os.min || ns.max != os.max {
+                out.push(sig("range", format!("[{}, {}]", os.min, os.max), format!("[{}, {}]", ns.min, ns.max)));
+            }
+            if ns.unit != os.unit {
+                out.push(sig("unit", format!("{:?}", os.unit), format!("{:?}", ns.unit)));
+            }
+            if ns.values != os.values {
+                out.push(sig("value table", format!("{:?}", os.values), format!("{:?}", ns.values)));
+            }
+        }
+        for ns in nm.signals.iter().filter(|s| om.signal(&s.name).is_none()) {
+            let overlap = ns.layout.occupied_bits().unwrap_or(0) & old_bits;
+            if overlap != 0 {
+                out.push(format!(
+                    "{}.{}: a new signal in bits an older reader decodes (bits {})",
+                    om.name,
+                    ns.name,
+                    bit_list(overlap)
+                ));
+            }
+        }
+    }
+    out
+}
+
+fn layout_text(l: &Layout) -> String {
+    format!(
+        "{}|{}@{}{} ({},{})",
+        l.start_bit,
+        l.len,
+        if l.byte_order == ByteOrder::LittleEndian { 1 } else { 0 },
+        if l.signed { '-' } else { '+' },
+        l.factor,
+        l.offset
+    )
+}
+
+fn bit_list(mask: u64) -> String {
+    (0..64).filter(|b| mask & (1 << b) != 0).map(|b| b.to_string()).collect::<Vec<_>>().join(", ")
 }
 
 #[cfg(test)]
@@ -602,7 +747,7 @@ mod tests {
     fn the_regen_message_set_has_no_problems() {
         let db = Database::parse(include_str!("../regen.dbc"), "regen.dbc").expect("parses");
         assert_eq!(db.problems(), vec![]);
-        assert_eq!(db.version, "1.1");
+        assert_eq!(db.version, "2.0");
         assert!(db.messages.iter().all(|m| m.e2e && m.cycle_time_ms.is_some()));
     }
 

@@ -121,6 +121,53 @@ impl Layout {
     }
 }
 
+/// How a message is sent (`GenMsgSendType`, by label): the restbus and the receive supervisor
+/// need to know which messages come on a cycle and which only on an event.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SendType {
+    /// On its cycle time, always (`Cyclic`, the default).
+    Cyclic,
+    /// On an event only (`Spontaneous`, and Vector's other event types): never timed out.
+    Event,
+    /// On its cycle time while its sender is in the state that uses it (`CyclicIfActive`):
+    /// never timed out by a receiver that does not know that state.
+    CyclicIfActive,
+    /// Not sent (`NoMsgSendType`).
+    None,
+}
+
+impl SendType {
+    /// From a `GenMsgSendType` label (Vector's and AUTOSAR's spellings); unknown labels are `None`.
+    pub fn from_label(label: &str) -> Option<Self> {
+        Some(match label {
+            "Cyclic" | "cyclic" | "Periodic" => SendType::Cyclic,
+            "Spontaneous"
+            | "spontaneous"
+            | "Event"
+            | "OnChange"
+            | "OnWrite"
+            | "OnWriteWithRepetition"
+            | "OnChangeWithRepetition"
+            | "SpontaneousWithDelay"
+            | "SpontaneousWithRepetition"
+            | "IfActive" => SendType::Event,
+            "CyclicIfActive"
+            | "CyclicIfActiveFast"
+            | "CyclicAndSpontaneous"
+            | "CyclicOnChange"
+            | "CyclicIfActiveAndSpontaneous"
+            | "CyclicAndSpontaneousWithDelay" => SendType::CyclicIfActive,
+            "NoMsgSendType" | "NoSigSendType" | "not_used" | "NotUsed" => SendType::None,
+            _ => return None,
+        })
+    }
+
+    /// Whether a receiver times the message out when it stops.
+    pub const fn supervised_timeout(self) -> bool {
+        matches!(self, SendType::Cyclic)
+    }
+}
+
 /// A signal of a generated message.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SignalSpec {
@@ -147,6 +194,8 @@ pub struct MessageSpec {
     pub dlc: u8,
     /// `GenMsgCycleTime`, milliseconds.
     pub cycle_time_ms: u32,
+    /// `GenMsgSendType`.
+    pub send_type: SendType,
     /// Transmitting node.
     pub sender: &'static str,
     /// Carries CRC (byte 0) and alive counter (bits 8..11).
@@ -181,4 +230,18 @@ impl MessageSpec {
 pub const fn worst_case_frame_bits(dlc: usize, extended: bool) -> u32 {
     let n = if dlc > 8 { 8 } else { dlc } as u32;
     if extended { 80 + 10 * n } else { 55 + 10 * n }
+}
+
+/// A message set's `VERSION "MAJOR.MINOR"`: `"2.0"` → `(2, 0)`. Anything else — a missing minor,
+/// a third part, a sign, a part over 255 — is `None`: boards compare this version, and a silent 0
+/// would make every board built from a malformed file agree with every other.
+pub fn parse_version(v: &str) -> Option<(u8, u8)> {
+    let (major, minor) = v.trim().split_once('.')?;
+    let num = |p: &str| {
+        if p.is_empty() || !p.bytes().all(|b| b.is_ascii_digit()) {
+            return None;
+        }
+        p.parse::<u8>().ok()
+    };
+    Some((num(major)?, num(minor)?))
 }

@@ -228,6 +228,7 @@ impl Supervisor {
         } else {
             match e2e::check(raw_id(s.spec.id) as u16, data) {
                 E2eCheck::WrongCrc | E2eCheck::TooShort => Verdict::WrongCrc,
+                E2eCheck::NotProtected => Verdict::Ok,
                 E2eCheck::InvalidCounter => Verdict::InvalidCounter,
                 E2eCheck::Ok { counter } => {
                     seen_counter = Some(counter);
