@@ -67,7 +67,7 @@ fn a_braking_scenario_passes_and_leaves_all_its_evidence() {
     // The link counters are their own object (a metric named link.* can no longer overwrite it).
     assert!(s["link"]["plant_rx"]["ok"].as_u64().unwrap() > 1000, "{}", s["link"]);
     assert!(s["link"]["controller_rx"]["ok"].as_u64().unwrap() > 1000, "the builtin controller's side too");
-    assert_eq!(s["versions"]["message_set"], "1.1");
+    assert_eq!(s["versions"]["message_set"], "2.0");
     let verdicts = s["expectations"].as_array().unwrap();
     assert!(verdicts.iter().any(|o| o["source"] == "hardware_limit"), "default hardware limits are judged");
     let junit = std::fs::read_to_string(out.join("junit.xml")).unwrap();
