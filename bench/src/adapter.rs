@@ -165,7 +165,9 @@ impl PlantAdapter {
             fast: None,
             brake: None,
             report: ControllerReport::default(),
-            safe: false,
+            // The plant starts in its safe state: it obeys no command before EcuFast, EcuBrake
+            // and the heartbeat are all valid, and step 0's PlantStatus says so.
+            safe: true,
             safe_since_us: None,
             encode_saturated: 0,
             lockstep,
@@ -349,9 +351,9 @@ impl PlantAdapter {
         // The heartbeat is supervised like the commands: once heard, a frozen (repeated counter)
         // or lost EcuStatus means the controller cannot vouch for its commands.
         let [fast, brake, heartbeat] = self.command_slots.map(|i| self.supervisor.validity_at(i));
-        // Never heard is the start-up; the supervisor turns it into a timeout 200 ms after t = 0.
-        let heartbeat_ok = ok(heartbeat) || heartbeat == Validity::NeverReceived;
-        let valid = ok(fast) && ok(brake) && heartbeat_ok;
+        // Every command message, the heartbeat included, must be valid (message set 2.0: a
+        // controller sends all three on its first step, so there is no start-up exemption).
+        let valid = ok(fast) && ok(brake) && ok(heartbeat);
         match (valid, self.fast, self.brake) {
             (true, Some(f), Some(b)) => {
                 self.safe = false;
@@ -448,6 +450,16 @@ mod tests {
         let mut m = EcuStatus::new();
         m.protect(counter);
         a.inbound(now_us, &Frame::from_message(&m));
+    }
+
+    #[test]
+    fn step_zeros_plant_status_says_safe_state_before_any_command() {
+        // Regression (issue 29): the adapter publishes step 0's PlantStatus before the first
+        // actuation, and it said 0 there, against the contract ("1 until the first valid
+        // commands").
+        let mut a = PlantAdapter::new(true);
+        assert!(published_safe_flag(&mut a, 0));
+        assert!(a.safe_state());
     }
 
     #[test]

@@ -46,6 +46,54 @@ pub trait EcuPort {
     }
     /// A name for reports.
     fn describe(&self) -> String;
+    /// The session with an external controller: its handshake, the board's versions, what came
+    /// before step 0 (`None`: an in-process controller, joined without frames).
+    fn session(&self) -> Option<&SessionLog> {
+        None
+    }
+    /// Ends the session on the bus: PlantSession End after a completed run, Abort (and a
+    /// PlantStatus Aborted) otherwise; what the board answers is kept in the session's log.
+    /// Best effort: an error here does not change the run's verdict, it is reported.
+    fn end_session(&mut self, _completed: bool) -> Result<(), BenchError> {
+        Ok(())
+    }
+    /// What the bus did as the plant's interface saw it (error frames, state changes, counters).
+    fn bus_health(&self) -> firmware_link::BusHealthStats {
+        firmware_link::BusHealthStats::default()
+    }
+}
+
+/// A frame of a session's handshake (before step 0 or after the run), for handshake.log.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct HandshakeFrame {
+    /// Microseconds since the handshake began (wall clock).
+    pub time_us: u64,
+    /// Sent by the plant (else received).
+    pub sent: bool,
+    /// The frame.
+    pub frame: Frame,
+}
+
+/// What the bench learnt of the board around the run (summary.json's `session`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SessionLog {
+    /// The session's id.
+    pub id: u8,
+    /// The board's session protocol (EcuInfo), major.minor.
+    pub board_protocol: Option<(u8, u8)>,
+    /// The board's message set (EcuInfo), major.minor.
+    pub board_message_set: Option<(u8, u8)>,
+    /// The board's CAN error counters (TEC, REC) at its last EcuInfo.
+    pub board_error_counters: Option<(u8, u8)>,
+    /// Wall time from the first Start to Ready, ms.
+    pub join_ms: f64,
+    /// Frames before step 0 and after the run, both ways (handshake.log).
+    pub frames: Vec<HandshakeFrame>,
+    /// EcuInfo frames that arrived during the run (the board's Ready repeated before it saw step
+    /// 0, or its Idle after it left the session), kept out of the run's frames.
+    pub residue: u64,
+    /// The board's state in its first EcuInfo after the run, if one came before the bench left.
+    pub state_after: Option<&'static str>,
 }
 
 /// The builtin controller's calibration for the plant it drives: the vehicle and motor the
@@ -85,6 +133,10 @@ pub struct BuiltinVirtual {
     node: EcuNode,
     strategy: Strategy,
     bitrate_bps: Option<u32>,
+    step_us: u64,
+    /// The in-process node joins its session directly (no PlantSession on the bus), at the
+    /// first exchange: a fresh node per run, as a board that received a Start.
+    joined: bool,
 }
 
 impl BuiltinVirtual {
@@ -100,9 +152,8 @@ impl BuiltinVirtual {
         let bus = bitrate_bps.map_or_else(LocalBus::new, LocalBus::with_bitrate);
         let (plant_tx, plant_rx) = bus.node();
         let (ecu_tx, ecu_rx) = bus.node();
-        let node = EcuNode::with_params(params, strategy, firmware_link::supervision::SupervisorConfig::default())
-            .with_step_us(step_us);
-        Self { plant_tx, plant_rx, ecu_tx, ecu_rx, bus, node, strategy, bitrate_bps }
+        let node = EcuNode::with_params(params, strategy, firmware_link::supervision::SupervisorConfig::default());
+        Self { plant_tx, plant_rx, ecu_tx, ecu_rx, bus, node, strategy, bitrate_bps, step_us, joined: false }
     }
 }
 
@@ -112,29 +163,34 @@ impl EcuPort for BuiltinVirtual {
     }
 
     fn exchange(&mut self, k: u32, now_us: u64, lockstep: bool, out: &mut Vec<Envelope>) -> Result<(), BenchError> {
+        if !self.joined {
+            self.joined = true;
+            self.node.start_session(ecu::SessionStart::new(1, lockstep, self.step_us as u32));
+        }
         self.bus.set_time_us(now_us);
         if lockstep {
             self.bus.flush();
         }
-        let frames = if lockstep {
-            let mut frames = None;
-            while let Some(env) = self.ecu_rx.try_recv().map_err(|e| BenchError::link("controller receive", e))? {
-                frames = self.node.receive(&env.frame);
-                if frames.is_some() {
-                    break;
-                }
+        let mut answered = false;
+        // The node's clock is the bus's here: simulated time, read by nobody but its bench-lost
+        // check (which a step every few ms never trips).
+        while let Some(env) = self.ecu_rx.try_recv().map_err(|e| BenchError::link("controller receive", e))? {
+            let frames = self.node.receive(now_us, &env.frame);
+            answered |= env.frame.id() == dbc::messages::PlantStep::ID && !frames.is_empty();
+            for f in frames.iter() {
+                self.ecu_tx.send_now(f).map_err(|e| BenchError::link("controller send", e))?;
             }
-            frames.ok_or_else(|| {
-                BenchError::Controller(format!("lockstep: the builtin controller saw no PlantStep for step {k}"))
-            })?
-        } else {
-            while let Some(env) = self.ecu_rx.try_recv().map_err(|e| BenchError::link("controller receive", e))? {
-                self.node.on_frame(now_us, &env.frame);
+            if answered && lockstep {
+                break;
             }
-            self.node.tick(now_us)
-        };
-        for f in frames.iter() {
-            self.ecu_tx.send_now(f).map_err(|e| BenchError::link("controller send", e))?;
+        }
+        if lockstep && !answered {
+            return Err(BenchError::Controller(format!("lockstep: the builtin controller did not answer step {k}")));
+        }
+        if !lockstep {
+            for f in self.node.poll(now_us).iter() {
+                self.ecu_tx.send_now(f).map_err(|e| BenchError::link("controller send", e))?;
+            }
         }
         if lockstep {
             self.bus.flush();
@@ -180,23 +236,41 @@ pub type SlcanPort = ExternalPort<firmware_link::slcan_tcp::SlcanTx, firmware_li
 
 mod external {
     use super::*;
-    use dbc::messages::EcuStatus;
+    use dbc::messages::{
+        EcuInfo, EcuInfoSessionState, EcuStatus, PlantSession, PlantSessionCommand, PlantSessionSessionMode,
+        PlantStep,
+    };
     use firmware_link::transport::CanTx;
+    use std::time::Instant;
+
+    /// The builtin controller with its own socket on the same interface.
+    struct Builtin<T: CanTx, R: CanRx> {
+        tx: T,
+        rx: R,
+        node: EcuNode,
+        strategy: Strategy,
+        joined: bool,
+    }
 
     /// The plant on a real bus: a SocketCAN interface, or an slcan adapter. The controller is
-    /// external (a board, `regen-ecu`, the emulated firmware), waited for by its heartbeat, or,
-    /// on SocketCAN, builtin with its own socket on the same interface.
+    /// external (a board, `regen-ecu`, the emulated firmware), joined by the session handshake,
+    /// or, on SocketCAN, builtin with its own socket on the same interface.
     pub struct ExternalPort<T: CanTx, R: CanRx> {
         rt: tokio::runtime::Runtime,
         /// `SocketCAN vcan0`, `slcan tcp:127.0.0.1:5555`: for errors and reports.
         name: String,
         tx: T,
         rx: R,
-        builtin: Option<(T, R, EcuNode, Strategy)>,
+        builtin: Option<Builtin<T, R>>,
         step_timeout: Duration,
-        /// Frames received while waiting for the heartbeat, handed over with step 0's so that
-        /// frames.log holds every frame the plant's socket received.
-        early: Vec<Envelope>,
+        step_us: u64,
+        session: Option<SessionLog>,
+        /// The handshake's clock.
+        epoch: Instant,
+        /// PlantSession's alive counter.
+        session_counter: u8,
+        /// Set when an EcuInfo during the run says the board left the session.
+        left: Option<String>,
     }
 
     fn runtime() -> Result<tokio::runtime::Runtime, BenchError> {
@@ -223,27 +297,66 @@ mod external {
                     let (etx, erx) = rt
                         .block_on(async { socketcan::open(iface, &[]) })
                         .map_err(|e| BenchError::Input(e.to_string()))?;
-                    let node = EcuNode::with_params(params, s, firmware_link::supervision::SupervisorConfig::default())
-                        .with_step_us(step_us);
-                    Some((etx, erx, node, s))
+                    let node = EcuNode::with_params(params, s, firmware_link::supervision::SupervisorConfig::default());
+                    Some(Builtin { tx: etx, rx: erx, node, strategy: s, joined: false })
                 }
                 None => None,
             };
             tracing::info!(iface, builtin = builtin.is_some(), "SocketCAN interface open");
-            Ok(Self::with(rt, format!("SocketCAN {iface}"), tx, rx, builtin))
+            Ok(Self::with(rt, format!("SocketCAN {iface}"), tx, rx, builtin, step_us))
         }
     }
 
+    #[cfg(unix)]
     impl ExternalPort<firmware_link::slcan_tcp::SlcanTx, firmware_link::slcan_tcp::SlcanRx> {
         /// Connects to the slcan adapter at `peer` (`host:port`); its controller is external.
-        pub fn connect(peer: &str) -> Result<Self, BenchError> {
+        pub fn connect(peer: &str, step_us: u64) -> Result<Self, BenchError> {
             let rt = runtime()?;
             let (tx, rx) =
                 rt.block_on(firmware_link::slcan_tcp::connect(peer)).map_err(|e| BenchError::Input(e.to_string()))?;
             tracing::info!(peer, "slcan adapter connected");
-            Ok(Self::with(rt, format!("slcan tcp:{peer}"), tx, rx, None))
+            Ok(Self::with(rt, format!("slcan tcp:{peer}"), tx, rx, None, step_us))
         }
     }
+
+    /// An EcuInfo, decoded.
+    #[derive(Clone, Copy, Debug)]
+    struct Info {
+        state: Option<EcuInfoSessionState>,
+        echo: u8,
+        protocol: (u8, u8),
+        message_set: (u8, u8),
+        counters: (u8, u8),
+    }
+
+    fn info_of(f: &Frame) -> Option<Info> {
+        if f.id() != EcuInfo::ID {
+            return None;
+        }
+        let m = EcuInfo::from_bytes(f.data()).ok()?;
+        if !matches!(m.check_e2e(), dbc::e2e::E2eCheck::Ok { .. }) {
+            return None;
+        }
+        Some(Info {
+            state: m.session_state().ok(),
+            echo: m.session_echo_raw(),
+            protocol: (m.protocol_major_raw(), m.protocol_minor_raw()),
+            message_set: (m.msg_set_major_raw(), m.msg_set_minor_raw()),
+            counters: (m.tx_error_count_raw(), m.rx_error_count_raw()),
+        })
+    }
+
+    fn state_name(s: Option<EcuInfoSessionState>) -> &'static str {
+        match s {
+            Some(EcuInfoSessionState::Idle) => "idle",
+            Some(EcuInfoSessionState::Ready) => "ready",
+            Some(EcuInfoSessionState::Running) => "running",
+            Some(EcuInfoSessionState::Refused) => "refused",
+            None => "unknown",
+        }
+    }
+
+    const BENCH_PROTOCOL: (u8, u8) = ecu::session::PROTOCOL_VERSION;
 
     impl<T: CanTx, R: CanRx> ExternalPort<T, R> {
         fn with(
@@ -251,9 +364,22 @@ mod external {
             name: String,
             tx: T,
             rx: R,
-            builtin: Option<(T, R, EcuNode, Strategy)>,
+            builtin: Option<Builtin<T, R>>,
+            step_us: u64,
         ) -> Self {
-            Self { rt, name, tx, rx, builtin, step_timeout: STEP_TIMEOUT, early: Vec::new() }
+            Self {
+                rt,
+                name,
+                tx,
+                rx,
+                builtin,
+                step_timeout: STEP_TIMEOUT,
+                step_us,
+                session: None,
+                epoch: Instant::now(),
+                session_counter: 0,
+                left: None,
+            }
         }
 
         fn link(&self, e: firmware_link::LinkError) -> BenchError {
@@ -265,34 +391,187 @@ mod external {
             self.step_timeout = t;
         }
 
-        /// Waits for an external controller's heartbeat (EcuStatus), in either mode.
-        pub fn wait_heartbeat(&mut self, timeout: Duration) -> Result<(), BenchError> {
-            let name = self.name.clone();
-            let rx = &mut self.rx;
-            let early = &mut self.early;
-            let r = self.rt.block_on(async move {
-                let deadline = tokio::time::Instant::now() + timeout;
-                loop {
-                    match tokio::time::timeout_at(deadline, rx.recv()).await {
-                        Err(_) => {
-                            return Err(Ok(BenchError::Controller(format!(
-                                "{name}: no controller heartbeat (EcuStatus {:#x}) within {} s: is the board, the emulator or regen-ecu running on it?",
-                                EcuStatus::RAW_ID,
-                                timeout.as_secs()
-                            ))));
-                        }
-                        Ok(Err(e)) => return Err(Err(e)),
-                        Ok(Ok(env)) => {
-                            early.push(env);
-                            if env.frame.id() == EcuStatus::ID {
-                                tracing::info!(port = %name, "controller heartbeat seen: the run can start");
-                                return Ok(());
-                            }
-                        }
-                    }
-                }
+        fn now_us(&self) -> u64 {
+            self.epoch.elapsed().as_micros() as u64
+        }
+
+        fn log(&mut self, sent: bool, frame: Frame) {
+            let time_us = self.now_us();
+            self.session.get_or_insert_with(SessionLog::default).frames.push(HandshakeFrame { time_us, sent, frame });
+        }
+
+        fn session_frame(&mut self, command: PlantSessionCommand, id: u8, lockstep: bool) -> Frame {
+            let mut m = PlantSession::new();
+            m.set_command(command).set_session_mode(if lockstep {
+                PlantSessionSessionMode::Lockstep
+            } else {
+                PlantSessionSessionMode::Realtime
             });
-            r.map_err(|e| e.unwrap_or_else(|l| self.link(l)))
+            let _ = m.set_session_id_raw(id.max(1));
+            let _ = m.set_step_length_raw(self.step_us.min(u64::from(u16::MAX)) as u16);
+            let _ = m.set_protocol_major_raw(BENCH_PROTOCOL.0);
+            let _ = m.set_protocol_minor_raw(BENCH_PROTOCOL.1);
+            let _ = m.set_msg_set_major_raw(dbc::messages::MESSAGE_SET_VERSION.0);
+            let _ = m.set_msg_set_minor_raw(dbc::messages::MESSAGE_SET_VERSION.1);
+            m.protect(self.session_counter);
+            self.session_counter = dbc::e2e::next_counter(self.session_counter);
+            Frame::from_message(&m)
+        }
+
+        /// The next frame within `until`, logged as the handshake's; `None` at the deadline.
+        fn next_frame(&mut self, until: Instant) -> Result<Option<Frame>, BenchError> {
+            let left = until.saturating_duration_since(Instant::now());
+            let rx = &mut self.rx;
+            let r = self.rt.block_on(async { tokio::time::timeout(left, rx.recv()).await });
+            match r {
+                Err(_) => Ok(None),
+                Ok(Err(e)) => Err(self.link(e)),
+                Ok(Ok(env)) => {
+                    self.log(false, env.frame);
+                    Ok(Some(env.frame))
+                }
+            }
+        }
+
+        fn send_logged(&mut self, f: Frame) -> Result<(), BenchError> {
+            let tx = &mut self.tx;
+            self.rt.block_on(tx.send(&f)).map_err(|e| BenchError::link("session", e))?;
+            self.log(true, f);
+            Ok(())
+        }
+
+        /// The session handshake with an external controller (docs/board-contract.md,
+        /// "Sessions"): hear its EcuInfo, check its versions, send PlantSession Start every 20 ms
+        /// until it answers Ready. Every frame of it goes to the session's log, none to the run.
+        pub fn join_session(&mut self, lockstep: bool, timeout: Duration) -> Result<(), BenchError> {
+            let name = self.name.clone();
+            let t0 = Instant::now();
+            let deadline = t0 + timeout;
+            self.session = Some(SessionLog::default());
+            // 1. The board's heartbeat, with its versions and its last session.
+            let mut protocol1_major: Option<u8> = None;
+            let heard = loop {
+                let Some(f) = self.next_frame(deadline)? else {
+                    return Err(BenchError::Controller(match protocol1_major {
+                        Some(major) => format!(
+                            "{name}: the board speaks session protocol 1 (message set {major}.x: an EcuStatus heartbeat before step 0), the bench {}.{}: it must send EcuInfo ({:#x}) every 20 ms and join PlantSession, see docs/board-contract.md \"Sessions\"",
+                            BENCH_PROTOCOL.0,
+                            BENCH_PROTOCOL.1,
+                            EcuInfo::RAW_ID
+                        ),
+                        None => format!(
+                            "{name}: no controller heard within {} s (no EcuInfo {:#x} heartbeat): is the board, the emulator or regen-ecu running on this bus? A board of message set 1.0 (no heartbeat at all) speaks session protocol 0 and cannot be judged: see docs/board-contract.md \"Versions\"",
+                            timeout.as_secs(),
+                            EcuInfo::RAW_ID
+                        ),
+                    }));
+                };
+                if let Some(i) = info_of(&f) {
+                    break i;
+                }
+                if f.id() == EcuStatus::ID
+                    && let Ok(m) = EcuStatus::from_bytes(f.data())
+                {
+                    protocol1_major = Some(m.msg_set_major_raw());
+                }
+            };
+            let s = self.session.get_or_insert_with(SessionLog::default);
+            s.board_protocol = Some(heard.protocol);
+            s.board_message_set = Some(heard.message_set);
+            s.board_error_counters = Some(heard.counters);
+            let ours = dbc::messages::MESSAGE_SET_VERSION;
+            if heard.protocol.0 != BENCH_PROTOCOL.0 || heard.message_set.0 != ours.0 {
+                return Err(BenchError::Controller(format!(
+                    "{name}: the board speaks session protocol {}.{} with message set {}.{}, the bench {}.{} with {}.{}: majors must match (docs/board-contract.md \"Versions\")",
+                    heard.protocol.0,
+                    heard.protocol.1,
+                    heard.message_set.0,
+                    heard.message_set.1,
+                    BENCH_PROTOCOL.0,
+                    BENCH_PROTOCOL.1,
+                    ours.0,
+                    ours.1
+                )));
+            }
+            // 2. Start, until Ready with our id.
+            let id = match heard.echo.wrapping_add(1) {
+                0 => 1,
+                n => n,
+            };
+            let mut next_start = Instant::now();
+            loop {
+                if Instant::now() >= next_start {
+                    let f = self.session_frame(PlantSessionCommand::Start, id, lockstep);
+                    self.send_logged(f)?;
+                    next_start += Duration::from_millis(u64::from(PlantSession::CYCLE_TIME_MS));
+                }
+                let Some(f) = self.next_frame(next_start.min(deadline))? else {
+                    if Instant::now() >= deadline {
+                        return Err(BenchError::Controller(format!(
+                            "{name}: the board sends EcuInfo but did not join session {id} within {} s: it must answer PlantSession Start with EcuInfo Ready (docs/board-contract.md \"Sessions\")",
+                            timeout.as_secs()
+                        )));
+                    }
+                    continue;
+                };
+                let Some(i) = info_of(&f) else { continue };
+                if i.echo != id {
+                    continue;
+                }
+                match i.state {
+                    Some(EcuInfoSessionState::Ready) => {
+                        let s = self.session.get_or_insert_with(SessionLog::default);
+                        s.id = id;
+                        s.join_ms = t0.elapsed().as_secs_f64() * 1e3;
+                        s.board_error_counters = Some(i.counters);
+                        tracing::info!(port = %name, session = id, "controller joined the session");
+                        return Ok(());
+                    }
+                    Some(EcuInfoSessionState::Refused) => {
+                        return Err(BenchError::Controller(format!(
+                            "{name}: the board refused session {id} ({} at {} µs a step, protocol {}.{}, message set {}.{}); it implements protocol {}.{} and message set {}.{}: see its documentation for the modes and step lengths it runs",
+                            if lockstep { "lockstep" } else { "real time" },
+                            self.step_us,
+                            BENCH_PROTOCOL.0,
+                            BENCH_PROTOCOL.1,
+                            ours.0,
+                            ours.1,
+                            i.protocol.0,
+                            i.protocol.1,
+                            i.message_set.0,
+                            i.message_set.1
+                        )));
+                    }
+                    _ => {}
+                }
+            }
+        }
+
+        /// Takes EcuInfo frames out of a step's frames (into the session's log): the board's
+        /// repeated Ready before it saw step 0, or its Idle after it left the session.
+        fn sift(&mut self, from: usize, out: &mut Vec<Envelope>) {
+            let mut i = from;
+            while i < out.len() {
+                if let Some(info) = info_of(&out[i].frame) {
+                    let env = out.remove(i);
+                    self.log(false, env.frame);
+                    let id = self.session.as_ref().map_or(0, |s| s.id);
+                    if let Some(s) = self.session.as_mut() {
+                        s.residue += 1;
+                    }
+                    let still_in = info.echo == id && info.state == Some(EcuInfoSessionState::Ready);
+                    if !still_in && self.left.is_none() {
+                        self.left = Some(format!(
+                            "{}: the controller left session {id} (EcuInfo {}, echo {}): a board ends a session by itself after 5 s without a PlantStep (1 s in real time), or after a reset",
+                            self.name,
+                            state_name(info.state),
+                            info.echo
+                        ));
+                    }
+                } else {
+                    i += 1;
+                }
+            }
         }
     }
 
@@ -312,14 +591,20 @@ mod external {
         fn exchange(&mut self, k: u32, now_us: u64, lockstep: bool, out: &mut Vec<Envelope>) -> Result<(), BenchError> {
             let name = self.name.clone();
             let link = |e| BenchError::link(&name, e);
-            if let Some((etx, erx, node, _)) = &mut self.builtin {
-                let mut frames = None;
-                // The builtin node reads its socket until it has this step's input (lockstep) or
-                // whatever has arrived (free-running).
+            let step_us = self.step_us;
+            let step_timeout = self.step_timeout;
+            if let Some(b) = &mut self.builtin {
+                if !b.joined {
+                    b.joined = true;
+                    b.node.start_session(ecu::SessionStart::new(1, lockstep, step_us as u32));
+                }
+                // The builtin node reads its socket until it has answered this step (lockstep)
+                // or whatever has arrived (free-running).
                 self.rt.block_on(async {
+                    let mut answered = false;
                     loop {
                         let env = if lockstep {
-                            match tokio::time::timeout(self.step_timeout, erx.recv()).await {
+                            match tokio::time::timeout(step_timeout, b.rx.recv()).await {
                                 Ok(r) => r.map_err(link)?,
                                 Err(_) => {
                                     return Err(BenchError::Controller(format!(
@@ -328,44 +613,53 @@ mod external {
                                 }
                             }
                         } else {
-                            match erx.try_recv().map_err(link)? {
+                            match b.rx.try_recv().map_err(link)? {
                                 Some(e) => e,
                                 None => break,
                             }
                         };
-                        if lockstep {
-                            frames = node.receive(&env.frame);
-                            if frames.is_some() {
-                                break;
-                            }
-                        } else {
-                            node.on_frame(now_us, &env.frame);
+                        let frames = b.node.receive(now_us, &env.frame);
+                        answered |= env.frame.id() == PlantStep::ID && !frames.is_empty();
+                        for f in frames.iter() {
+                            b.tx.send(f).await.map_err(link)?;
+                        }
+                        if lockstep && answered {
+                            break;
                         }
                     }
-                    let frames = match frames {
-                        Some(f) => f,
-                        None => node.tick(now_us),
-                    };
-                    for f in frames.iter() {
-                        etx.send(f).await.map_err(link)?;
+                    if !lockstep {
+                        for f in b.node.poll(now_us).iter() {
+                            b.tx.send(f).await.map_err(link)?;
+                        }
                     }
                     Ok::<(), BenchError>(())
                 })?;
             }
-            out.append(&mut self.early);
+            let from = out.len();
             let rx = &mut self.rx;
             if lockstep {
                 // In the kernel where the link can (SocketCAN: poll and recvmmsg, no runtime, one
                 // clock read a step), else in the runtime.
                 let t = self.step_timeout;
-                match firmware_link::lockstep::wait_answer_sync(rx, k, t, |env| out.push(*env)) {
-                    Some(r) => r?,
-                    None => self.rt.block_on(firmware_link::lockstep::wait_answer(rx, k, t, |env| out.push(*env)))?,
+                let r = match firmware_link::lockstep::wait_answer_sync(rx, k, t, |env| out.push(*env)) {
+                    Some(r) => r,
+                    None => self.rt.block_on(firmware_link::lockstep::wait_answer(rx, k, t, |env| out.push(*env))),
+                };
+                self.sift(from, out);
+                if let Err(e) = r {
+                    return Err(match self.left.take() {
+                        Some(why) => BenchError::Controller(why),
+                        None => e.into(),
+                    });
                 }
             } else {
                 while let Some(env) = rx.try_recv().map_err(link)? {
                     out.push(env);
                 }
+                self.sift(from, out);
+            }
+            if let Some(why) = self.left.take() {
+                return Err(BenchError::Controller(why));
             }
             Ok(())
         }
@@ -375,18 +669,46 @@ mod external {
         }
 
         fn controller_rx(&self) -> Option<ErrorCounters> {
-            self.builtin.as_ref().map(|(_, _, n, _)| n.link_counters())
+            self.builtin.as_ref().map(|b| b.node.link_counters())
         }
 
         fn controller_encode_errors(&self) -> Option<u64> {
-            self.builtin.as_ref().map(|(_, _, n, _)| n.encode_errors())
+            self.builtin.as_ref().map(|b| b.node.encode_errors())
         }
 
         fn describe(&self) -> String {
             match &self.builtin {
-                Some((_, _, _, s)) => format!("{}, builtin {} controller", self.name, s.name()),
+                Some(b) => format!("{}, builtin {} controller", self.name, b.strategy.name()),
                 None => format!("{}, external controller", self.name),
             }
+        }
+
+        fn session(&self) -> Option<&SessionLog> {
+            self.session.as_ref()
+        }
+
+        fn end_session(&mut self, completed: bool) -> Result<(), BenchError> {
+            let Some(id) = self.session.as_ref().map(|s| s.id).filter(|&id| id != 0) else { return Ok(()) };
+            let lockstep = true; // the mode bit is not read on End/Abort
+            let command = if completed { PlantSessionCommand::End } else { PlantSessionCommand::Abort };
+            let f = self.session_frame(command, id, lockstep);
+            self.send_logged(f)?;
+            // The board's first EcuInfo after it, if it comes soon (it answers End at once).
+            let until = Instant::now() + Duration::from_millis(100);
+            while let Some(f) = self.next_frame(until)? {
+                if let Some(i) = info_of(&f) {
+                    if let Some(s) = self.session.as_mut() {
+                        s.state_after = Some(state_name(i.state));
+                        s.board_error_counters = Some(i.counters);
+                    }
+                    break;
+                }
+            }
+            Ok(())
+        }
+
+        fn bus_health(&self) -> firmware_link::BusHealthStats {
+            self.rx.bus_health()
         }
     }
 }

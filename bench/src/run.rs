@@ -243,6 +243,10 @@ pub struct RunResult {
     pub status: Status,
     /// Port description.
     pub port: String,
+    /// The session with an external controller: its handshake and versions.
+    pub session: Option<crate::port::SessionLog>,
+    /// What the bus did as the plant's interface saw it.
+    pub bus_health: firmware_link::BusHealthStats,
 }
 
 impl RunResult {
@@ -458,6 +462,11 @@ pub fn run(
             status = end;
             break;
         }
+    }
+    // The board goes back to Idle: End after a completed run, Abort otherwise (best effort: the
+    // run's verdict stands either way; a failure is logged).
+    if let Err(e) = port.end_session(status == Status::Completed) {
+        tracing::warn!(error = %e, "could not end the session on the bus");
     }
     Ok(r.finish(status, port))
 }
@@ -853,6 +862,8 @@ impl<'s> Runner<'s> {
             timing,
             status,
             port: port.describe(),
+            session: port.session().cloned(),
+            bus_health: port.bus_health(),
         }
     }
 }

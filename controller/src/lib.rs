@@ -183,25 +183,26 @@ pub enum State {
     Fault,
 }
 
-/// Bits of [`Outputs::fault_bits`] (the DBC's EcuStatus.FaultBits).
-pub mod fault {
+/// What the controller found wrong or is doing about it this step. The wire layout of these
+/// flags (EcuStatus.FaultBits) is the message set's, not the law's: the node maps them onto the
+/// DBC's named bits (`dbc::messages::EcuStatusFaultBits`), so no bit position is written here.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Faults {
     /// An input message is stale.
-    pub const INPUTS_STALE: u8 = 1 << 0;
+    pub inputs_stale: bool,
     /// An input message is invalid.
-    pub const INPUTS_INVALID: u8 = 1 << 1;
+    pub inputs_invalid: bool,
     /// Front slip control active.
-    pub const SLIP_FRONT: u8 = 1 << 2;
+    pub slip_front: bool,
     /// Rear slip control active.
-    pub const SLIP_REAR: u8 = 1 << 3;
+    pub slip_rear: bool,
     /// The BMS's charge limit is what caps regen.
-    pub const BMS_LIMIT: u8 = 1 << 4;
+    pub bms_limit: bool,
     /// The measured current does not follow the command with the duty at its limit.
-    pub const CURRENT_TRACKING: u8 = 1 << 5;
-    /// The plant's message-set version differs from ours (set by the link, not here).
-    pub const VERSION_MISMATCH: u8 = 1 << 6;
+    pub current_tracking: bool,
     /// A wheel speed failed its plausibility check (faster than any drive could spin the wheel
     /// up, or backwards): it was not used, and the step ran in the safe state.
-    pub const IMPLAUSIBLE_INPUT: u8 = 1 << 7;
+    pub implausible_input: bool,
 }
 
 /// What the ECU → PLANT messages carry.
@@ -225,8 +226,8 @@ pub struct Outputs {
     pub slip_control_rear: bool,
     /// State.
     pub state: State,
-    /// [`fault`] bits.
-    pub fault_bits: u8,
+    /// What is wrong, and what the law does about it.
+    pub faults: Faults,
     /// Regen ratio the strategy chose (the fuzzy output for `paper`).
     pub fuzzy_ratio: f32,
     /// Regen force asked for, N.
@@ -423,23 +424,19 @@ impl Controller {
         } else {
             self.holdoff_s = (self.holdoff_s - dt).max(0.0);
         }
-        if self.front.active {
-            faults |= fault::SLIP_FRONT;
-        }
-        if self.rear.active {
-            faults |= fault::SLIP_REAR;
-        }
+        faults.slip_front = self.front.active;
+        faults.slip_rear = self.rear.active;
 
         let regen_n = if safe || self.holdoff_s > 0.0 || !braking { 0.0 } else { self.regen_target_n };
         let mut out =
             Outputs { strategy: self.strategy, fuzzy_ratio: self.ratio, regen_force_n: regen_n, ..Outputs::default() };
         let i_meas = (-finite_or(i.armature_current_a, 0.0)).max(0.0);
-        faults |= self.regen_current(i, regen_n, i_meas, dt, &mut out);
+        self.regen_current(i, regen_n, i_meas, dt, &mut out, &mut faults);
         if !braking && !safe && self.pedal_accel > 0.0 {
             self.drive(i, &mut out);
         }
         self.blend(i_meas, braking, &mut out);
-        out.fault_bits = faults;
+        out.faults = faults;
         out.state = if safe {
             State::SafeState
         } else if out.mode == Mode::Drive {
@@ -462,7 +459,7 @@ impl Controller {
 
     /// The link's health per input, with the wheel speeds' plausibility folded in; the fault
     /// bits that say so.
-    fn supervise(&mut self, i: &Inputs, dt: f32) -> (InputHealth, u8) {
+    fn supervise(&mut self, i: &Inputs, dt: f32) -> (InputHealth, Faults) {
         let r = self.p.vehicle.wheel_radius_m;
         let mut health = i.health;
         // Plausibility: a frame that passed its CRC by chance (or a sensor gone wild) must not
@@ -476,14 +473,13 @@ impl Controller {
             self.implausible_s += dt;
             health.chassis = Health::Invalid;
         }
-        let mut faults = match health.worst() {
-            Health::Ok => 0,
-            Health::Stale => fault::INPUTS_STALE,
-            Health::Invalid => fault::INPUTS_INVALID,
+        let worst = health.worst();
+        let faults = Faults {
+            inputs_stale: worst == Health::Stale,
+            inputs_invalid: worst == Health::Invalid,
+            implausible_input: !plausible,
+            ..Faults::default()
         };
-        if !plausible {
-            faults |= fault::IMPLAUSIBLE_INPUT;
-        }
         (health, faults)
     }
 
@@ -507,10 +503,9 @@ impl Controller {
     }
 
     /// The regen current command (slew-limited up, cut at once down) and the PID on the boost
-    /// duty; returns the fault bits it raises (current tracking, BMS limit).
-    fn regen_current(&mut self, i: &Inputs, regen_n: f32, i_meas: f32, dt: f32, out: &mut Outputs) -> u8 {
+    /// duty; raises the faults it finds (current tracking, BMS limit).
+    fn regen_current(&mut self, i: &Inputs, regen_n: f32, i_meas: f32, dt: f32, out: &mut Outputs, faults: &mut Faults) {
         let p = self.p;
-        let mut faults = 0;
         let i_target = (regen_n * p.k1_a_per_n()).min(p.motor.max_current_a);
         let i_target = if i_target < p.regen.min_current_a { 0.0 } else { i_target };
         // Slew-limited on the way up (comfort, and no torque step for the slip detector to
@@ -536,17 +531,12 @@ impl Controller {
             } else {
                 self.tracking_s = 0.0;
             }
-            if self.tracking_s > 0.2 {
-                faults |= fault::CURRENT_TRACKING;
-            }
-            if self.bms_binding {
-                faults |= fault::BMS_LIMIT;
-            }
+            faults.current_tracking = self.tracking_s > 0.2;
+            faults.bms_limit = self.bms_binding;
         } else {
             self.pid.reset();
             self.tracking_s = 0.0;
         }
-        faults
     }
 
     /// Drive torque from the accelerator, within the motor's power and the BMS's discharge power.

@@ -145,7 +145,7 @@ fn the_bms_limit_caps_regen_and_is_flagged() {
     // Battery current D'·i ≈ (E·i)/V must stay near 10 A: E = 0.868 × 55.6 = 48 V, V = 74 V.
     let battery_a = 48.2 * out.regen_current_cmd_a / 74.0;
     assert!(battery_a < 11.0 && battery_a > 8.0, "{out:?}");
-    assert_ne!(out.fault_bits & fault::BMS_LIMIT, 0);
+    assert!(out.faults.bms_limit);
     i.max_charge_current_a = 0.0;
     let out = Controller::new(Params::default(), Strategy::LimitsOnly).step(&i, 1e-3);
     assert_eq!(out.regen_current_cmd_a, 0.0);
@@ -160,7 +160,7 @@ fn stale_or_invalid_inputs_give_the_safe_state_with_friction_from_the_last_pedal
     i.health.battery = Health::Stale;
     let out = c.step(&i, 1e-3);
     assert_eq!((out.state, out.mode, out.regen_current_cmd_a), (State::SafeState, Mode::Off, 0.0));
-    assert_ne!(out.fault_bits & fault::INPUTS_STALE, 0);
+    assert!(out.faults.inputs_stale);
     let (front, rear) = c.distribution_n(0.3);
     assert!(
         (out.friction_torque_front_nm - front * 0.3).abs() < 1.0
@@ -170,7 +170,7 @@ fn stale_or_invalid_inputs_give_the_safe_state_with_friction_from_the_last_pedal
     i.health.driver = Health::Invalid;
     i.brake_pedal_pct = 0.0;
     let out = c.step(&i, 1e-3);
-    assert_ne!(out.fault_bits & fault::INPUTS_INVALID, 0);
+    assert!(out.faults.inputs_invalid);
     assert!((out.friction_torque_front_nm - front * 0.3).abs() < 1.0);
 }
 
@@ -190,7 +190,7 @@ fn a_wheel_that_decelerates_faster_than_the_car_cuts_regen_and_releases_friction
     }
     let out = c.step(&i, 1e-3);
     assert!(out.slip_control_front);
-    assert_ne!(out.fault_bits & fault::SLIP_FRONT, 0);
+    assert!(out.faults.slip_front);
     assert_eq!(out.regen_current_cmd_a, 0.0, "regen cut on front slip");
     assert!(
         out.friction_torque_front_nm < before.friction_torque_front_nm + before.regen_force_n * 0.3,
@@ -238,7 +238,7 @@ fn a_forged_wheel_speed_is_rejected_and_the_safe_state_keeps_the_friction_on() {
     // A frame that passed its CRC by chance: the front wheel at 290 rad/s (87 m/s) at 11 m/s.
     i.wheel_speed_front_radps = 290.0;
     let out = c.step(&i, 1e-3);
-    assert_ne!(out.fault_bits & fault::IMPLAUSIBLE_INPUT, 0, "{out:?}");
+    assert!(out.faults.implausible_input, "{out:?}");
     assert_eq!(out.state, State::SafeState);
     assert!(c.speed_estimate_mps() < 12.0, "the estimate ignores it: {}", c.speed_estimate_mps());
     // Garbage keeps arriving (and forged slip): friction follows the pedal, never released.
@@ -256,7 +256,7 @@ fn a_forged_wheel_speed_is_rejected_and_the_safe_state_keeps_the_friction_on() {
     i.wheel_speed_front_radps = 40.0 / 3.6 / 0.3;
     i.wheel_speed_rear_radps = 40.0 / 3.6 / 0.3;
     let o = c.step(&i, 1e-3);
-    assert_eq!(o.fault_bits & fault::IMPLAUSIBLE_INPUT, 0);
+    assert!(!o.faults.implausible_input);
     assert_ne!(o.state, State::SafeState);
     // The chassis message invalid, and the fallback speed (the motor's) falling like a slipping
     // wheel: the safe state does no slip control on it, friction stays on the pedal.

@@ -85,6 +85,21 @@ pub fn round(value: f64) -> i64 {
     if value >= 0.0 { (value + 0.5) as i64 } else { (value - 0.5) as i64 }
 }
 
+/// [`round`] in single precision, for the generated `_f32` setters: a board whose FPU has single
+/// precision only (Cortex-M4F) encodes without software double arithmetic.
+#[inline]
+pub fn round_f32(value: f32) -> i64 {
+    if value >= 0.0 { (value + 0.5) as i64 } else { (value - 0.5) as i64 }
+}
+
+/// [`round_f32`] into an `i32`, for signals whose raw range fits one (every signal of regen.dbc
+/// but the 32-bit step counters): a Cortex-M4 converts f32 to i32 in one instruction, to i64 in a
+/// library call.
+#[inline]
+pub fn round_f32_i32(value: f32) -> i32 {
+    if value >= 0.0 { (value + 0.5) as i32 } else { (value - 0.5) as i32 }
+}
+
 fn range_error(spec: &SignalSpec, value: f64) -> CodecError {
     CodecError::OutOfRange { signal: spec.name, value, min: spec.min, max: spec.max }
 }

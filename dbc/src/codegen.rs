@@ -114,6 +114,13 @@ fn f(v: f64) -> String {
     if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") { s } else { format!("{s}.0") }
 }
 
+/// An `f32` literal without its suffix (the caller appends `_f32`): the value rounded to single
+/// precision, printed so that it reads back as exactly that single.
+fn f32lit(v: f64) -> String {
+    let s = format!("{:?}", v as f32);
+    if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") { s } else { format!("{s}.0") }
+}
+
 fn doc(out: &mut String, indent: &str, text: &str) {
     for line in text.lines() {
         let _ = writeln!(out, "{indent}/// {}", line.trim());
@@ -651,6 +658,35 @@ fn message_source(out: &mut String, m: &Message) {
                         s.name
                     )
                 };
+                // Single precision: the getter and the saturating setter a board with a
+                // single-precision FPU uses. The scale becomes a multiplication by the reciprocal
+                // (exact for the decimal scales of a DBC like this one; the generator says so when
+                // it is not), so a step has no division and no f64.
+                let inv = 1.0 / s.layout.factor;
+                let _ = writeln!(out, "    /// {d} in single precision ({range}; f32 arithmetic only).");
+                let _ = writeln!(
+                    out,
+                    "    #[inline]\n    pub fn {acc}_f32(&self) -> f32 {{\n        let raw = self.{}_raw();\n        raw as f32 * {}_f32 + {}_f32\n    }}\n",
+                    snake(&s.name),
+                    f32lit(s.layout.factor),
+                    f32lit(s.layout.offset)
+                );
+                let _ = writeln!(out, "    /// Sets `{}` clamped into its range in single precision (× {} for ÷ {}); NaN is an error.", s.name, f32lit(inv), f32lit(s.layout.factor));
+                let _ = writeln!(
+                    out,
+                    "    #[inline]\n    pub fn set_{acc}_f32_saturating(&mut self, value: f32) -> Result<&mut Self, CodecError> {{\n        if value.is_nan() {{\n            return Err(CodecError::NotFinite {{ signal: \"{}\" }});\n        }}\n        let value = value.clamp({}_f32, {}_f32);\n        let raw = {round}((value - {}_f32) * {}_f32).clamp({lo}, {hi});\n        {}\n        Ok(self)\n    }}\n",
+                    s.name,
+                    f32lit(s.min),
+                    f32lit(s.max),
+                    f32lit(s.layout.offset),
+                    f32lit(inv),
+                    insert_stmts(s, "raw"),
+                    round = if lo >= i64::from(i32::MIN) && hi <= i64::from(i32::MAX) {
+                        "codec::round_f32_i32"
+                    } else {
+                        "codec::round_f32"
+                    },
+                );
                 let _ = writeln!(out, "    /// Sets `{}` clamped into its range; NaN is an error.", s.name);
                 let _ = writeln!(
                     out,
@@ -794,6 +830,15 @@ fn tests_source(db: &Database) -> String {
                 }
                 Kind::Number => {
                     let _ = writeln!(out, "        proptest::prop_assert_eq!(msg.{acc}(), {sn}_phys);");
+                    if s.layout.len <= 24 {
+                        // Single precision holds every raw value of up to 24 bits: the f32 path
+                        // reads the value within an ulp and writes the same raw value back.
+                        let _ = writeln!(
+                            out,
+                            "        let single = msg.{acc}_f32();\n        proptest::prop_assert!((f64::from(single) - {sn}_phys).abs() <= {sn}_phys.abs() * 2e-7 + {} * 1e-3, \"{{single}} vs {{}}\", {sn}_phys);\n        let mut again = msg;\n        again.set_{acc}_f32_saturating(single).expect(\"finite\");\n        proptest::prop_assert_eq!(again.{sn}_raw() as i64, {sn});",
+                            f(s.layout.factor.abs())
+                        );
+                    }
                 }
             }
             let _ = writeln!(out, "        proptest::prop_assert_eq!(msg.signal(\"{}\"), Some({sn}_phys));", s.name);

@@ -26,7 +26,7 @@ pub mod conformance;
 pub mod frame;
 pub mod lockstep;
 pub mod slcan;
-#[cfg(feature = "std")]
+#[cfg(all(feature = "std", unix))]
 pub mod slcan_tcp;
 #[cfg(all(feature = "std", target_os = "linux"))]
 pub mod socketcan;
@@ -38,4 +38,4 @@ pub mod vbus;
 
 pub use frame::{Envelope, Frame};
 #[cfg(feature = "std")]
-pub use transport::{BusState, CanRx, CanTx, LinkError, LinkStats};
+pub use transport::{BusHealthStats, BusState, CanRx, CanTx, ErrorClasses, LinkError, LinkStats};

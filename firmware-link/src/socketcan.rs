@@ -27,9 +27,8 @@ use socketcan::tokio::CanSocket;
 use socketcan::{CanFilter, CanFrame, EmbeddedFrame, Id, SocketOptions};
 
 use crate::frame::{Envelope, Frame};
-use crate::transport::{BusState, CanRx, CanTx, LinkError, LinkStats};
+use crate::transport::{BusHealthStats, BusState, CanRx, CanTx, LinkError, LinkStats};
 
-pub use mmsg::stop_on_signals;
 
 /// Retries of a send that finds the transmit queue full.
 pub const TX_RETRIES: u32 = 50;
@@ -43,6 +42,7 @@ struct Shared {
     start: Instant,
     stats: Mutex<LinkStats>,
     state: Mutex<BusState>,
+    health: Mutex<BusHealthStats>,
 }
 
 impl Shared {
@@ -52,6 +52,10 @@ impl Shared {
 
     fn state(&self) -> std::sync::MutexGuard<'_, BusState> {
         self.state.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
+    }
+
+    fn health(&self) -> std::sync::MutexGuard<'_, BusHealthStats> {
+        self.health.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
     }
 
     fn fd(&self) -> RawFd {
@@ -112,6 +116,7 @@ pub fn open(iface: &str, ids: &[Id]) -> Result<(SocketCanTx, SocketCanRx), LinkE
         start: Instant::now(),
         stats: Mutex::new(LinkStats::default()),
         state: Mutex::new(BusState::ErrorActive),
+        health: Mutex::new(BusHealthStats::default()),
     });
     Ok((SocketCanTx { shared: Arc::clone(&shared) }, SocketCanRx { shared }))
 }
@@ -256,27 +261,39 @@ impl SocketCanRx {
             }
             CanFrame::Error(e) => {
                 self.shared.stats().rx_error_frames += 1;
+                let bits = e.error_bits();
+                let data = embedded_can::Frame::data(&e);
+                let mut h = self.shared.health();
+                let c = &mut h.classes;
+                for (flag, n) in [
+                    (0x001, &mut c.tx_timeout),
+                    (0x002, &mut c.lost_arbitration),
+                    (0x004, &mut c.controller),
+                    (0x008, &mut c.protocol),
+                    (0x010, &mut c.transceiver),
+                    (0x020, &mut c.no_ack),
+                    (0x040, &mut c.bus_off),
+                    (0x080, &mut c.bus_error),
+                    (0x100, &mut c.restarted),
+                ] {
+                    if bits & flag != 0 {
+                        *n += 1;
+                    }
+                }
+                // CAN_ERR_CNT: data[6] and data[7] carry TEC and REC.
+                if bits & 0x200 != 0 && data.len() >= 8 {
+                    h.counters = Some((data[6], data[7]));
+                }
                 let err = e.into_error();
                 let mut state = self.shared.state();
                 if err.is_bus_off() {
                     tracing::error!(iface = %self.shared.iface, "bus-off");
                     *state = BusState::BusOff;
-                    return Err(LinkError::BusOff);
-                }
-                if let Some(p) = err.controller() {
-                    use socketcan::errors::ControllerProblems as P;
-                    *state = if p.intersects(P::TX_PASSIVE | P::RX_PASSIVE) {
-                        BusState::ErrorPassive
-                    } else if p.intersects(P::TX_WARNING | P::RX_WARNING) {
-                        BusState::ErrorWarning
-                    } else if p.contains(P::ACTIVE) {
-                        BusState::ErrorActive
-                    } else {
-                        *state
-                    };
-                }
-                if err.is_restarted() {
-                    *state = BusState::ErrorActive;
+                    h.record(time_us, BusState::BusOff);
+                    // Not an error of the link: the interface may restart (restart-ms), and the run
+                    // records the bus-off in its evidence (a run with a bus-off fails unless its
+                    // scenario injected one).
+                    return Ok(None);
                 }
                 tracing::warn!(iface = %self.shared.iface, state = ?*state, error = ?err, "CAN error frame");
                 Ok(None)
@@ -286,7 +303,14 @@ impl SocketCanRx {
 }
 
 impl SocketCanRx {
-    fn now_us(&self) -> u64 {
+    /// The controller's transmit and receive error counters from its last error frame that
+    /// carried them, if any did.
+    pub fn error_counters(&self) -> Option<(u8, u8)> {
+        self.shared.health().counters
+    }
+
+    /// Microseconds on the clock of this socket's receive stamps (since it was opened).
+    pub fn now_us(&self) -> u64 {
         self.shared.start.elapsed().as_micros() as u64
     }
 
@@ -309,12 +333,12 @@ impl SocketCanRx {
         }
     }
 
-    /// Without a runtime: waits up to `timeout_ms` (−1: without limit) for frames, then appends
-    /// every queued one. Returns how many it appended: 0 after the timeout, or when a signal
-    /// interrupted the wait (check the [`stop_on_signals`] flag). `stamp` says whether to read the
-    /// clock for their timestamps (a lockstep node does not: its frames carry simulated time).
-    pub fn wait_batch(&mut self, timeout_ms: i32, stamp: bool, out: &mut Vec<Envelope>) -> Result<usize, LinkError> {
-        if !mmsg::wait_readable(self.shared.fd(), timeout_ms).map_err(|e| self.shared.io_error("poll", e))? {
+    /// Without a runtime: waits up to `timeout_us` (negative: without limit) for frames, then
+    /// appends every queued one. Returns how many it appended: 0 after the timeout, or when a
+    /// signal interrupted the wait (the caller checks its stop flag). `stamp` says whether to read
+    /// the clock for their timestamps (a lockstep plant does not: its frames carry simulated time).
+    pub fn wait_batch(&mut self, timeout_us: i64, stamp: bool, out: &mut Vec<Envelope>) -> Result<usize, LinkError> {
+        if !mmsg::wait_readable(self.shared.fd(), timeout_us).map_err(|e| self.shared.io_error("poll", e))? {
             return Ok(0);
         }
         let time_us = if stamp { self.now_us() } else { 0 };
@@ -345,7 +369,7 @@ impl CanRx for SocketCanRx {
         stamp: bool,
         out: &mut Vec<Envelope>,
     ) -> Option<Result<usize, LinkError>> {
-        Some(self.wait_batch(timeout_ms, stamp, out))
+        Some(self.wait_batch(i64::from(timeout_ms).saturating_mul(1000), stamp, out))
     }
 
     fn try_recv(&mut self) -> Result<Option<Envelope>, LinkError> {
@@ -364,6 +388,10 @@ impl CanRx for SocketCanRx {
 
     fn bus_state(&self) -> BusState {
         *self.shared.state()
+    }
+
+    fn bus_health(&self) -> BusHealthStats {
+        self.shared.health().clone()
     }
 
     fn stats(&self) -> LinkStats {

@@ -86,6 +86,105 @@ pub struct LinkStats {
     pub rx_overflow: u64,
 }
 
+/// What the bus did, as a receiver's error frames tell it (SocketCAN's `CAN_ERR_*` classes): for
+/// the evidence of a run, so a run with bit errors or a bus-off does not look clean.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct BusHealthStats {
+    /// Error frames by class (a frame may carry several classes).
+    pub classes: ErrorClasses,
+    /// Error-state changes, in order, with the receiver's time (µs); at most
+    /// [`BusHealthStats::MAX_TRANSITIONS`] kept, the rest counted in `transitions_dropped`.
+    pub transitions: Vec<(u64, BusState)>,
+    /// State changes beyond the kept ones.
+    pub transitions_dropped: u64,
+    /// The controller's last transmit and receive error counters, where its error frames carry
+    /// them (`CAN_ERR_CNT`).
+    pub counters: Option<(u8, u8)>,
+    /// Worst state seen.
+    pub worst: BusState,
+}
+
+impl BusHealthStats {
+    /// State changes kept.
+    pub const MAX_TRANSITIONS: usize = 256;
+
+    /// Records a state at `time_us` if it differs from the last one.
+    pub fn record(&mut self, time_us: u64, state: BusState) {
+        let last = self.transitions.last().map_or(BusState::ErrorActive, |(_, s)| *s);
+        if state == last {
+            return;
+        }
+        if self.transitions.len() < Self::MAX_TRANSITIONS {
+            self.transitions.push((time_us, state));
+        } else {
+            self.transitions_dropped += 1;
+        }
+        if state.severity() > self.worst.severity() {
+            self.worst = state;
+        }
+    }
+}
+
+/// Error frames by class.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ErrorClasses {
+    /// TX timeout (`CAN_ERR_TX_TIMEOUT`).
+    pub tx_timeout: u64,
+    /// Lost arbitration (`CAN_ERR_LOSTARB`).
+    pub lost_arbitration: u64,
+    /// Controller problems: warning and passive levels, overflows (`CAN_ERR_CRTL`).
+    pub controller: u64,
+    /// Protocol violations: bit, form, stuff errors (`CAN_ERR_PROT`).
+    pub protocol: u64,
+    /// Transceiver status (`CAN_ERR_TRX`).
+    pub transceiver: u64,
+    /// No acknowledgement on transmission (`CAN_ERR_ACK`).
+    pub no_ack: u64,
+    /// Bus-off (`CAN_ERR_BUSOFF`).
+    pub bus_off: u64,
+    /// Bus errors (`CAN_ERR_BUSERROR`).
+    pub bus_error: u64,
+    /// The controller restarted after bus-off (`CAN_ERR_RESTARTED`).
+    pub restarted: u64,
+}
+
+impl ErrorClasses {
+    /// Every error frame class counted, summed.
+    pub fn total(&self) -> u64 {
+        self.tx_timeout
+            + self.lost_arbitration
+            + self.controller
+            + self.protocol
+            + self.transceiver
+            + self.no_ack
+            + self.bus_off
+            + self.bus_error
+            + self.restarted
+    }
+}
+
+impl BusState {
+    /// 0 error-active … 3 bus-off.
+    pub fn severity(self) -> u8 {
+        match self {
+            BusState::ErrorActive => 0,
+            BusState::ErrorWarning => 1,
+            BusState::ErrorPassive => 2,
+            BusState::BusOff => 3,
+        }
+    }
+
+    /// The name in summaries.
+    pub fn name(self) -> &'static str {
+        match self {
+            BusState::ErrorActive => "error_active",
+            BusState::ErrorWarning => "error_warning",
+            BusState::ErrorPassive => "error_passive",
+            BusState::BusOff => "bus_off",
+        }
+    }
+}
+
 /// Transmit half.
 ///
 /// Not bound to `Send`: the single-threaded [`crate::vbus::LocalBus`] implements it too. The
@@ -136,6 +235,11 @@ pub trait CanRx {
     fn try_recv(&mut self) -> Result<Option<Envelope>, LinkError>;
     /// Bus state as last reported.
     fn bus_state(&self) -> BusState;
+    /// What the bus did so far (error frames by class, state changes, error counters); empty
+    /// where the transport sees no error frames (the virtual bus, slcan).
+    fn bus_health(&self) -> BusHealthStats {
+        BusHealthStats::default()
+    }
     /// Counters.
     fn stats(&self) -> LinkStats;
 }

@@ -32,8 +32,9 @@ pub extern "C" fn nostd_check_control(brake_pct: f32) -> f32 {
 #[unsafe(no_mangle)]
 pub extern "C" fn nostd_check_node(step: u32) -> u32 {
     let mut node = ecu::EcuNode::new(controller::Strategy::Paper);
+    node.start_session(ecu::SessionStart::new(1, true, 1000));
     let tick = firmware_link::lockstep::tick_frame(step, false, 0);
-    node.receive(&tick).map_or(0, |f| f.len() as u32)
+    node.receive(0, &tick).len() as u32 + node.poll(20_000).len() as u32
 }
 
 #[panic_handler]

@@ -1,5 +1,5 @@
-//! A step's frames in one system call: `sendmmsg`/`recvmmsg` on a CAN_RAW socket, `poll` for a
-//! blocking wait, and a stop flag that SIGINT/SIGTERM set and that interrupts that wait.
+//! A step's frames in one system call: `sendmmsg`/`recvmmsg` on a CAN_RAW socket, and `ppoll` for
+//! a blocking wait that a signal interrupts (the process, not this crate, installs the handler).
 //!
 //! Why: in lockstep over SocketCAN the plant and the controller take turns, and what a step costs
 //! is the kernel's: system calls and wake-ups, not the computation. Under emulation (the VM of
@@ -11,7 +11,6 @@
 
 use std::io;
 use std::os::fd::RawFd;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use crate::frame::Frame;
 
@@ -82,42 +81,19 @@ pub fn recv(fd: RawFd, buf: &mut [libc::can_frame; BATCH]) -> io::Result<usize> 
     if e.kind() == io::ErrorKind::WouldBlock { Ok(0) } else { Err(e) }
 }
 
-/// Waits until `fd` is readable or `timeout_ms` passes (`Ok(false)`); a signal ends the wait
-/// early with `Ok(false)` too (poll is never restarted after a handler), so the caller checks its
-/// stop flag on every return.
-pub fn wait_readable(fd: RawFd, timeout_ms: i32) -> io::Result<bool> {
+/// Waits until `fd` is readable or `timeout_us` passes (`Ok(false)`; negative: without limit); a
+/// signal ends the wait early with `Ok(false)` too (ppoll is never restarted after a handler), so
+/// the caller checks its stop flag on every return. Microseconds, not poll's milliseconds: a
+/// real-time node waits for its next step, which is less than a millisecond away.
+pub fn wait_readable(fd: RawFd, timeout_us: i64) -> io::Result<bool> {
     let mut p = libc::pollfd { fd, events: libc::POLLIN, revents: 0 };
-    // SAFETY: one valid pollfd, alive across the call.
-    let r = unsafe { libc::poll(&mut p, 1, timeout_ms) };
+    let ts = libc::timespec { tv_sec: (timeout_us / 1_000_000) as libc::time_t, tv_nsec: ((timeout_us % 1_000_000) * 1000) as _ };
+    let tsp = if timeout_us < 0 { std::ptr::null() } else { &ts as *const libc::timespec };
+    // SAFETY: one valid pollfd and a timespec (or null), alive across the call; no signal mask.
+    let r = unsafe { libc::ppoll(&mut p, 1, tsp, std::ptr::null()) };
     if r < 0 {
         let e = io::Error::last_os_error();
         return if e.kind() == io::ErrorKind::Interrupted { Ok(false) } else { Err(e) };
     }
     Ok(r > 0)
-}
-
-static STOP: AtomicBool = AtomicBool::new(false);
-
-extern "C" fn on_stop_signal(_: libc::c_int) {
-    STOP.store(true, Ordering::SeqCst);
-}
-
-/// Installs SIGINT and SIGTERM handlers that set the returned flag (and interrupt a blocking
-/// [`wait_readable`]), for a process that waits in system calls rather than in a runtime.
-pub fn stop_on_signals() -> io::Result<&'static AtomicBool> {
-    for sig in [libc::SIGINT, libc::SIGTERM] {
-        // SAFETY: the handler only stores to an atomic, which is async-signal-safe; sigaction is
-        // given a zeroed, then filled, struct and no old-action pointer. No SA_RESTART, so a
-        // blocking call returns EINTR.
-        let r = unsafe {
-            let mut act: libc::sigaction = std::mem::zeroed();
-            act.sa_sigaction = on_stop_signal as *const () as libc::sighandler_t;
-            libc::sigemptyset(&mut act.sa_mask);
-            libc::sigaction(sig, &act, std::ptr::null_mut())
-        };
-        if r != 0 {
-            return Err(io::Error::last_os_error());
-        }
-    }
-    Ok(&STOP)
 }

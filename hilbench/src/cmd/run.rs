@@ -165,6 +165,7 @@ pub fn sig2(x: f64) -> String {
 }
 
 fn open_port(args: &Args, scn: &Scenario, step_us: u64) -> Result<(Box<dyn EcuPort>, String), BenchError> {
+    let lockstep = args.mode == Mode::Lockstep;
     let strategy = args.strategy.unwrap_or(scn.run.strategy).strategy();
     let cal = calibration(&scn.plant);
     match (&args.bus, args.ecu) {
@@ -176,16 +177,16 @@ fn open_port(args: &Args, scn: &Scenario, step_us: u64) -> Result<(Box<dyn EcuPo
             Ok((Box::new(BuiltinVirtual::with_step(cal, strategy, bitrate, step_us)), "vbus0".into()))
         }
         (Bus::SocketCan(iface), ecu) => {
-            open_socketcan(iface, (ecu == Ecu::Builtin).then_some((cal, strategy)), step_us, args.step_timeout)
+            open_socketcan(iface, (ecu == Ecu::Builtin).then_some((cal, strategy)), step_us, args.step_timeout, lockstep)
                 .map(|p| (p, iface.clone()))
         }
         (Bus::Slcan(_), Ecu::Builtin) => Err(BenchError::Input(
             "--bus slcan: an slcan adapter is point to point, so the controller is the one behind it: use --ecu external".into(),
         )),
         (Bus::Slcan(peer), Ecu::External) => {
-            let mut p = bench::port::SlcanPort::connect(peer)?;
+            let mut p = bench::port::SlcanPort::connect(peer, step_us)?;
             p.set_step_timeout(step_timeout(args.step_timeout)?);
-            p.wait_heartbeat(bench::port::HEARTBEAT_TIMEOUT)?;
+            p.join_session(lockstep, bench::port::HEARTBEAT_TIMEOUT)?;
             Ok((Box::new(p) as Box<dyn EcuPort>, "slcan0".into()))
         }
     }
@@ -197,14 +198,15 @@ fn open_socketcan(
     builtin: Option<(controller::Params, controller::Strategy)>,
     step_us: u64,
     step_timeout_s: f64,
+    lockstep: bool,
 ) -> Result<Box<dyn EcuPort>, BenchError> {
     let timeout = step_timeout(step_timeout_s)?;
     let external = builtin.is_none();
     let mut p = bench::port::SocketCanPort::open(iface, builtin, step_us)?;
     p.set_step_timeout(timeout);
     if external {
-        // Both modes: in lockstep the heartbeat is the start-up handshake before step 0.
-        p.wait_heartbeat(bench::port::HEARTBEAT_TIMEOUT)?;
+        // Both modes: every run is a session the board joins (docs/board-contract.md).
+        p.join_session(lockstep, bench::port::HEARTBEAT_TIMEOUT)?;
     }
     Ok(Box::new(p))
 }
@@ -215,6 +217,7 @@ fn open_socketcan(
     _: Option<(controller::Params, controller::Strategy)>,
     _: u64,
     _: f64,
+    _: bool,
 ) -> Result<Box<dyn EcuPort>, BenchError> {
     Err(BenchError::Input("SocketCAN needs Linux".into()))
 }
