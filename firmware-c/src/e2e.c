@@ -1,13 +1,14 @@
 #include "e2e.h"
 
-static uint8_t crc8_continue(uint8_t crc, const uint8_t *bytes, size_t len)
+static unsigned crc8_continue(unsigned crc, const uint8_t *bytes, size_t len)
 {
     size_t i;
     for (i = 0; i < len; i++) {
         int bit;
-        crc ^= bytes[i];
+        crc ^= (unsigned)bytes[i] & 0xFFu;
         for (bit = 0; bit < 8; bit++) {
-            crc = (uint8_t)((crc & 0x80u) ? (((unsigned)crc << 1) ^ 0x1Du) : ((unsigned)crc << 1));
+            /* Masked every shift: with a 16-bit uint8_t nothing else would drop bit 8. */
+            crc = ((crc & 0x80u) ? ((crc << 1) ^ 0x1Du) : (crc << 1)) & 0xFFu;
         }
     }
     return crc;
@@ -15,20 +16,25 @@ static uint8_t crc8_continue(uint8_t crc, const uint8_t *bytes, size_t len)
 
 uint8_t regen_crc8_sae_j1850(const uint8_t *bytes, size_t len)
 {
-    return (uint8_t)(crc8_continue(0xFFu, bytes, len) ^ 0xFFu);
+    return REGEN_OCTET(crc8_continue(0xFFu, bytes, len) ^ 0xFFu);
 }
 
 uint8_t regen_e2e_crc(uint16_t data_id, const uint8_t *payload, size_t len)
 {
     uint8_t id[2];
-    uint8_t crc;
-    id[0] = (uint8_t)(data_id & 0xFFu);
-    id[1] = (uint8_t)(data_id >> 8);
+    unsigned crc;
+    id[0] = REGEN_OCTET(data_id);
+    id[1] = REGEN_OCTET(data_id >> 8);
     crc = crc8_continue(0xFFu, id, 2);
     if (len > 1) {
         crc = crc8_continue(crc, payload + 1, len - 1);
     }
-    return (uint8_t)(crc ^ 0xFFu);
+    return REGEN_OCTET(crc ^ 0xFFu);
+}
+
+int regen_e2e_crc_ok(uint16_t data_id, const uint8_t *payload, size_t len)
+{
+    return len >= 1 && payload[0] == regen_e2e_crc(data_id, payload, len);
 }
 
 void regen_e2e_protect(uint16_t data_id, uint8_t *payload, size_t len, uint8_t counter)
@@ -36,16 +42,16 @@ void regen_e2e_protect(uint16_t data_id, uint8_t *payload, size_t len, uint8_t c
     if (len < 2) {
         return;
     }
-    payload[1] = (uint8_t)((payload[1] & 0xF0u) | (counter & 0x0Fu));
+    payload[1] = (uint8_t)(((unsigned)payload[1] & 0xF0u) | ((unsigned)counter & 0x0Fu));
     payload[0] = regen_e2e_crc(data_id, payload, len);
 }
 
 uint8_t regen_e2e_next_counter(uint8_t counter)
 {
-    return (uint8_t)(counter >= REGEN_E2E_COUNTER_MAX ? 0u : counter + 1u);
+    return (uint8_t)(counter >= REGEN_E2E_COUNTER_MAX ? 0u : (unsigned)counter + 1u);
 }
 
 uint8_t regen_e2e_counter(const uint8_t *payload)
 {
-    return (uint8_t)(payload[1] & 0x0Fu);
+    return (uint8_t)((unsigned)payload[1] & 0x0Fu);
 }

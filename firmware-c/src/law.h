@@ -12,13 +12,13 @@
  * current. A wheel that slips more than 15 % has its friction released and regen cut. With any
  * input stale or invalid the law stops regen and follows the pedal on friction alone.
  *
- * float only: C2000's `double` is 32 bits unless built with --fp64, and a Cortex-M4F has a
- * single-precision FPU, so nothing here needs double.
+ * float only: a C28x with FPU32 and a Cortex-M4F have single-precision FPUs, and under C2000's
+ * EABI `double` is 64 bits in software, so nothing here uses double (-Wdouble-promotion holds it).
  */
 #ifndef REGEN_LAW_H
 #define REGEN_LAW_H
 
-#include <stdint.h>
+#include "regen_types.h"
 
 /* What the law believes about the vehicle (docs/board-contract.md lists the plant's values). */
 typedef struct {

@@ -50,7 +50,7 @@ static regen_rx_verdict_t classify(regen_supervisor_t *s, regen_sup_slot_t *slot
     if (len != slot->dlc) {
         return REGEN_RX_WRONG_LENGTH;
     }
-    if (data[0] != regen_e2e_crc(slot->id, data, len)) {
+    if (!regen_e2e_crc_ok(slot->id, data, len)) {
         return REGEN_RX_WRONG_CRC;
     }
     counter = regen_e2e_counter(data);

@@ -12,8 +12,7 @@
 #ifndef REGEN_SUPERVISOR_H
 #define REGEN_SUPERVISOR_H
 
-#include <stdint.h>
-#include <stddef.h>
+#include "regen_types.h"
 
 #define REGEN_SUP_MAX_MESSAGES 8u
 

@@ -19,6 +19,15 @@ def macro(*parts):
 def main():
     dbc, out = sys.argv[1], sys.argv[2]
     db = cantools.database.load_file(dbc, strict=True)
+    # cantools' C decodes a signed signal of 8 bits or fewer into a uint8_t, ORs in the sign bits
+    # and casts to int8_t. Where uint8_t and int8_t are 16 bits (a C28x, C2000Ware's typedefs),
+    # 0xFF then reads as 255, not -1: refuse such a DBC rather than ship a codec that is wrong
+    # on the boards this template is for.
+    narrow = [f"{msg.name}.{s.name} ({s.length} bits)" for msg in db.messages for s in msg.signals
+              if s.is_signed and s.length <= 8]
+    if narrow:
+        sys.exit(f"{dbc}: signed signals of 8 bits or fewer decode wrongly in cantools' C where int8_t is "
+                 f"16 bits (TMS320/C2000): {', '.join(narrow)}; widen them or decode them by hand")
     m = re.fullmatch(r"(\d+)\.(\d+)", db.version or "")
     if not m:
         sys.exit(f"{dbc}: VERSION {db.version!r} is not MAJOR.MINOR")
