@@ -60,15 +60,39 @@ fn row(class: &str, fault: &str) -> String {
     measure(class, fault).row
 }
 
-fn measure(class: &str, fault: &str) -> Measured {
-    let text = format!(
-        "[driver]\nbraking = {{ initial_speed_kph = 60, z = 0.2, cruise_s = 1.5 }}\n\
-         [[fault]]\n{fault}\nfrom_s = 2.0\nuntil_s = 3.0\n"
-    );
-    let scn = Scenario::parse(&text, "class.toml", Path::new(".")).unwrap();
+/// Seeds every class runs with: a fault's random choices (which frames, which values) differ per
+/// seed, and one lucky seed must not stand for the class (issue 30: a masquerade stopped the car
+/// with seed 1 and not with 11 of 20 others).
+const SEEDS: u64 = 5;
+
+fn scenario(fault: Option<&str>) -> Scenario {
+    let fault = fault.map_or(String::new(), |f| format!("[[fault]]\n{f}\nfrom_s = 2.0\nuntil_s = 3.0\n"));
+    let text = format!("[driver]\nbraking = {{ initial_speed_kph = 60, z = 0.2, cruise_s = 1.5 }}\n{fault}");
+    Scenario::parse(&text, "class.toml", Path::new(".")).unwrap()
+}
+
+fn run_once(scn: &Scenario, seed: u64) -> bench::run::RunResult {
     let mut port = BuiltinVirtual::new(calibration(&scn.plant), scn.run.strategy.strategy(), None);
-    let opts = RunOptions { lockstep: true, seed: 1, rate_hz: 1000.0, progress: false };
-    let r = run(&scn, &opts, &mut port, &mut Discard, &StopFlag::default()).unwrap();
+    let opts = RunOptions { lockstep: true, seed, rate_hz: 1000.0, progress: false };
+    run(scn, &opts, &mut port, &mut Discard, &StopFlag::default()).unwrap()
+}
+
+fn measure(class: &str, fault: &str) -> Measured {
+    let scn = scenario(Some(fault));
+    let clean = run_once(&scenario(None), 1).metrics.get(Metric::StoppingDistanceM).unwrap();
+    // The post-window phase over every seed: does the car stop, and how much farther than
+    // without the fault.
+    let (mut stopped, mut worst_extra_m) = (0, 0.0f64);
+    for seed in 2..=SEEDS {
+        let r = run_once(&scn, seed);
+        assert_eq!(r.status, Status::Completed, "{class}, seed {seed}");
+        if r.metrics.get(Metric::SpeedEndKph).is_some_and(|v| v < 0.5) {
+            stopped += 1;
+        }
+        let d = r.metrics.get(Metric::StoppingDistanceM).unwrap_or(f64::INFINITY);
+        worst_extra_m = worst_extra_m.max(d - clean);
+    }
+    let r = run_once(&scn, 1);
     assert_eq!(r.status, Status::Completed, "{class}");
     let mut by = Vec::new();
     for (side, c) in [("controller", r.link.controller_rx.unwrap_or_default()), ("plant", r.link.plant_rx)] {
@@ -88,10 +112,16 @@ fn measure(class: &str, fault: &str) -> Measured {
     if reaction.is_empty() {
         reaction.push("tolerated");
     }
-    let stops = if r.metrics.get(Metric::SpeedEndKph).is_some_and(|v| v < 0.5) { "yes" } else { "no" };
+    if r.metrics.get(Metric::SpeedEndKph).is_some_and(|v| v < 0.5) {
+        stopped += 1;
+    }
+    let d = r.metrics.get(Metric::StoppingDistanceM).unwrap_or(f64::INFINITY);
+    worst_extra_m = worst_extra_m.max(d - clean);
+    let stops = if stopped == SEEDS { "yes".to_string() } else { format!("no ({stopped} of {SEEDS} seeds)") };
+    let farther = if worst_extra_m.is_finite() { format!("{:+.1} m", worst_extra_m.max(0.0)) } else { "no stop".into() };
     let fault_cell = fault.replace('\n', ", ");
     let row = format!(
-        "| {class} | `{fault_cell}` | {} | {detected} | {} | {stops} |",
+        "| {class} | `{fault_cell}` | {} | {detected} | {} | {stops} | {farther} |",
         if by.is_empty() { "nothing".to_string() } else { by.join("; ") },
         reaction.join(", ")
     );
@@ -99,6 +129,28 @@ fn measure(class: &str, fault: &str) -> Measured {
         row,
         plant_safe: r.metrics.get(Metric::PlantSafeState) == Some(1.0),
         detected_ms: r.metrics.get(Metric::FaultDetectedMs),
+    }
+}
+
+#[test]
+fn after_a_masquerade_the_brakes_hold_and_the_car_stops_as_without_it_on_every_seed() {
+    // Regression (issue 30): forged PlantChassis frames pulled the speed estimate up, and once
+    // they stopped, slip control kept the brakes released for seconds (12 of 20 seeds).
+    let text = |fault: &str| {
+        format!("[driver]\nbraking = {{ initial_speed_kph = 60, z = 0.5, cruise_s = 1.5 }}\n{fault}")
+    };
+    let clean = Scenario::parse(&text(""), "clean.toml", Path::new(".")).unwrap();
+    let clean_m = run_once(&clean, 1).metrics.get(Metric::StoppingDistanceM).unwrap();
+    let forged = Scenario::parse(
+        &text("[[fault]]\nkind = \"masquerade\"\nmessage = \"PlantChassis\"\nfrom_s = 2.0\nuntil_s = 3.0\n"),
+        "masquerade.toml",
+        Path::new("."),
+    )
+    .unwrap();
+    for seed in 1..=12 {
+        let r = run_once(&forged, seed);
+        let d = r.metrics.get(Metric::StoppingDistanceM);
+        assert!(d.is_some_and(|d| d < clean_m + 1.0), "seed {seed}: stopped in {d:?} m, {clean_m:.1} m without the fault");
     }
 }
 
@@ -125,7 +177,7 @@ fn readme() -> PathBuf {
 #[test]
 fn the_fault_class_table_is_what_the_bench_measures() {
     let mut table = String::from(
-        "| class | fault injected (2–3 s of a 60 km/h stop at z = 0.2) | detected by (receiver: E2E class) | first sign after | reaction | car stops |\n|---|---|---|---|---|---|\n",
+        "| class | fault injected (2–3 s of a 60 km/h stop at z = 0.2) | detected by (receiver: E2E class) | first sign after (seed 1) | reaction (seed 1) | car stops (seeds 1–5) | stopping distance, worst seed, vs no fault |\n|---|---|---|---|---|---|---|\n",
     );
     for (class, fault) in CLASSES {
         table.push_str(&row(class, fault));

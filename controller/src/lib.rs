@@ -267,6 +267,9 @@ pub struct Controller {
     i_cmd_a: f32,
     /// Time since the wheel speeds were last plausible.
     implausible_s: f32,
+    /// How long both axles have had their brakes released by slip control while their wheels
+    /// did not spin back up: the speed estimate, not the wheels, is wrong then.
+    plateau_s: f32,
 }
 
 impl Controller {
@@ -292,6 +295,7 @@ impl Controller {
             tracking_s: 0.0,
             i_cmd_a: 0.0,
             implausible_s: 0.0,
+            plateau_s: 0.0,
         }
     }
 
@@ -419,6 +423,7 @@ impl Controller {
         let slip_ok = braking && !safe;
         let slip_f = slip::Axle::update(&mut self.front, &p.slip, v_front, self.speed_mps, body_decel, slip_ok, dt);
         slip::Axle::update(&mut self.rear, &p.slip, v_rear, self.speed_mps, body_decel, slip_ok, dt);
+        self.correct_estimate(v_front, v_rear, dt);
         if slip_f {
             self.holdoff_s = p.slip.regen_holdoff_s;
         } else {
@@ -500,6 +505,33 @@ impl Controller {
         let floor = self.speed_mps - (accel.abs() + 2.0) * dt;
         self.speed_mps = if self.started { measured.max(floor) } else { measured }.max(0.0);
         (v_front, v_rear, accel)
+    }
+
+    /// The reference-speed correction of an ABS: with both axles' brakes released by slip
+    /// control, a wheel that slips spins back up towards the vehicle's speed within tens of
+    /// milliseconds (faster than [`slip::PLATEAU_SPIN_UP_MPS2`]). Wheels that stay where they are
+    /// for [`slip::PLATEAU_S`] are running at the vehicle's speed, and the estimate above them is
+    /// what is wrong: it takes the faster wheel. Without this, an estimate pulled up by forged
+    /// wheel speeds (a masquerade on PlantChassis) fell only as fast as the body decelerates
+    /// — which is slowly, with the brakes released — and slip control kept them released for
+    /// seconds after the forgery ended (issue 30: no braking for up to 5.5 s at full pedal).
+    fn correct_estimate(&mut self, v_front: f32, v_rear: f32, dt: f32) {
+        let released = |a: &slip::Axle| a.active && a.scale <= slip::PLATEAU_RELEASED_SCALE;
+        let not_spinning_up =
+            |a: &slip::Axle| -a.decel_mps2() < slip::PLATEAU_SPIN_UP_MPS2;
+        if released(&self.front)
+            && released(&self.rear)
+            && not_spinning_up(&self.front)
+            && not_spinning_up(&self.rear)
+        {
+            self.plateau_s += dt;
+        } else {
+            self.plateau_s = 0.0;
+        }
+        if self.plateau_s >= slip::PLATEAU_S {
+            self.speed_mps = v_front.max(v_rear).max(0.0);
+            self.plateau_s = 0.0;
+        }
     }
 
     /// The regen current command (slew-limited up, cut at once down) and the PID on the boost

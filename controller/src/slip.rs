@@ -12,6 +12,15 @@ pub(crate) const PLAUSIBLE_WHEEL_ACCEL_MPS2: f32 = 15.0;
 /// Slack on the plausibility bound, m/s (quantisation, a wheel's working slip).
 pub(crate) const PLAUSIBLE_WHEEL_MARGIN_MPS: f32 = 2.0;
 
+/// An axle's brakes count as released by slip control at or below this friction scale.
+pub(crate) const PLATEAU_RELEASED_SCALE: f32 = 0.25;
+/// A released wheel that slips spins up faster than this towards the vehicle's speed, m/s²: on
+/// ice (μ 0.1) the tyre still accelerates a wheel of the paper's car at about 25 m/s² at the rim.
+pub(crate) const PLATEAU_SPIN_UP_MPS2: f32 = 2.0;
+/// Released and not spinning up for this long, the wheels run at the vehicle's speed: longer
+/// than a deceleration window (10 ms) several times over, short against a stop.
+pub(crate) const PLATEAU_S: f32 = 0.1;
+
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Axle {
     pub(crate) scale: f32,
@@ -34,6 +43,11 @@ impl Axle {
 }
 
 impl Axle {
+    /// The wheel's deceleration over the last window, m/s² (negative: spinning up).
+    pub(crate) fn decel_mps2(&self) -> f32 {
+        self.decel_mps2
+    }
+
     /// Slip judgement and ABS-like modulation for one axle: updates the friction scale and
     /// returns whether the wheel slips now.
     pub(crate) fn update(
