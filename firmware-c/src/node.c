@@ -307,7 +307,11 @@ static void on_session_frame(regen_node_t *n, uint32_t now_us, const regen_frame
         s.protocol_minor = m.protocol_minor;
         s.msg_set_major = m.msg_set_major;
         s.msg_set_minor = m.msg_set_minor;
-        act(n, now_us, regen_session_on_start(&n->session, now_us, &s), out);
+        regen_action_t a = regen_session_on_start(&n->session, now_us, &s);
+        if (a == REGEN_ACTION_NONE) {
+            regen_session_keep_alive(&n->session, now_us); /* a repeat: the bench is there */
+        }
+        act(n, now_us, a, out);
     } else if (m.command == REGEN_PLANT_SESSION_COMMAND_END_CHOICE ||
                m.command == REGEN_PLANT_SESSION_COMMAND_ABORT_CHOICE) {
         act(n, now_us, regen_session_on_end(&n->session, m.session_id), out);

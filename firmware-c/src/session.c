@@ -78,6 +78,13 @@ regen_action_t regen_session_on_end(regen_session_t *s, uint8_t id)
     return s->in_session && s->current.id == id ? finish(s) : REGEN_ACTION_NONE;
 }
 
+void regen_session_keep_alive(regen_session_t *s, uint32_t now_us)
+{
+    if (s->in_session) {
+        s->last_plant_us = now_us;
+    }
+}
+
 int regen_session_on_plant_frame(regen_session_t *s, uint32_t now_us)
 {
     if (!s->in_session) {

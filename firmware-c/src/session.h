@@ -87,6 +87,10 @@ void regen_session_init(regen_session_t *s);
 regen_action_t regen_session_on_start(regen_session_t *s, uint32_t now_us, const regen_session_start_t *start);
 regen_action_t regen_session_on_end(regen_session_t *s, uint8_t id);
 
+/* A PlantSession that changes nothing (the bench repeating its Start): still a PLANT frame, so
+ * it keeps the bench alive (docs/board-contract.md: "no PLANT frame for 5 s"). */
+void regen_session_keep_alive(regen_session_t *s, uint32_t now_us);
+
 /* Any PLANT frame but PlantSession, whose E2E check passed (it keeps the bench alive). Returns 1
  * when it starts a real-time run (the first measurement after Ready). */
 int regen_session_on_plant_frame(regen_session_t *s, uint32_t now_us);

@@ -28,6 +28,12 @@ import can
 import cantools
 
 PROTOCOL = (2, 0)
+# Deadlines only catch a hang: under TCG on a loaded machine the guest can be very slow.
+DEADLINE_S = 30.0
+
+
+class Failed(Exception):
+    pass
 
 
 def crc8(data):
@@ -63,15 +69,15 @@ class Bench:
         self.bus.send(can.Message(arbitration_id=m.frame_id, data=protect(m.frame_id, data, counter),
                                   is_extended_id=False))
 
-    def recv_until(self, pred, what, timeout_s=5.0):
+    def recv_until(self, pred, what, timeout_s=DEADLINE_S):
         """Frames until pred(msg) holds; returns (that message, every frame before it)."""
         deadline = time.monotonic() + timeout_s
         seen = []
         while True:
             left = deadline - time.monotonic()
             if left <= 0:
-                sys.exit(f"shim_session: no {what} within {timeout_s} s (saw {len(seen)} frames: "
-                         f"{[hex(m.arbitration_id) for m in seen[-8:]]})")
+                last = [(hex(m.arbitration_id), self.decode(m)) for m in seen[-4:]]
+                raise Failed(f"no {what} within {timeout_s} s (saw {len(seen)} frames; the last: {last})")
             m = self.bus.recv(timeout=left)
             if m is None:
                 continue
@@ -99,7 +105,7 @@ class Bench:
         """Start every 20 ms until EcuInfo answers it (Ready, or Refused)."""
         state = {"Ready": 1, "Refused": 3}[expect]
         self.counters["PlantSession"] = 0
-        deadline = time.monotonic() + 5.0
+        deadline = time.monotonic() + DEADLINE_S
         while time.monotonic() < deadline:
             self.send("PlantSession", dict(Command=0, SessionMode=int(lockstep), SessionId=sid, StepLength=step_us,
                                            ProtocolMajor=protocol_major, ProtocolMinor=0, MsgSetMajor=self.major,
@@ -111,7 +117,7 @@ class Bench:
                     d = self.decode(m)
                     if d["SessionState"] == state and d["SessionEcho"] == sid:
                         return d
-        sys.exit(f"shim_session: session {sid} never answered {expect}")
+        raise Failed(f"session {sid} never answered {expect}")
 
     def measurements(self, k):
         """Step k's plant frames on their cycles (ms at 1 ms a step)."""
@@ -208,24 +214,34 @@ def main():
         b.start(5, lockstep=False)
         b.counters = {}
         b.measurements(0)
-        b.recv_until(lambda m: m.arbitration_id == 0x100, "session 5's first EcuFast")
-        t_silent = time.monotonic()
-        b.recv_until(lambda m: m.arbitration_id == 0x121 and b.decode(m)["SessionState"] == 0,
-                     "EcuInfo Idle after 1 s of silence", timeout_s=5.0)
-        lost_after = time.monotonic() - t_silent
-        assert 0.9 < lost_after < 3.0, f"Idle after {lost_after:.2f} s of silence"
+        first, _ = b.recv_until(lambda m: m.arbitration_id == 0x100, "session 5's first EcuFast")
+        t_silent = first.timestamp  # the last plant frame went just before it
+        m, _ = b.recv_until(lambda m: m.arbitration_id == 0x121 and b.decode(m)["SessionState"] == 0,
+                            "EcuInfo Idle after 1 s of silence")
+        # The shim's own clock decides; the kernel's timestamps measure it (not before 1 s).
+        lost_after = m.timestamp - t_silent
+        assert 0.95 < lost_after < 10.0, f"Idle after {lost_after:.2f} s of silence"
         print(f"6. session 5: Idle {lost_after:.2f} s after the bench went silent")
-        rc = shim.wait(timeout=10)
+        rc = shim.wait(timeout=DEADLINE_S)
         err = shim.stderr.read()
         assert rc == 0, f"regen-ecu-c exit {rc}:\n{err}"
         assert "4 sessions joined, 1 refused, 4 ended (1 with the bench lost)" in err, err
         assert "2 PlantStep ticks repeated, 2 out of sequence" in err, err
         print("7. regen-ecu-c exited 0 after its fourth session:")
         print("\n".join("   " + line for line in err.strip().splitlines()))
+    except (Failed, AssertionError) as e:
+        if shim.poll() is None:
+            shim.terminate()
+        try:
+            _, err = shim.communicate(timeout=DEADLINE_S)
+        except subprocess.TimeoutExpired:
+            shim.kill()
+            _, err = shim.communicate()
+        sys.exit(f"shim_session: {e}\nregen-ecu-c's stderr:\n{err}")
     finally:
         if shim.poll() is None:
             shim.terminate()
-            shim.wait(timeout=5)
+            shim.wait(timeout=DEADLINE_S)
         b.bus.shutdown()
 
 

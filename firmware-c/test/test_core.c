@@ -471,9 +471,11 @@ static void bench_lost(void)
     CHECK(o.count == 0 && regen_node_session_state(&node_a) == REGEN_SESSION_RUNNING);
     regen_node_poll(&node_a, 201 + REGEN_BENCH_LOST_LOCKSTEP_US, &o);
     CHECK(is_info(&o, REGEN_ECU_INFO_SESSION_STATE_IDLE_CHOICE, 1) && node_a.session.counters.bench_lost == 1);
-    /* Real time waits 1 s. */
+    /* Real time waits 1 s; the bench repeating its Start is the bench being there. */
     start_frame(&f, 2, 0, 1000);
+    regen_node_receive(&node_a, 9000000, &f, &o);
     regen_node_receive(&node_a, 10000000, &f, &o);
+    CHECK(o.count == 0);
     regen_node_poll(&node_a, 10000000 + REGEN_BENCH_LOST_REALTIME_US, &o);
     CHECK(regen_node_session_state(&node_a) == REGEN_SESSION_READY);
     regen_node_poll(&node_a, 10000001 + REGEN_BENCH_LOST_REALTIME_US, &o);
