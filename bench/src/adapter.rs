@@ -93,6 +93,7 @@ pub struct ControllerReport {
     state_raw: u8,
     fault_raw: u8,
     strategy_raw: u8,
+    can_bus_raw: u8,
 }
 
 impl ControllerReport {
@@ -115,6 +116,11 @@ impl ControllerReport {
     /// The DBC's raw FaultBits (for signals.csv).
     pub fn fault_code(&self) -> u8 {
         self.fault_raw
+    }
+
+    /// EcuStatus.CanBusState: 0 error-active, 1 warning, 2 error-passive, 3 bus-off.
+    pub fn can_bus_code(&self) -> u8 {
+        self.can_bus_raw
     }
 }
 
@@ -334,6 +340,7 @@ impl PlantAdapter {
                         state_raw: m.controller_state_raw(),
                         fault_raw: bits,
                         strategy_raw: m.strategy_raw(),
+                        can_bus_raw: m.can_bus_state_raw(),
                     };
                     self.version_ok = m.msg_set_major_raw() == messages::MESSAGE_SET_VERSION.0;
                     self.peer_major = m.msg_set_major_raw();

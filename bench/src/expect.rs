@@ -1,7 +1,7 @@
 //! Expectations: bounds on summary metrics, or on a signal over a time window, and the default
 //! expectations every run carries (the hardware limits, see [`crate::metrics::HARDWARE_LIMITS`]).
 
-use crate::metrics::{HARDWARE_LIMITS, Metric, Metrics};
+use crate::metrics::{CONTRACT_LIMITS, HARDWARE_LIMITS, Metric, Metrics};
 use crate::record::{Signal, StepRecord};
 use crate::scenario::{Expect, ExpectTarget};
 
@@ -34,6 +34,23 @@ pub enum Source {
     HardwareLimit,
     /// The real-time budget.
     Timing,
+    /// The board contract: the plant received valid commands.
+    Contract,
+    /// The bus itself: no bus-off the scenario did not inject.
+    Bus,
+}
+
+impl Source {
+    /// The name in junit.xml's failure type and the report.
+    pub fn name(self) -> &'static str {
+        match self {
+            Source::Scenario => "expectation",
+            Source::HardwareLimit => "hardware_limit",
+            Source::Timing => "timing",
+            Source::Contract => "contract",
+            Source::Bus => "bus",
+        }
+    }
 }
 
 fn fmt_bound(v: Option<f64>) -> String {
@@ -189,6 +206,47 @@ pub fn scenario_outcomes(expects: &[Expect], watches: &[SignalWatch], metrics: &
         }
     }
     out
+}
+
+/// The contract's checks the scenario did not take over (by bounding the metric, or a metric that
+/// says the same thing the other way round, e.g. `commands_valid_s` for a silent controller).
+pub fn contract_outcomes(expects: &[Expect], metrics: &Metrics) -> Vec<Outcome> {
+    let mut out = Vec::new();
+    for &(m, limit, related) in CONTRACT_LIMITS {
+        let taken = expects.iter().any(|x| {
+            x.target == ExpectTarget::Metric(m) || related.iter().any(|r| x.target == ExpectTarget::Metric(*r))
+        });
+        if taken {
+            continue;
+        }
+        let name = format!("contract: the plant obeyed valid commands within {limit} {}", m.unit());
+        let mut o = metric_outcome(Some(&name), m, None, Some(limit), metrics.get(m), Source::Contract);
+        if o.measured.is_none() {
+            o.detail = format!(
+                "EcuFast, EcuBrake and EcuStatus were never all valid: the plant ran in its safe state the whole run, so nothing about the controller was judged ({}: not measured)",
+                m.name()
+            );
+        }
+        out.push(o);
+    }
+    out
+}
+
+/// The bus's own check, where the interface reports error frames: no bus-off unless the scenario
+/// injects one (a `bus_off` fault) or bounds `bus.bus_off` itself.
+pub fn bus_outcomes(expects: &[Expect], metrics: &Metrics, injects_bus_off: bool) -> Vec<Outcome> {
+    let m = Metric::BusOffEvents;
+    if injects_bus_off || expects.iter().any(|x| x.target == ExpectTarget::Metric(m)) || metrics.get(m).is_none() {
+        return Vec::new();
+    }
+    vec![metric_outcome(
+        Some("bus: no bus-off on the plant's interface"),
+        m,
+        None,
+        Some(0.0),
+        metrics.get(m),
+        Source::Bus,
+    )]
 }
 
 /// The hardware limits the scenario did not bound itself.

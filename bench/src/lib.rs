@@ -33,12 +33,14 @@
 pub mod adapter;
 pub mod convert;
 pub mod evidence;
+pub mod exec;
 pub mod expect;
 pub mod faults;
 pub mod fuzzing;
 pub mod logs;
 pub mod metrics;
 pub mod monitor;
+pub mod plan;
 pub mod plot;
 pub mod port;
 pub mod record;

@@ -63,8 +63,11 @@ metrics! {
     MaxArmatureCurrentA => "max_armature_current_a", "A", "Largest |armature current|.";
     OvervoltageS => "overvoltage_s", "s", "Time with the DC link above the pack's maximum voltage, cells × cell_voltage_max_v (hardware limit).";
     FaultDetectedMs => "fault_detected_ms", "ms", "First injected fault to its first sign: a supervision error on either side, a controller fault bit, or a safe state.";
-    ControllerSafeState => "controller_safe_state", "-", "1 if the controller reported its safe state.";
-    PlantSafeState => "plant_safe_state", "-", "1 if the plant fell back to its safe state after having been controlled.";
+    ControllerSafeState => "controller_safe_state", "-", "1 if the controller reported its safe state after it had once reported another (its start-up, before its inputs were first valid, does not count).";
+    PlantSafeState => "plant_safe_state", "-", "1 if the plant ran in its safe state: after having been controlled, or for the whole run because no valid command ever arrived.";
+    PlantSafeStateS => "plant_safe_state_s", "s", "Time the plant spent in its safe state after its commands were first valid (or the whole run if they never were).";
+    CommandsFirstValidS => "commands_first_valid_s", "s", "When EcuFast, EcuBrake and EcuStatus were first all valid (not measured: never).";
+    CommandsValidS => "commands_valid_s", "s", "Time the plant obeyed the controller (its commands all valid).";
     ControllerStrategy => "controller_strategy", "-", "EcuStatus.Strategy the controller last reported: 0 paper, 1 friction-only, 2 constant-current, 3 limits-only, 4 external (a law of its own).";
     LinkErrors => "link.errors", "-", "Errors the plant's receive supervision counted on controller frames.";
     ControllerLinkErrors => "controller_link.errors", "-", "Errors the builtin controller's supervision counted on plant frames.";
@@ -72,11 +75,22 @@ metrics! {
     TimingLatencyP50Us => "timing.latency_p50_us", "µs", "Median wake-up lateness (real time).";
     TimingLatencyP99Us => "timing.latency_p99_us", "µs", "99th percentile wake-up lateness (real time).";
     TimingLatencyMaxUs => "timing.latency_max_us", "µs", "Largest wake-up lateness (real time).";
-    TimingOverruns => "timing.overruns", "-", "Deadlines missed (real time).";
-    TimingOverrunRatio => "timing.overrun_ratio", "-", "timing.overruns / steps (real time).";
+    TimingOverruns => "timing.overruns", "-", "Deadlines missed: steps that woke a period or more late (real time; at most the steps).";
+    TimingMissedPeriods => "timing.missed_periods", "-", "Periods those late steps skipped (real time).";
+    TimingOverrunRatio => "timing.overrun_ratio", "-", "timing.overruns / steps, 0..1 (real time).";
+    BusOffEvents => "bus.bus_off", "-", "Bus-off error frames the plant's interface received (SocketCAN).";
+    BusErrorFrames => "bus.error_frames", "-", "Error frames the plant's interface received, every class (SocketCAN).";
     TimingLateCommands => "timing.late_commands", "-", "Judged steps in which no new EcuFast arrived.";
     TimingMaxCommandAgeMs => "timing.max_command_age_ms", "ms", "Oldest the newest EcuFast was at a judged step.";
 }
+
+/// What every run is judged on about the link and the board contract, unless its scenario bounds
+/// the metric itself (a scenario about a silent controller expects exactly the opposite): the
+/// plant received valid commands, within the heartbeat's timeout of the start (200 ms: the
+/// 10-cycle timeout of EcuStatus). A run in which the plant never obeyed a command says nothing
+/// about a controller, so it cannot pass by default (docs/verdicts.md, "Observations").
+pub const CONTRACT_LIMITS: &[(Metric, f64, &[Metric])] =
+    &[(Metric::CommandsFirstValidS, 0.2, &[Metric::CommandsValidS, Metric::PlantSafeStateS, Metric::PlantSafeState])];
 
 /// The hardware limits every run is judged on unless its scenario bounds the metric itself.
 ///

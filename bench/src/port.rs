@@ -94,6 +94,8 @@ pub struct SessionLog {
     pub residue: u64,
     /// The board's state in its first EcuInfo after the run, if one came before the bench left.
     pub state_after: Option<&'static str>,
+    /// The wall clock when the handshake began, µs since 1970 (handshake.log's time base).
+    pub wall_epoch_us: u64,
 }
 
 /// The builtin controller's calibration for the plant it drives: the vehicle and motor the
@@ -120,8 +122,7 @@ pub fn calibration(p: &PlantParams) -> controller::Params {
     c
 }
 
-/// The CAN bus's bitrate in regen.dbc's contract (the virtual bus models it by default).
-pub const DEFAULT_BITRATE_BPS: u32 = 1_000_000;
+pub use crate::plan::DEFAULT_BITRATE_BPS;
 
 /// The builtin controller on the in-process bus.
 pub struct BuiltinVirtual {
@@ -220,10 +221,8 @@ impl EcuPort for BuiltinVirtual {
 /// How long to wait for an external controller to show itself (its first EcuStatus), in both
 /// modes: in lockstep the heartbeat is the start-up handshake before step 0.
 pub const HEARTBEAT_TIMEOUT: Duration = Duration::from_secs(10);
-/// How long a lockstep step may wait for its answer by default (`--step-timeout`): generous,
-/// because a loaded host or an emulator can take seconds (2.58 s was seen under TCG), and a slow
-/// answer is not a broken controller.
-pub const STEP_TIMEOUT: Duration = Duration::from_secs(10);
+/// How long a lockstep step may wait for its answer by default (`--step-timeout`).
+pub const STEP_TIMEOUT: Duration = crate::plan::DEFAULT_STEP_TIMEOUT;
 
 pub use external::ExternalPort;
 
@@ -237,8 +236,7 @@ pub type SlcanPort = ExternalPort<firmware_link::slcan_tcp::SlcanTx, firmware_li
 mod external {
     use super::*;
     use dbc::messages::{
-        EcuInfo, EcuInfoSessionState, EcuStatus, PlantSession, PlantSessionCommand, PlantSessionSessionMode,
-        PlantStep,
+        EcuInfo, EcuInfoSessionState, EcuStatus, PlantSession, PlantSessionCommand, PlantSessionSessionMode, PlantStep,
     };
     use firmware_link::transport::CanTx;
     use std::time::Instant;
@@ -447,7 +445,13 @@ mod external {
             let name = self.name.clone();
             let t0 = Instant::now();
             let deadline = t0 + timeout;
-            self.session = Some(SessionLog::default());
+            self.session = Some(SessionLog {
+                wall_epoch_us: std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0, |d| d.as_micros() as u64)
+                    .saturating_sub(self.now_us()),
+                ..SessionLog::default()
+            });
             // 1. The board's heartbeat, with its versions and its last session.
             let mut protocol1_major: Option<u8> = None;
             let heard = loop {

@@ -139,8 +139,12 @@ pub struct Pacer {
     next: u64,
     /// Wake-up lateness (fixed memory: no allocation while pacing).
     pub lateness: Histogram,
-    /// Deadlines missed.
+    /// Deadlines missed: steps that woke a period or more after their deadline (at most one a
+    /// step, so never more than the steps run).
     pub overruns: u64,
+    /// Periods skipped because a step woke that late (a step one and a half periods late skips
+    /// one): what the plant did not step through in real time.
+    pub missed_periods: u64,
     /// The last wake-up's lateness, µs.
     pub last_late_us: u32,
 }
@@ -148,7 +152,15 @@ pub struct Pacer {
 impl Pacer {
     /// A pacer of `period`, starting now.
     pub fn new(period: Duration) -> Self {
-        Self { start: Instant::now(), period, next: 0, lateness: Histogram::default(), overruns: 0, last_late_us: 0 }
+        Self {
+            start: Instant::now(),
+            period,
+            next: 0,
+            lateness: Histogram::default(),
+            overruns: 0,
+            missed_periods: 0,
+            last_late_us: 0,
+        }
     }
 
     /// Waits for the next deadline and records how late the wake-up was.
@@ -164,7 +176,8 @@ impl Pacer {
         self.lateness.add(self.last_late_us);
         let behind = (late.as_nanos() / self.period.as_nanos().max(1)) as u64;
         if behind >= 1 {
-            self.overruns += behind;
+            self.overruns += 1;
+            self.missed_periods += behind;
             self.next += behind;
         }
         self.next += 1;
@@ -241,8 +254,9 @@ mod tests {
         std::thread::sleep(Duration::from_millis(9));
         p.wait();
         // Only lower bounds: a slow machine can only make the stall longer.
-        let missed = p.overruns;
-        assert!(missed >= 3, "a 9 ms stall at 2 ms misses at least 3 deadlines: {missed}");
+        let missed = p.missed_periods;
+        assert!(missed >= 3, "a 9 ms stall at 2 ms skips at least 3 periods: {missed}");
+        assert!(p.overruns >= 1 && p.overruns <= 2, "one late step (two on a very slow machine): {}", p.overruns);
         assert!(p.lateness.max_us().unwrap() >= 7_000, "the stall is in the lateness");
         // No burst: the next wait sleeps to the next grid point instead of returning at once.
         let before = Instant::now();

@@ -169,6 +169,8 @@ pub struct LinkCounters {
     pub controller_rx: Option<RxCounters>,
     /// The plant node's transmissions.
     pub plant_tx: TxCounters,
+    /// Remote frames the plant's interface received (counted and dropped).
+    pub plant_rx_remote_frames: u64,
     /// Plant values saturated to fit the DBC on the way out.
     pub plant_encode_saturated: u64,
     /// Actuation fields the plant refused or clamped.
@@ -247,6 +249,9 @@ pub struct RunResult {
     pub session: Option<crate::port::SessionLog>,
     /// What the bus did as the plant's interface saw it.
     pub bus_health: firmware_link::BusHealthStats,
+    /// The controller's own CAN state from its EcuStatus (last, worst: 0 error-active … 3
+    /// bus-off), if it was heard.
+    pub controller_bus: Option<(u8, u8)>,
 }
 
 impl RunResult {
@@ -355,6 +360,17 @@ struct Tracker {
     max_over_limit_a: f64,
     max_armature_a: f64,
     controller_safe: bool,
+    /// The controller has reported a state other than its safe state (its start-up before its
+    /// inputs were first valid does not count as entering it).
+    controller_seen_ok: bool,
+    /// When the plant first obeyed commands (all three valid), µs.
+    first_valid_us: Option<u64>,
+    /// Steps the plant obeyed the controller.
+    valid_steps: u64,
+    /// Steps in the safe state after the first valid commands.
+    safe_steps_after_valid: u64,
+    /// The controller's CAN state as its EcuStatus reports it: (last, worst).
+    controller_bus: Option<(u8, u8)>,
     first_fault_us: Option<u64>,
     detected_us: Option<u64>,
     late_commands: u64,
@@ -376,6 +392,11 @@ impl Tracker {
             max_over_limit_a: 0.0,
             max_armature_a: 0.0,
             controller_safe: false,
+            controller_seen_ok: false,
+            first_valid_us: None,
+            valid_steps: 0,
+            safe_steps_after_valid: 0,
+            controller_bus: None,
             first_fault_us,
             detected_us: None,
             late_commands: 0,
@@ -402,7 +423,20 @@ impl Tracker {
         self.max_over_limit_a = self.max_over_limit_a.max(r.charge_over_limit_a());
         self.max_armature_a = self.max_armature_a.max(r.sensors.armature_current_a.abs());
         let ctl_safe = r.controller.safe_state();
-        self.controller_safe |= ctl_safe;
+        if r.controller.heard {
+            self.controller_seen_ok |= !ctl_safe;
+            let b = r.controller.can_bus_code();
+            self.controller_bus = Some(self.controller_bus.map_or((b, b), |(_, w)| (b, w.max(b))));
+        }
+        self.controller_safe |= ctl_safe && self.controller_seen_ok;
+        if r.plant_safe {
+            if self.first_valid_us.is_some() {
+                self.safe_steps_after_valid += 1;
+            }
+        } else {
+            self.first_valid_us.get_or_insert(now_us);
+            self.valid_steps += 1;
+        }
         if let Some(f0) = self.first_fault_us
             && self.detected_us.is_none()
             && now_us >= f0
@@ -799,7 +833,21 @@ impl<'s> Runner<'s> {
         put(&mut metrics, Metric::OvervoltageS, viol.overvoltage_s);
         metrics.set(Metric::FaultDetectedMs, tracker.detected_us.map(|u| u as f64 / 1000.0));
         put(&mut metrics, Metric::ControllerSafeState, f64::from(u8::from(tracker.controller_safe)));
-        put(&mut metrics, Metric::PlantSafeState, f64::from(u8::from(adapter.safe_since_us().is_some())));
+        let never_valid = tracker.first_valid_us.is_none();
+        put(
+            &mut metrics,
+            Metric::PlantSafeState,
+            f64::from(u8::from(adapter.safe_since_us().is_some() || never_valid)),
+        );
+        let safe_steps = if never_valid { self.steps_done } else { tracker.safe_steps_after_valid };
+        put(&mut metrics, Metric::PlantSafeStateS, safe_steps as f64 * dt);
+        metrics.set(Metric::CommandsFirstValidS, tracker.first_valid_us.map(|u| u as f64 * 1e-6));
+        put(&mut metrics, Metric::CommandsValidS, tracker.valid_steps as f64 * dt);
+        let bus_health = port.bus_health();
+        if bus_health.observed {
+            put(&mut metrics, Metric::BusOffEvents, bus_health.classes.bus_off as f64);
+            put(&mut metrics, Metric::BusErrorFrames, bus_health.classes.total() as f64);
+        }
         metrics.set(Metric::ControllerStrategy, adapter.report().strategy_raw().map(f64::from));
         put(&mut metrics, Metric::SpeedEndKph, st.speed_mps * 3.6);
         let plant_rx = adapter.link_counters();
@@ -812,6 +860,7 @@ impl<'s> Runner<'s> {
             plant_rx: plant_rx.into(),
             controller_rx: controller_rx.map(Into::into),
             plant_tx: TxCounters { frames: ps.tx_frames, retries: ps.tx_retries, dropped: ps.tx_dropped },
+            plant_rx_remote_frames: ps.rx_remote_frames,
             plant_encode_saturated: adapter.encode_saturated(),
             plant_actuation_faults: plant.faults().total(),
             controller_encode_errors: port.controller_encode_errors(),
@@ -838,19 +887,26 @@ impl<'s> Runner<'s> {
             ..Timing::default()
         };
         if let Some(p) = &self.pacer {
-            timing::latency(&mut timing, &p.lateness, p.overruns);
+            timing::latency(&mut timing, &p.lateness, p.overruns, p.missed_periods);
             timing.budget = Some(ResolvedBudget::resolve(&self.scn.run.timing, self.dt_us, command_timeout_ms()));
         }
         metrics.set(Metric::TimingLatencyP50Us, timing.latency_p50_us.map(f64::from));
         metrics.set(Metric::TimingLatencyP99Us, timing.latency_p99_us.map(f64::from));
         metrics.set(Metric::TimingLatencyMaxUs, timing.latency_max_us.map(f64::from));
         metrics.set(Metric::TimingOverruns, timing.overruns.map(|o| o as f64));
-        metrics.set(Metric::TimingOverrunRatio, timing.overruns.map(|o| o as f64 / self.steps_done.max(1) as f64));
+        metrics.set(Metric::TimingMissedPeriods, timing.missed_periods.map(|o| o as f64));
+        metrics.set(
+            Metric::TimingOverrunRatio,
+            timing.overruns.map(|o| (o as f64 / self.steps_done.max(1) as f64).min(1.0)),
+        );
         put(&mut metrics, Metric::TimingLateCommands, timing.late_commands as f64);
         metrics.set(Metric::TimingMaxCommandAgeMs, timing.max_command_age_ms);
 
         let mut outcomes = expect::scenario_outcomes(&self.scn.expects, &tracker.watches, &metrics);
         outcomes.extend(expect::hardware_outcomes(&self.scn.expects, &metrics));
+        outcomes.extend(expect::contract_outcomes(&self.scn.expects, &metrics));
+        let injects_bus_off = self.scn.faults.iter().any(|f| f.kind == crate::scenario::FaultKind::BusOff);
+        outcomes.extend(expect::bus_outcomes(&self.scn.expects, &metrics, injects_bus_off));
         outcomes.extend(timing::judge(&timing));
         let fault_windows = fault_windows(self.scn, sim_s);
         RunResult {
@@ -863,7 +919,8 @@ impl<'s> Runner<'s> {
             status,
             port: port.describe(),
             session: port.session().cloned(),
-            bus_health: port.bus_health(),
+            bus_health,
+            controller_bus: self.tracker.controller_bus,
         }
     }
 }

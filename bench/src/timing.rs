@@ -38,8 +38,10 @@ pub struct Timing {
     pub latency_p99_us: Option<u32>,
     /// Maximum.
     pub latency_max_us: Option<u32>,
-    /// Missed deadlines (real time only).
+    /// Missed deadlines: steps that woke a period or more late (real time only; at most `steps`).
     pub overruns: Option<u64>,
+    /// Periods skipped by those late steps (real time only; may exceed `steps`).
+    pub missed_periods: Option<u64>,
     /// Judged steps in which no new EcuFast arrived (every bus, both modes).
     pub late_commands: u64,
     /// Steps judged on command age.
@@ -77,11 +79,12 @@ impl ResolvedBudget {
 }
 
 /// Fills the latency figures from a pacer's histogram.
-pub fn latency(t: &mut Timing, h: &Histogram, overruns: u64) {
+pub fn latency(t: &mut Timing, h: &Histogram, overruns: u64, missed_periods: u64) {
     t.latency_p50_us = h.quantile(0.5);
     t.latency_p99_us = h.quantile(0.99);
     t.latency_max_us = h.max_us();
     t.overruns = Some(overruns);
+    t.missed_periods = Some(missed_periods);
 }
 
 /// The timing outcomes of a real-time run (empty for lockstep: no budget).
@@ -102,33 +105,48 @@ pub fn judge(t: &Timing) -> Vec<Outcome> {
             )
         },
     ));
-    let ratio = t.overruns.map(|o| o as f64 / t.steps.max(1) as f64);
+    // Missed deadlines over deadlines (steps run), never above 1: the periods a late step
+    // skipped are reported beside, not divided by the steps.
+    let ratio = t.overruns.map(|o| (o as f64 / t.steps.max(1) as f64).min(1.0));
     out.push(outcome(
         format!("timing: at most {} % of deadlines missed", b.max_overrun_ratio * 100.0),
         ratio,
         b.max_overrun_ratio,
         |v| {
             format!(
-                "{} of {} deadlines missed ({:.3} %) (max {} %)",
+                "{} of {} deadlines missed ({:.3} %), {} periods skipped (max {} %)",
                 t.overruns.unwrap_or(0),
                 t.steps,
                 v * 100.0,
+                t.missed_periods.unwrap_or(0),
                 b.max_overrun_ratio * 100.0
             )
         },
     ));
-    let age = if t.judged_steps == 0 { Some(0.0) } else { t.max_command_age_ms };
-    out.push(outcome(
-        format!("timing: no command older than {} ms", b.max_command_age_ms),
-        age,
-        b.max_command_age_ms,
-        |v| {
+    // Over zero judged steps this is no verdict (a controller never heard, or heard only
+    // inside fault windows): it fails and says so, it does not pass on an empty set.
+    let name = format!("timing: no command older than {} ms", b.max_command_age_ms);
+    if t.judged_steps == 0 {
+        out.push(Outcome {
+            name,
+            pass: false,
+            measured: None,
+            min: None,
+            max: Some(b.max_command_age_ms),
+            detail: format!(
+                "not judged: 0 of {} steps had a command to judge (none received outside fault windows) (max {} ms)",
+                t.steps, b.max_command_age_ms
+            ),
+            source: Source::Timing,
+        });
+    } else {
+        out.push(outcome(name, t.max_command_age_ms, b.max_command_age_ms, |v| {
             format!(
                 "oldest command {v:.1} ms, {} late of {} judged steps (max {} ms)",
                 t.late_commands, t.judged_steps, b.max_command_age_ms
             )
-        },
-    ));
+        }));
+    }
     out
 }
 
@@ -170,7 +188,7 @@ mod tests {
         }
         h.add(max_us);
         let mut t = Timing { steps: 1000, judged_steps: 1000, max_command_age_ms: Some(age_ms), ..Timing::default() };
-        latency(&mut t, &h, overruns);
+        latency(&mut t, &h, overruns, overruns);
         t.budget = Some(ResolvedBudget::resolve(&TimingBudget::default(), 1000, 10.0));
         t
     }
@@ -184,6 +202,29 @@ mod tests {
         assert_eq!(failed(&rt(900, 0, 10.5)), ["timing: no command older than 10 ms"]);
         let d = &judge(&rt(571_000, 3_314, 1.0))[0].detail;
         assert!(d.contains("571000 µs") && d.contains("p99 40"), "{d}");
+    }
+
+    #[test]
+    fn the_overrun_share_never_exceeds_all_deadlines_and_skipped_periods_are_counted_apart() {
+        // Regression (issue 36): 6232 missed periods over 5832 steps read "106.859 % of deadlines
+        // missed" and failed a check meant to be unreachable.
+        let mut t = rt(900, 5832, 1.0);
+        t.steps = 5832;
+        t.missed_periods = Some(6232);
+        let o = &judge(&t)[1];
+        assert_eq!(o.measured, Some(1.0));
+        assert!(o.detail.contains("5832 of 5832 deadlines missed (100.000 %), 6232 periods skipped"), "{}", o.detail);
+    }
+
+    #[test]
+    fn command_age_over_zero_judged_steps_is_no_verdict() {
+        // Regression (issue 30): a controller never heard passed "no command older than 10 ms"
+        // over 0 judged steps.
+        let mut t = rt(900, 0, 0.0);
+        t.judged_steps = 0;
+        t.max_command_age_ms = None;
+        let o = &judge(&t)[2];
+        assert!(!o.pass && o.detail.starts_with("not judged: 0 of 1000 steps"), "{o:?}");
     }
 
     #[test]

@@ -62,7 +62,7 @@ pub fn snake(name: &str) -> String {
 /// `PLANT` → `Plant`, `ECU` → `Ecu`, `Esc_1` → `Esc1`: a node name as a Rust variant.
 fn camel(name: &str) -> String {
     let mut out = String::new();
-    for part in name.split(|c: char| c == '_' || c == '-').filter(|p| !p.is_empty()) {
+    for part in name.split(['_', '-']).filter(|p| !p.is_empty()) {
         let mut cs = part.chars();
         if let Some(c) = cs.next() {
             out.push(c.to_ascii_uppercase());
@@ -671,7 +671,13 @@ fn message_source(out: &mut String, m: &Message) {
                     f32lit(s.layout.factor),
                     f32lit(s.layout.offset)
                 );
-                let _ = writeln!(out, "    /// Sets `{}` clamped into its range in single precision (× {} for ÷ {}); NaN is an error.", s.name, f32lit(inv), f32lit(s.layout.factor));
+                let _ = writeln!(
+                    out,
+                    "    /// Sets `{}` clamped into its range in single precision (× {} for ÷ {}); NaN is an error.",
+                    s.name,
+                    f32lit(inv),
+                    f32lit(s.layout.factor)
+                );
                 let _ = writeln!(
                     out,
                     "    #[inline]\n    pub fn set_{acc}_f32_saturating(&mut self, value: f32) -> Result<&mut Self, CodecError> {{\n        if value.is_nan() {{\n            return Err(CodecError::NotFinite {{ signal: \"{}\" }});\n        }}\n        let value = value.clamp({}_f32, {}_f32);\n        let raw = {round}((value - {}_f32) * {}_f32).clamp({lo}, {hi});\n        {}\n        Ok(self)\n    }}\n",

@@ -335,7 +335,7 @@ mod tests {
         assert_eq!(s.on_command(0, Command::End(9)), Action::None);
         assert!(matches!(s.on_command(0, start(2, true)), Action::Join(_)), "the bench restarted");
         assert_eq!(s.on_command(0, Command::Abort(2)), Action::End);
-        assert_eq!(s.on_tick(0, 0), false, "no session, no step");
+        assert!(!s.on_tick(0, 0), "no session, no step");
         assert_eq!(s.counters().steps_outside_session, 1);
     }
 }

@@ -29,7 +29,6 @@ use socketcan::{CanFilter, CanFrame, EmbeddedFrame, Id, SocketOptions};
 use crate::frame::{Envelope, Frame};
 use crate::transport::{BusHealthStats, BusState, CanRx, CanTx, LinkError, LinkStats};
 
-
 /// Retries of a send that finds the transmit queue full.
 pub const TX_RETRIES: u32 = 50;
 /// Back-off between retries.
@@ -116,7 +115,7 @@ pub fn open(iface: &str, ids: &[Id]) -> Result<(SocketCanTx, SocketCanRx), LinkE
         start: Instant::now(),
         stats: Mutex::new(LinkStats::default()),
         state: Mutex::new(BusState::ErrorActive),
-        health: Mutex::new(BusHealthStats::default()),
+        health: Mutex::new(BusHealthStats { observed: true, ..BusHealthStats::default() }),
     });
     Ok((SocketCanTx { shared: Arc::clone(&shared) }, SocketCanRx { shared }))
 }

@@ -90,6 +90,10 @@ pub struct LinkStats {
 /// the evidence of a run, so a run with bit errors or a bus-off does not look clean.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct BusHealthStats {
+    /// Whether the transport sees error frames at all (SocketCAN does; the virtual bus and slcan
+    /// do not): without it the rest is empty because nothing was watched, not because the bus
+    /// was clean.
+    pub observed: bool,
     /// Error frames by class (a frame may carry several classes).
     pub classes: ErrorClasses,
     /// Error-state changes, in order, with the receiver's time (µs); at most

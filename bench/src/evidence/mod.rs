@@ -31,7 +31,7 @@ use dbc::candump;
 use firmware_link::frame::Frame;
 
 use crate::BenchError;
-use crate::expect::{Outcome, Source};
+use crate::expect::Outcome;
 use crate::faults::FaultCounts;
 use crate::metrics::Metrics;
 use crate::record::{Column, SignalTable, StepRecord};
@@ -40,7 +40,7 @@ use crate::scenario::Scenario;
 use crate::timing::Timing;
 
 /// The files the bench writes into an output folder (besides the plots' SVGs).
-pub const FILES: &[&str] = &["summary.json", "frames.log", "signals.csv", "junit.xml", "report.html"];
+pub const FILES: &[&str] = &["summary.json", "frames.log", "signals.csv", "junit.xml", "report.html", "handshake.log"];
 
 /// The plots' file stems.
 pub const PLOTS: &[&str] = &["speed", "braking_force", "soc", "current", "duty", "slip", "adhesion", "faults"];
@@ -117,6 +117,142 @@ pub struct Versions {
     pub message_set: String,
     /// FNV-1a 64 of regen.dbc.
     pub dbc_fnv1a64: String,
+    /// The session protocol the bench speaks, major.minor.
+    pub session_protocol: String,
+}
+
+/// The session with an external controller (summary.json `session`; null for an in-process one).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct SessionSummary {
+    /// The session's id.
+    pub id: u8,
+    /// The board's session protocol, major.minor (its EcuInfo).
+    pub board_protocol: Option<String>,
+    /// The board's message set, major.minor.
+    pub board_message_set: Option<String>,
+    /// Wall time from the first Start to the board's Ready, ms.
+    pub join_ms: f64,
+    /// Handshake frames the plant sent (before step 0 and after the run: handshake.log).
+    pub handshake_frames_sent: u64,
+    /// Handshake frames it received.
+    pub handshake_frames_received: u64,
+    /// EcuInfo frames that arrived during the run, kept out of frames.log.
+    pub residue_frames: u64,
+    /// The board's state after the run, from its first EcuInfo after End/Abort.
+    pub board_state_after: Option<&'static str>,
+    /// The board's CAN transmit error counter at its last EcuInfo.
+    pub board_tec: Option<u8>,
+    /// … its receive error counter.
+    pub board_rec: Option<u8>,
+}
+
+/// What the bus did (summary.json `bus`).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct BusSummary {
+    /// Whether the plant's interface reports error frames at all (SocketCAN does, the virtual
+    /// bus and slcan do not: their zeros are "not watched", not "clean").
+    pub error_frames_observed: bool,
+    /// Error frames by class.
+    pub error_frames: BusClasses,
+    /// The plant interface's error-state changes: `{t_s, state}`, s since the session began.
+    pub transitions: Vec<BusTransition>,
+    /// State changes beyond the kept ones.
+    pub transitions_dropped: u64,
+    /// The worst state the plant's interface was in.
+    pub worst_state: &'static str,
+    /// The plant's controller's error counters (TEC, REC), where its error frames carry them.
+    pub plant_tec: Option<u8>,
+    /// …
+    pub plant_rec: Option<u8>,
+    /// Remote frames received (counted, dropped).
+    pub remote_frames: u64,
+    /// The controller's own CAN state as its last EcuStatus reported it.
+    pub controller_state: Option<&'static str>,
+    /// The worst state its EcuStatus reported.
+    pub controller_worst_state: Option<&'static str>,
+}
+
+/// Error frames by class.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+#[allow(missing_docs)]
+pub struct BusClasses {
+    pub tx_timeout: u64,
+    pub lost_arbitration: u64,
+    pub controller: u64,
+    pub protocol: u64,
+    pub transceiver: u64,
+    pub no_ack: u64,
+    pub bus_off: u64,
+    pub bus_error: u64,
+    pub restarted: u64,
+    pub total: u64,
+}
+
+/// One error-state change.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct BusTransition {
+    /// When, s on the receiver's clock (since its socket opened).
+    pub t_s: f64,
+    /// The new state.
+    pub state: &'static str,
+}
+
+impl BusSummary {
+    fn of(r: &RunResult) -> Self {
+        let h = &r.bus_health;
+        let c = h.classes;
+        let name = |s: u8| match s {
+            0 => "error_active",
+            1 => "error_warning",
+            2 => "error_passive",
+            _ => "bus_off",
+        };
+        Self {
+            error_frames_observed: h.observed,
+            error_frames: BusClasses {
+                tx_timeout: c.tx_timeout,
+                lost_arbitration: c.lost_arbitration,
+                controller: c.controller,
+                protocol: c.protocol,
+                transceiver: c.transceiver,
+                no_ack: c.no_ack,
+                bus_off: c.bus_off,
+                bus_error: c.bus_error,
+                restarted: c.restarted,
+                total: c.total(),
+            },
+            transitions: h
+                .transitions
+                .iter()
+                .map(|(t, s)| BusTransition { t_s: *t as f64 * 1e-6, state: s.name() })
+                .collect(),
+            transitions_dropped: h.transitions_dropped,
+            worst_state: h.worst.name(),
+            plant_tec: h.counters.map(|c| c.0),
+            plant_rec: h.counters.map(|c| c.1),
+            remote_frames: r.link.plant_rx_remote_frames,
+            controller_state: r.controller_bus.map(|(last, _)| name(last)),
+            controller_worst_state: r.controller_bus.map(|(_, worst)| name(worst)),
+        }
+    }
+}
+
+impl SessionSummary {
+    fn of(s: &crate::port::SessionLog) -> Self {
+        let v = |x: Option<(u8, u8)>| x.map(|(a, b)| format!("{a}.{b}"));
+        Self {
+            id: s.id,
+            board_protocol: v(s.board_protocol),
+            board_message_set: v(s.board_message_set),
+            join_ms: s.join_ms,
+            handshake_frames_sent: s.frames.iter().filter(|f| f.sent).count() as u64,
+            handshake_frames_received: s.frames.iter().filter(|f| !f.sent).count() as u64,
+            residue_frames: s.residue,
+            board_state_after: s.state_after,
+            board_tec: s.board_error_counters.map(|c| c.0),
+            board_rec: s.board_error_counters.map(|c| c.1),
+        }
+    }
 }
 
 /// `summary.json`.
@@ -168,6 +304,10 @@ pub struct Summary {
     /// Times the loop found a recording ring full and waited for the writer thread (null while
     /// running). Nothing is dropped when it waits; in a real-time run the wait shows in the latency.
     pub evidence_writer_waits: Option<u64>,
+    /// The session with an external controller (null for an in-process one).
+    pub session: Option<SessionSummary>,
+    /// What the bus did.
+    pub bus_health: Option<BusSummary>,
     /// The files of this folder.
     pub files: Vec<String>,
 }
@@ -203,6 +343,7 @@ impl Summary {
                     dbc::messages::MESSAGE_SET_VERSION.1
                 ),
                 dbc_fnv1a64: format!("{:016x}", dbc::messages::DBC_FNV1A64),
+                session_protocol: format!("{}.{}", ecu::session::PROTOCOL_VERSION.0, ecu::session::PROTOCOL_VERSION.1),
             },
             expectations: Vec::new(),
             metrics: None,
@@ -210,8 +351,20 @@ impl Summary {
             faults_injected: None,
             timing: None,
             evidence_writer_waits: None,
+            session: None,
+            bus_health: None,
             files: Vec::new(),
         }
+    }
+
+    /// The summary of a run that could not start (the board did not answer, the interface is
+    /// missing): status `error`, no verdict, and why.
+    pub fn error(scn: &Scenario, h: &RunHeader, reason: &str) -> Self {
+        let mut s = Self::running(scn, h);
+        s.status = "error".into();
+        s.passed = Some(false);
+        s.reason = Some(reason.to_string());
+        s
     }
 
     /// The summary of a finished run.
@@ -232,6 +385,20 @@ impl Summary {
         s.link = Some(r.link.clone());
         s.faults_injected = Some(r.fault_counts);
         s.timing = Some(r.timing.clone());
+        s.session = r.session.as_ref().map(SessionSummary::of);
+        s.bus_health = Some(BusSummary::of(r));
+        // An external controller's strategy is its own: the summary says so, with what it
+        // reported (EcuStatus.Strategy) in the metric controller_strategy.
+        if r.session.is_some() {
+            s.strategy = match r.metrics.get(crate::metrics::Metric::ControllerStrategy).map(|v| v as u8) {
+                Some(0) => "paper",
+                Some(1) => "friction-only",
+                Some(2) => "constant-current",
+                Some(3) => "limits-only",
+                _ => "external",
+            }
+            .into();
+        }
         s
     }
 }
@@ -288,6 +455,9 @@ impl Evidence {
         }
         let summary = Summary::running(scn, header);
         write_atomic(dir, "summary.json", &summary_bytes(&summary))?;
+        // A junit.xml that says "not finished" from the start: a run that dies, or a disk that
+        // fills before the verdicts, leaves CI an error to show, never an old or green file.
+        write_atomic(dir, "junit.xml", junit_unfinished(scn, header).as_bytes())?;
         let open = |name: &str| -> Result<stream::Sink, BenchError> {
             Ok(Box::new(File::create(dir.join(name)).map_err(|e| io_err(dir, name, e))?))
         };
@@ -336,7 +506,9 @@ impl Evidence {
         let dir = self.dir.clone();
         let mut summary = Summary::of(scn, header, r);
         summary.evidence_writer_waits = Some(self.streams.waits());
-        write_atomic(&dir, "junit.xml", junit(scn, header, &summary, r).as_bytes())?;
+        if let Some(s) = &r.session {
+            write_atomic(&dir, "handshake.log", handshake_log(s, &header.iface).as_bytes())?;
+        }
         for (name, svg) in &plots {
             write_atomic(&dir, &format!("{name}.svg"), svg.as_bytes())?;
         }
@@ -344,9 +516,13 @@ impl Evidence {
         summary.files = FILES
             .iter()
             .filter(|f| **f != "frames.log" || self.streams.records_frames())
+            .filter(|f| **f != "handshake.log" || r.session.is_some())
             .map(|f| f.to_string())
             .chain(plots.iter().map(|(n, _)| format!("{n}.svg")))
             .collect();
+        // The verdicts last but one, the summary last: a junit.xml with a verdict exists only once
+        // every other file does, and a summary with one only once junit.xml does.
+        write_atomic(&dir, "junit.xml", junit(scn, header, &summary, r).as_bytes())?;
         write_atomic(&dir, "summary.json", &summary_bytes(&summary))?;
         Ok(summary)
     }
@@ -434,6 +610,28 @@ fn utc_timestamp() -> String {
     format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}", rem / 3600, rem % 3600 / 60, rem % 60)
 }
 
+/// The session's handshake as a candump `-L` log: the frames before step 0 and after the run,
+/// both ways, with wall-clock times (a handshake is not simulated; frames.log holds the run).
+pub fn handshake_log(s: &crate::port::SessionLog, iface: &str) -> String {
+    let mut w = candump::LineWriter::new(iface);
+    let mut out = Vec::new();
+    for f in &s.frames {
+        w.write(&mut out, s.wall_epoch_us + f.time_us, f.frame.raw_id(), f.frame.is_extended(), f.frame.data());
+    }
+    String::from_utf8(out).unwrap_or_default()
+}
+
+/// JUnit XML for a run under way: one errored test case, "not finished".
+pub fn junit_unfinished(scn: &Scenario, h: &RunHeader) -> String {
+    let suite = format!("{}.{}.seed{}", scn.name, h.strategy, h.seed);
+    format!(
+        "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuite name=\"{s}\" tests=\"1\" failures=\"0\" errors=\"1\" skipped=\"0\" time=\"0\" timestamp=\"{}\" hostname=\"{}\">\n  <testcase classname=\"{s}\" name=\"run completes\" time=\"0\"><error type=\"not_finished\" message=\"the run has not finished: if no hilbench process is running, it was killed or its evidence could not be written\">not finished</error></testcase>\n  <system-out/>\n  <system-err/>\n</testsuite>\n",
+        utc_timestamp(),
+        xml(&hostname()),
+        s = xml(&suite),
+    )
+}
+
 /// JUnit XML: one test case for the run completing, one per verdict; a run that did not
 /// complete is an `<error>`. Suite names carry scenario, strategy and seed so CI history of
 /// different runs does not collide.
@@ -488,11 +686,7 @@ pub fn junit(scn: &Scenario, h: &RunHeader, summary: &Summary, r: &RunResult) ->
         if !completed {
             s.push_str("<skipped message=\"not judged: the run did not complete\"/>");
         } else if !o.pass {
-            let kind = match o.source {
-                Source::Scenario => "expectation",
-                Source::HardwareLimit => "hardware_limit",
-                Source::Timing => "timing",
-            };
+            let kind = o.source.name();
             let _ = write!(s, "<failure type=\"{kind}\" message=\"{}\">{}</failure>", xml(&o.detail), xml(&o.detail));
         }
         s.push_str("</testcase>\n");

@@ -11,11 +11,12 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use bench::BenchError;
-use bench::evidence::{Evidence, RunHeader, Summary, write_atomic};
+use bench::evidence::{RunHeader, Summary};
+use bench::exec::Hooks;
 use bench::expect::{Source, fmt_value};
 use bench::metrics::{Metric, Metrics};
-use bench::port::{BuiltinVirtual, DEFAULT_BITRATE_BPS, EcuPort, calibration};
-use bench::run::{RunOptions, Status, StopFlag, Tee, run};
+use bench::plan::{BusChoice, RunPlan, RunRequest};
+use bench::run::{Status, StopFlag};
 use bench::scenario::{Scenario, StrategyName};
 use bench_live::{FINAL_WAIT, LiveServer};
 
@@ -118,10 +119,10 @@ pub struct Args {
     #[arg(long)]
     pub no_frames: bool,
     /// Bitrate the virtual bus models (arbitration, frame times), bit/s; 0 delivers at once.
-    #[arg(long, default_value_t = DEFAULT_BITRATE_BPS)]
+    #[arg(long, default_value_t = bench::plan::DEFAULT_BITRATE_BPS)]
     pub bitrate: u32,
-    /// Lockstep over SocketCAN: how long a step may wait for the controller's answer, s.
-    #[arg(long, default_value_t = bench::port::STEP_TIMEOUT.as_secs_f64())]
+    /// Lockstep with an external controller: how long a step may wait for its answer, s.
+    #[arg(long, default_value_t = bench::plan::DEFAULT_STEP_TIMEOUT.as_secs_f64())]
     pub step_timeout: f64,
     /// frames.log's time base, s since the Unix epoch (default: 2026-01-01T00:00:00Z in lockstep,
     /// so logs are reproducible; the wall clock at the start in real time).
@@ -164,69 +165,33 @@ pub fn sig2(x: f64) -> String {
     format!("{r:.decimals$}")
 }
 
-fn open_port(args: &Args, scn: &Scenario, step_us: u64) -> Result<(Box<dyn EcuPort>, String), BenchError> {
-    let lockstep = args.mode == Mode::Lockstep;
-    let strategy = args.strategy.unwrap_or(scn.run.strategy).strategy();
-    let cal = calibration(&scn.plant);
-    match (&args.bus, args.ecu) {
-        (Bus::Virtual, Ecu::External) => {
-            Err(BenchError::Input("--ecu external needs a real bus: --bus socketcan:IFACE or slcan:tcp:HOST:PORT".into()))
-        }
-        (Bus::Virtual, Ecu::Builtin) => {
-            let bitrate = (args.bitrate > 0).then_some(args.bitrate);
-            Ok((Box::new(BuiltinVirtual::with_step(cal, strategy, bitrate, step_us)), "vbus0".into()))
-        }
-        (Bus::SocketCan(iface), ecu) => {
-            open_socketcan(iface, (ecu == Ecu::Builtin).then_some((cal, strategy)), step_us, args.step_timeout, lockstep)
-                .map(|p| (p, iface.clone()))
-        }
-        (Bus::Slcan(_), Ecu::Builtin) => Err(BenchError::Input(
-            "--bus slcan: an slcan adapter is point to point, so the controller is the one behind it: use --ecu external".into(),
-        )),
-        (Bus::Slcan(peer), Ecu::External) => {
-            let mut p = bench::port::SlcanPort::connect(peer, step_us)?;
-            p.set_step_timeout(step_timeout(args.step_timeout)?);
-            p.join_session(lockstep, bench::port::HEARTBEAT_TIMEOUT)?;
-            Ok((Box::new(p) as Box<dyn EcuPort>, "slcan0".into()))
+impl Args {
+    /// The request these arguments make (validated into a plan by [`RunPlan::new`]).
+    pub fn request(&self, record: bool) -> RunRequest {
+        RunRequest {
+            mode: Some(match self.mode {
+                Mode::Lockstep => bench::plan::Mode::Lockstep,
+                Mode::Realtime => bench::plan::Mode::Realtime,
+            }),
+            bus: Some(match &self.bus {
+                Bus::Virtual => BusChoice::Virtual,
+                Bus::SocketCan(i) => BusChoice::SocketCan(i.clone()),
+                Bus::Slcan(p) => BusChoice::Slcan(p.clone()),
+            }),
+            external: self.ecu == Ecu::External,
+            strategy: self.strategy,
+            rate_hz: self.rate,
+            seed: self.seed,
+            out: self.out.clone(),
+            record,
+            no_frames: self.no_frames,
+            // The default bitrate is the virtual bus's; asking for another on a real bus is an error.
+            bitrate_bps: (self.bus == Bus::Virtual || self.bitrate != bench::plan::DEFAULT_BITRATE_BPS)
+                .then_some(self.bitrate),
+            step_timeout_s: Some(self.step_timeout),
+            log_epoch_s: self.log_epoch,
         }
     }
-}
-
-#[cfg(target_os = "linux")]
-fn open_socketcan(
-    iface: &str,
-    builtin: Option<(controller::Params, controller::Strategy)>,
-    step_us: u64,
-    step_timeout_s: f64,
-    lockstep: bool,
-) -> Result<Box<dyn EcuPort>, BenchError> {
-    let timeout = step_timeout(step_timeout_s)?;
-    let external = builtin.is_none();
-    let mut p = bench::port::SocketCanPort::open(iface, builtin, step_us)?;
-    p.set_step_timeout(timeout);
-    if external {
-        // Both modes: every run is a session the board joins (docs/board-contract.md).
-        p.join_session(lockstep, bench::port::HEARTBEAT_TIMEOUT)?;
-    }
-    Ok(Box::new(p))
-}
-
-#[cfg(not(target_os = "linux"))]
-fn open_socketcan(
-    _: &str,
-    _: Option<(controller::Params, controller::Strategy)>,
-    _: u64,
-    _: f64,
-    _: bool,
-) -> Result<Box<dyn EcuPort>, BenchError> {
-    Err(BenchError::Input("SocketCAN needs Linux".into()))
-}
-
-fn step_timeout(s: f64) -> Result<std::time::Duration, BenchError> {
-    if !(s.is_finite() && s > 0.0 && s <= 3600.0) {
-        return Err(BenchError::Input(format!("--step-timeout {s}: expected (0, 3600] s")));
-    }
-    Ok(std::time::Duration::from_secs_f64(s))
 }
 
 /// Runs with already-parsed arguments, writing evidence; `quiet` suppresses the report lines.
@@ -241,177 +206,163 @@ pub fn execute_unrecorded(args: &Args, scn: &Scenario, stop: &StopFlag) -> Resul
     execute_inner(args, scn, true, stop, false)
 }
 
-/// An observer that keeps nothing.
-struct Unrecorded;
-
-impl bench::run::Observer for Unrecorded {}
-
 fn execute_inner(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag, record: bool) -> Result<Done, BenchError> {
-    let lockstep = args.mode == Mode::Lockstep;
-    let rate_hz = args.rate.unwrap_or(scn.run.rate_hz);
-    let ms_per_step = 1000.0 / rate_hz;
-    if !(rate_hz.is_finite() && (1.0..=10.0).contains(&ms_per_step) && ms_per_step.fract() == 0.0) {
-        return Err(BenchError::Input(format!("--rate {rate_hz}: expected 1000, 500, 250, 200, 125 or 100 Hz")));
+    let plan = RunPlan::new(scn.clone(), &args.request(record)).map_err(|e| BenchError::Input(e.to_string()))?;
+    if args.live.is_some() && !(args.live_pace.is_finite() && args.live_pace >= 0.0) {
+        return Err(BenchError::Input(format!("--live-pace {}: expected a factor ≥ 0", args.live_pace)));
     }
-    if let Some(e) = args.log_epoch
-        && !(e.is_finite() && (0.0..=4.0e9).contains(&e))
-    {
-        return Err(BenchError::Input(format!("--log-epoch {e}: expected seconds since 1970 (0 to 4e9)")));
-    }
-    let seed = args.seed.unwrap_or(scn.seed);
-    let strategy = args.strategy.unwrap_or(scn.run.strategy);
-    let step_us = (1e6 / rate_hz).round() as u64;
-    let (mut port, iface) = open_port(args, scn, step_us)?;
-    let header = RunHeader {
-        mode: args.mode.name().into(),
-        bus: args.bus.to_string(),
-        controller: match args.ecu {
-            Ecu::Builtin => format!("builtin {}", strategy.name()),
-            Ecu::External => "external".into(),
-        },
-        strategy: strategy.name().into(),
-        seed,
-        iface,
-        rate_hz,
-        log_epoch_us: bench::evidence::log_epoch_us(args.log_epoch, lockstep),
-    };
-    let out = args.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&scn.name));
-    let record_every = ((0.01 * rate_hz).round() as u64).max(1);
-    let (mut evidence, cleared) = if record {
-        let (e, cleared) = Evidence::create(&out, scn, &header, !args.no_frames, record_every)?;
-        (Some(e), cleared)
-    } else {
-        (None, Vec::new())
-    };
+    let out = plan.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&scn.name));
     if !quiet {
         eprintln!(
-            "hilbench: {} ({}), seed {seed}, {} at {rate_hz} Hz, {}",
+            "hilbench: {} ({}), seed {}, {} at {} Hz, {}",
             scn.name,
             scn.file,
-            args.mode.name(),
-            port.describe()
+            plan.seed,
+            plan.mode.name(),
+            plan.rate_hz,
+            match &plan.bus {
+                BusChoice::Virtual => "virtual bus".to_string(),
+                b => b.to_string(),
+            }
         );
-        if !cleared.is_empty() {
-            eprintln!("hilbench: removed the previous run's {} from {}", cleared.join(", "), out.display());
-        }
-        eprintln!("hilbench: running; evidence streams to {}", out.display());
     }
-    tracing::info!(scenario = %scn.name, seed, mode = args.mode.name(), rate_hz, port = %port.describe(), out = %out.display(), "run starts");
-    let opts = RunOptions { lockstep, seed, rate_hz, progress: !quiet && std::io::stderr().is_terminal() };
     let mut live = match args.live {
         None => None,
         Some(addr) => {
-            if !(args.live_pace.is_finite() && args.live_pace >= 0.0) {
-                return Err(BenchError::Input(format!("--live-pace {}: expected a factor ≥ 0", args.live_pace)));
+            if !addr.ip().is_loopback() {
+                eprintln!(
+                    "hilbench: warning: the live view at {addr} is reachable from other machines and has no authentication: anyone who can reach it sees this run"
+                );
             }
-            let (server, feed) = LiveServer::start(addr, live_meta(scn, &header, args.mode))?;
+            let h = bench::exec::header(&plan, "-");
+            let (server, feed) = LiveServer::start(addr, live_meta(scn, &h, args.mode))?;
             eprintln!("hilbench: live view at {}", server.url());
-            Some((server, feed.pace(lockstep.then_some(args.live_pace))))
+            Some((server, feed.pace(plan.mode.is_lockstep().then_some(args.live_pace))))
         }
     };
-    let mut unrecorded = Unrecorded;
-    let observer: &mut dyn bench::run::Observer = match evidence.as_mut() {
-        Some(e) => e,
-        None => &mut unrecorded,
+    let out_for_start = out.clone();
+    let hooks = Hooks {
+        observer: live.as_mut().map(|(_, feed)| feed as &mut dyn bench::run::Observer),
+        progress: !quiet && std::io::stderr().is_terminal(),
+        on_start: (!quiet).then(|| {
+            Box::new(move |port: &str, cleared: &[String]| {
+                eprintln!("hilbench: {port}");
+                if !cleared.is_empty() {
+                    eprintln!(
+                        "hilbench: removed the previous run's {} from {}",
+                        cleared.join(", "),
+                        out_for_start.display()
+                    );
+                }
+                eprintln!("hilbench: running; evidence streams to {}", out_for_start.display());
+            }) as Box<dyn FnOnce(&str, &[String])>
+        }),
     };
-    let outcome = match live.as_mut() {
-        Some((_, feed)) => run(scn, &opts, port.as_mut(), &mut Tee(observer, feed), stop),
-        None => run(scn, &opts, port.as_mut(), observer, stop),
-    };
-    let result = match outcome {
-        Ok(r) => r,
+    let done = match bench::exec::execute(&plan, hooks, stop) {
+        Ok(d) => d,
         Err(e) => {
-            // The run could not start: say so in the folder, with no verdict.
-            let mut s = serde_json::json!({
-                "schema": bench::evidence::SUMMARY_SCHEMA, "status": "error", "verdict": "none", "passed": false,
-                "reason": e.to_string(), "scenario": {"name": scn.name, "file": scn.file},
-            })
-            .to_string();
-            s.push('\n');
-            if record {
-                let _ = write_atomic(&out, "summary.json", s.as_bytes());
-            }
             if let Some((server, _)) = live {
                 server.finish(None, serde_json::json!({"verdict": "NO VERDICT", "text": e.to_string()}), FINAL_WAIT);
             }
             return Err(e);
         }
     };
-    let summary = match evidence {
-        Some(e) => e.finish(scn, &header, &result),
-        None => Ok(Summary::of(scn, &header, &result)),
-    };
-    let code = match &result.status {
-        Status::Completed if result.passed() => 0,
-        Status::Completed => 1,
-        Status::Interrupted(sig) if *sig == SIGINT => 130,
-        _ => 2,
-    };
+    let result = &done.result;
     if let Some((server, feed)) = live {
         let dropped = feed.dropped();
-        let verdict = live_verdict(&result, summary.as_ref().err(), &out, dropped);
+        let verdict = live_verdict(result, done.write_error.as_ref(), &out, dropped);
         server.finish(Some(feed), verdict, FINAL_WAIT);
-        if dropped > 0 && !quiet && !lockstep {
+        if dropped > 0 && !quiet && !plan.mode.is_lockstep() {
             eprintln!(
                 "hilbench: the live view missed {dropped} steps (its queue was full; the run and its evidence did not)"
             );
         }
     }
-    let summary = summary?;
     if !quiet {
-        for o in &result.outcomes {
-            eprintln!("  {} {}: {}", if o.pass { "pass" } else { "FAIL" }, o.name, o.detail);
-        }
-        let m = |k: Metric| result.metrics.or_nan(k);
-        eprintln!(
-            "hilbench: {:.1} m, regen {:.1} kJ of {:.1} kJ braking (recovery {:.3}), SOC {:.4} → {:.4}; {}× real time",
-            m(Metric::DistanceM),
-            m(Metric::EnergyRegenJ) / 1e3,
-            m(Metric::EnergyBrakingJ) / 1e3,
-            m(Metric::EnergyRecoveryRatio),
-            m(Metric::SocStart),
-            m(Metric::SocEnd),
-            sig2(result.timing.speedup),
-        );
-        let t = &result.timing;
-        let timing_failed = result.outcomes.iter().any(|o| o.source == Source::Timing && !o.pass);
-        match t.budget {
-            None => eprintln!(
-                "hilbench: timing not judged (lockstep: simulated time); {} late commands in {} steps",
-                t.late_commands, t.steps
-            ),
-            Some(_) => eprintln!(
-                "hilbench: timing {}: latency p50 {} µs, p99 {} µs, max {} µs; {} overruns in {} steps; {} late commands, oldest command {} ms",
-                if timing_failed { "FAIL" } else { "pass" },
-                t.latency_p50_us.map_or("-".into(), |v| v.to_string()),
-                t.latency_p99_us.map_or("-".into(), |v| v.to_string()),
-                t.latency_max_us.map_or("-".into(), |v| v.to_string()),
-                t.overruns.unwrap_or(0),
-                t.steps,
-                t.late_commands,
-                t.max_command_age_ms.map_or("-".into(), fmt_value),
-            ),
-        }
-        let failed = result.outcomes.iter().filter(|o| !o.pass).count();
-        match &result.status {
-            Status::Completed if failed == 0 => {
-                eprintln!("hilbench: PASS: {} verdicts held; evidence in {}", result.outcomes.len(), out.display())
-            }
-            Status::Completed => eprintln!(
-                "hilbench: FAIL: {failed} of {} verdicts failed; evidence in {}",
-                result.outcomes.len(),
-                out.display()
-            ),
-            s => eprintln!(
-                "hilbench: NO VERDICT: the run did not complete ({}) at {:.3} s simulated: {}; evidence so far in {}",
-                s.name(),
-                t.sim_s,
-                s.reason().unwrap_or_default(),
-                out.display()
-            ),
-        }
+        print_report(&done, &out);
     }
-    Ok(Done { summary, metrics: result.metrics, code })
+    if let Some(e) = done.write_error {
+        return Err(e);
+    }
+    Ok(Done { summary: done.summary, metrics: done.result.metrics, code: done.code })
+}
+
+/// The run's lines on stderr: every verdict (or "not judged" when the run did not complete),
+/// the energy figures, the timing, and the verdict.
+fn print_report(done: &bench::exec::Done, out: &std::path::Path) {
+    let result = &done.result;
+    let completed = result.status == Status::Completed;
+    for o in &result.outcomes {
+        let mark = if !completed {
+            "not judged"
+        } else if o.pass {
+            "pass"
+        } else {
+            "FAIL"
+        };
+        eprintln!("  {mark} {}: {}", o.name, o.detail);
+    }
+    let m = |k: Metric| result.metrics.or_nan(k);
+    eprintln!(
+        "hilbench: {:.1} m, regen {:.1} kJ of {:.1} kJ braking (recovery {:.3}), SOC {:.4} → {:.4}; {}× real time",
+        m(Metric::DistanceM),
+        m(Metric::EnergyRegenJ) / 1e3,
+        m(Metric::EnergyBrakingJ) / 1e3,
+        m(Metric::EnergyRecoveryRatio),
+        m(Metric::SocStart),
+        m(Metric::SocEnd),
+        sig2(result.timing.speedup),
+    );
+    if let Some(s) = &done.summary.session {
+        eprintln!(
+            "hilbench: session {} with a board speaking protocol {} and message set {}: joined in {:.0} ms; {} handshake frames kept out of frames.log (handshake.log)",
+            s.id,
+            s.board_protocol.as_deref().unwrap_or("?"),
+            s.board_message_set.as_deref().unwrap_or("?"),
+            s.join_ms,
+            s.handshake_frames_sent + s.handshake_frames_received + s.residue_frames
+        );
+    }
+    let t = &result.timing;
+    let timing_failed = result.outcomes.iter().any(|o| o.source == Source::Timing && !o.pass);
+    match t.budget {
+        None => eprintln!(
+            "hilbench: timing not judged (lockstep: simulated time); {} late commands in {} steps",
+            t.late_commands, t.steps
+        ),
+        Some(_) => eprintln!(
+            "hilbench: timing {}: latency p50 {} µs, p99 {} µs, max {} µs; {} of {} deadlines missed ({} periods skipped); {} late commands, oldest command {} ms",
+            if timing_failed { "FAIL" } else { "pass" },
+            t.latency_p50_us.map_or("-".into(), |v| v.to_string()),
+            t.latency_p99_us.map_or("-".into(), |v| v.to_string()),
+            t.latency_max_us.map_or("-".into(), |v| v.to_string()),
+            t.overruns.unwrap_or(0),
+            t.steps,
+            t.missed_periods.unwrap_or(0),
+            t.late_commands,
+            t.max_command_age_ms.map_or("-".into(), fmt_value),
+        ),
+    }
+    let failed = result.outcomes.iter().filter(|o| !o.pass).count();
+    match (&result.status, &done.write_error) {
+        (_, Some(e)) => eprintln!("hilbench: NO VERDICT: the evidence could not be written: {e}"),
+        (Status::Completed, None) if failed == 0 => {
+            eprintln!("hilbench: PASS: {} verdicts held; evidence in {}", result.outcomes.len(), out.display())
+        }
+        (Status::Completed, None) => eprintln!(
+            "hilbench: FAIL: {failed} of {} verdicts failed; evidence in {}",
+            result.outcomes.len(),
+            out.display()
+        ),
+        (s, None) => eprintln!(
+            "hilbench: NO VERDICT: the run did not complete ({}) at {:.3} s simulated: {}; {} verdicts not judged; evidence so far in {}",
+            s.name(),
+            t.sim_s,
+            s.reason().unwrap_or_default(),
+            result.outcomes.len(),
+            out.display()
+        ),
+    }
 }
 
 fn live_meta(scn: &Scenario, header: &RunHeader, mode: Mode) -> serde_json::Value {
@@ -464,7 +415,7 @@ fn live_verdict(
 }
 
 /// SIGINT's number.
-pub const SIGINT: i32 = 2;
+pub const SIGINT: i32 = bench::exec::SIGINT;
 /// SIGTERM's number.
 pub const SIGTERM: i32 = 15;
 
