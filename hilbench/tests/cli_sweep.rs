@@ -592,3 +592,66 @@ fn a_previous_sweeps_table_and_point_folders_are_removed_first() {
     assert_eq!(left, [".sweep.lock", "grid.json", "notes.txt", "results.csv", "results.json"]);
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// The `run: |` script of the step named `name` in a workflow file, dedented.
+fn workflow_step(yml: &str, name: &str) -> String {
+    let lines: Vec<&str> = yml.lines().collect();
+    let step = lines.iter().position(|l| l.trim_start().starts_with(&format!("- name: {name}"))).unwrap();
+    let run = step + lines[step..].iter().position(|l| l.trim_start() == "run: |").unwrap();
+    let indent = lines[run].len() - lines[run].trim_start().len();
+    let body: Vec<&str> = lines[run + 1..]
+        .iter()
+        .take_while(|l| l.trim().is_empty() || l.len() - l.trim_start().len() > indent)
+        .map(|l| l.trim_start())
+        .collect();
+    body.join("\n")
+}
+
+#[test]
+fn the_ci_matrix_example_runs_its_shards_and_merges_them_into_the_one_process_table() {
+    // examples/ci/github-sweep.yml's own shard and merge scripts, run here as the matrix would
+    // (one process per matrix entry, the artifacts copied where download-artifact puts them).
+    let d = tmp("ci-matrix");
+    let yml = read(&root().join("examples/ci/github-sweep.yml"));
+    let shards: u64 = yml.lines().find_map(|l| l.trim().strip_prefix("SHARDS: ")).unwrap().parse().unwrap();
+    let matrix = yml.lines().find_map(|l| l.trim().strip_prefix("shard: [")).unwrap();
+    let entries: Vec<u64> = matrix.split(']').next().unwrap().split(',').map(|s| s.trim().parse().unwrap()).collect();
+    assert_eq!(entries, (0..shards).collect::<Vec<_>>(), "the matrix lists every shard of SHARDS once");
+    let s = braking(&d);
+    let sweep = format!("{s} {}", GRID.join(" "));
+    std::fs::copy(env!("CARGO_BIN_EXE_hilbench"), d.join("hilbench")).unwrap();
+    let bash = |script: &str, dir: &Path| {
+        let o = Command::new("bash")
+            .args(["-eo", "pipefail", "-c", script])
+            .env("SHARDS", shards.to_string())
+            .env("SWEEP", &sweep)
+            .current_dir(dir)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{script}\n{}", stderr(&o));
+    };
+    let shard_script = workflow_step(&yml, "shard");
+    assert!(shard_script.contains("--shard ${{ matrix.shard }}/$SHARDS"), "{shard_script}");
+    std::fs::create_dir_all(d.join("merge/shards")).unwrap();
+    for i in 0..shards {
+        let job = d.join(format!("job-{i}"));
+        std::fs::create_dir_all(&job).unwrap();
+        std::fs::copy(d.join("hilbench"), job.join("hilbench")).unwrap();
+        bash(&shard_script.replace("${{ matrix.shard }}", &i.to_string()), &job);
+        let artifact = d.join(format!("merge/shards/shard-{i}"));
+        assert!(
+            Command::new("cp").arg("-r").arg(job.join(format!("shard-{i}"))).arg(&artifact).status().unwrap().success()
+        );
+    }
+    std::fs::copy(d.join("hilbench"), d.join("merge/hilbench")).unwrap();
+    // The merge exits 1 (some points failed a verdict) like the sweep: the step's last command.
+    let merge_script = workflow_step(&yml, "merge");
+    let o = Command::new("bash").args(["-c", &merge_script]).current_dir(d.join("merge")).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{merge_script}\n{}", stderr(&o));
+    let one = d.join("one");
+    assert_eq!(hilbench(&sweep_args(&s, &one, &[])).status.code(), Some(1));
+    for f in ["results.csv", "results.json"] {
+        assert_eq!(read(&one.join(f)), read(&d.join("merge/merged").join(f)), "{f}");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}
