@@ -164,7 +164,7 @@ fn malformed_scenarios_name_file_line_and_what_was_expected() {
     );
     let o = hilbench(&["run", "scenarios/ece15.toml", "--ecu", "external"]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("--ecu external needs a real bus"));
+    assert!(stderr(&o).contains("--ecu: external needs a real bus"));
     let o = hilbench(&["run", "--help"]);
     let help = String::from_utf8_lossy(&o.stdout);
     for v in ["lockstep", "realtime", "builtin", "external", "friction-only"] {
@@ -321,7 +321,11 @@ fn a_killed_run_leaves_a_valid_log_prefix_and_no_verdict() {
     for line in log.lines() {
         dbc::candump::parse_line(line).unwrap();
     }
-    assert!(!out.join("junit.xml").exists() && !out.join("report.html").exists());
+    // junit.xml says "not finished" from the start (a CI reading it after a crash shows an
+    // error, not an old or green file); no report claims anything.
+    let junit = std::fs::read_to_string(out.join("junit.xml")).unwrap();
+    assert!(junit.contains("errors=\"1\"") && junit.contains("not_finished"), "{junit}");
+    assert!(!out.join("report.html").exists());
 }
 
 #[test]
@@ -405,7 +409,7 @@ fn a_sweep_in_shards_merges_into_the_same_table_as_one_run() {
     let a = std::fs::read_to_string(one.join("results.csv")).unwrap();
     assert_eq!(a, std::fs::read_to_string(merged.join("results.csv")).unwrap());
     assert_eq!(a.lines().count(), 5, "header and four points:\n{a}");
-    assert!(a.starts_with("index,initial.soc,driver.braking.initial_speed_kph,passed,distance_m"), "{a}");
+    assert!(a.starts_with("index,initial.soc,driver.braking.initial_speed_kph,passed,status,"), "{a}");
     let o = hilbench(&[
         "sweep",
         "scenarios/brake_30kph_z03.toml",
