@@ -151,13 +151,38 @@ const TRIANGLE: [f32; PER_SET] = {
     t
 };
 
-fn idx(level: Level) -> usize {
+/// The output universe's sample points, y_i = i / 200, computed once: const evaluation rounds each
+/// division as the FPU does (IEEE 754, to nearest), so the table holds the very values the loop
+/// used to divide out, 201 VDIV.F32 of 14 cycles each on a Cortex-M4F, every inference.
+const Y: [f32; SAMPLES] = {
+    let mut t = [0.0f32; SAMPLES];
+    let mut i = 0;
+    while i < SAMPLES {
+        t[i] = i as f32 / (SAMPLES - 1) as f32;
+        i += 1;
+    }
+    t
+};
+
+const fn idx(level: Level) -> usize {
     match level {
         Level::L => 0,
         Level::M => 1,
         Level::H => 2,
     }
 }
+
+/// [`RULES`] as indices: (speed, SOC, force) memberships of each rule, decoded once.
+const RULE_INDICES: [[u8; 3]; 18] = {
+    let mut t = [[0u8; 3]; 18];
+    let mut i = 0;
+    while i < 18 {
+        let r = RULES[i];
+        t[i] = [if matches!(r.speed, Level::L) { 0 } else { 1 }, idx(r.soc) as u8, idx(r.force) as u8];
+        i += 1;
+    }
+    t
+};
 
 /// Triangular output set k (centre k/10, half-width 0.1).
 pub fn output_membership(k: u8, y: f32) -> f32 {
@@ -175,9 +200,23 @@ fn set_strengths(strengths: &[f32; 18]) -> [f32; 11] {
     let mut sets = [0.0f32; 11];
     for (w, rule) in strengths.iter().zip(RULES.iter()) {
         let k = usize::from(rule.output);
-        sets[k] = sets[k].max(*w);
+        sets[k] = greater(sets[k], *w);
     }
     sets
+}
+
+/// min(a, b) as one comparison: f32::min's NaN handling costs a Cortex-M4F eight more
+/// instructions, and no value it sees here is NaN (the inputs are cleaned, a bell is 1/(1 + p)
+/// with p ≥ 0 or +∞). For equal values it returns `a`, as f32::min returns one of two equal
+/// values; none of them is −0.0, so which is the same bits.
+fn lesser(a: f32, b: f32) -> f32 {
+    if b < a { b } else { a }
+}
+
+/// max(a, b) as one comparison (see [`lesser`]): f32::max's result for every non-NaN `a`, NaN
+/// `b` included (both return `a`).
+fn greater(a: f32, b: f32) -> f32 {
+    if b > a { b } else { a }
 }
 
 /// The aggregate at `y` from set strengths: a triangle of half-width 0.1 centred at k/10 is zero
@@ -236,33 +275,105 @@ pub fn infer(front_force_n: f32, soc: f32, speed_kph: f32) -> Inference {
     let mu_s = soc_memberships(s);
     let mu_v = speed_memberships(v);
     let mut strengths = [0.0f32; 18];
-    for (w, rule) in strengths.iter_mut().zip(RULES.iter()) {
-        let sp = if rule.speed == Level::L { mu_v[0] } else { mu_v[1] };
-        *w = sp.min(mu_s[idx(rule.soc)]).min(mu_f[idx(rule.force)]);
+    // Padded to four, so that an index masked to two bits needs no bounds check.
+    let (mu_s, mu_f) = ([mu_s[0], mu_s[1], mu_s[2], 0.0], [mu_f[0], mu_f[1], mu_f[2], 0.0]);
+    for (w, &[v, s, f]) in strengths.iter_mut().zip(RULE_INDICES.iter()) {
+        *w = lesser(lesser(mu_v[usize::from(v & 1)], mu_s[usize::from(s & 3)]), mu_f[usize::from(f & 3)]);
     }
     let ratio = centroid_of_sets(&set_strengths(&strengths));
     Inference { ratio, strengths }
 }
 
+/// The first `r` in 1..=20 for which `pred` holds, 20 if none does (at 20 it is taken to hold),
+/// from a guess: `pred` must be false then true over 1..20. Exact whatever the guess (the walk
+/// stops where `pred` switches); a good guess makes it one or two evaluations.
+fn first_from(guess: usize, pred: impl Fn(usize) -> bool) -> usize {
+    let mut r = guess.clamp(1, PER_SET);
+    while r > 1 && pred(r - 1) {
+        r -= 1;
+    }
+    while r < PER_SET && !pred(r) {
+        r += 1;
+    }
+    r
+}
+
+/// A sample index near `x` samples, for [`first_from`] (any value is safe: it is clamped).
+fn near(x: f32) -> usize {
+    if x > 0.0 { x as usize } else { 0 }
+}
+
 /// The centroid of the aggregated output for set strengths MF0..MF10.
 fn centroid_of_sets(sets: &[f32; 11]) -> f32 {
     // Centroid on the sample grid y = i / 200: set k's triangle is 1 − |i − 20k| / 20 there,
-    // exact in integers, and only the sets centred at i/20 and i/20 + 1 reach sample i. Written
-    // for a microcontroller (the inference is most of a slow step's cost on a Cortex-M4F): the
-    // triangle from a table, two sets per sample, and min/max as plain comparisons, which equal
-    // f32::min/max here because no value is NaN (`clean` above) or negative.
+    // exact in integers, and only sets k and k + 1 reach the samples 20k < i < 20k + 20 between
+    // their centres. Written for a microcontroller (the inference is most of a slow step's cost
+    // on a Cortex-M4F), with the same sums in the same order over the same values as the loop it
+    // replaces (`tests::centroid_before`), so the result is the same bits:
+    // - y from a table (no division: VDIV.F32 takes 14 cycles);
+    // - between two centres the aggregate max(min(s_k, T[r]), min(s_k+1, T[20 − r])) is
+    //   piecewise: the falling clip min(s_k, T[r]) is s_k and then the triangle's falling flank,
+    //   the rising clip is the rising flank and then s_k+1, and the first is non-increasing, the
+    //   second non-decreasing, so the aggregate is the falling clip up to the first sample where
+    //   the rising one exceeds it, and the rising clip from there. Three short walks find the
+    //   breaks (exactly where the comparisons of the sample-by-sample loop switch), and each run
+    //   adds its values (a constant or a table's flank) without a comparison;
+    // - a segment whose two sets are both 0 is skipped: its samples' aggregate is +0.0, and adding
+    //   +0.0 × y to non-negative sums leaves them exactly as they were (MF6 and MF7 have no rule,
+    //   so at least one segment is skipped in every inference);
+    // - min/max as plain comparisons ([`lesser`]), and no max with 0 (the aggregate's lower
+    //   bound): set strengths are +0.0 or positive, the triangle is positive inside its support,
+    //   so each clipped set already is.
     let (mut num, mut den) = (0.0f32, 0.0f32);
-    let lesser = |a: f32, b: f32| if b < a { b } else { a };
-    let greater = |a: f32, b: f32| if b > a { b } else { a };
-    for i in 0..SAMPLES {
-        let (mid, r) = (i / PER_SET, i % PER_SET);
-        let mut agg = greater(0.0, lesser(sets[mid], TRIANGLE[r]));
-        if r > 0 && mid < 10 {
-            agg = greater(agg, lesser(sets[mid + 1], TRIANGLE[PER_SET - r]));
-        }
-        num += agg * (i as f32 / (SAMPLES - 1) as f32);
+    let mut add = |agg: f32, y: f32| {
+        num += agg * y;
         den += agg;
+    };
+    for k in 0..10 {
+        let (falling, rising) = (sets[k], sets[k + 1]);
+        if falling == 0.0 && rising == 0.0 {
+            continue;
+        }
+        // Samples 20k ..= 20k + 19: r = 0 is set k's centre (set k + 1 is zero there).
+        let ys = &Y[k * PER_SET..(k + 1) * PER_SET];
+        add(lesser(falling, TRIANGLE[0]), ys[0]);
+        let fall = |r: usize| lesser(falling, TRIANGLE[r]);
+        let rise = |r: usize| lesser(rising, TRIANGLE[PER_SET - r]);
+        // The falling clip is the flank from p on, the rising clip the constant from q on, and
+        // the rising clip wins from c on (each in 1..=20). The guesses are where the continuous
+        // triangles 1 − r/20 and r/20 cross the clips and each other; `first_from` makes them
+        // exact.
+        let n = PER_SET as f32;
+        let p = first_from(near(n - n * falling) + 1, |r| TRIANGLE[r] < falling);
+        let q = first_from(near(n * rising), |r| TRIANGLE[PER_SET - r] >= rising);
+        let cross = if lesser(falling, rising) >= 0.5 {
+            n / 2.0
+        } else if falling <= rising {
+            n * falling
+        } else {
+            n - n * rising
+        };
+        let c = first_from(near(cross) + 1, |r| rise(r) > fall(r));
+        for &y in &ys[1..c.min(p)] {
+            add(falling, y);
+        }
+        if p < c {
+            for (&t, &y) in TRIANGLE[p..c].iter().zip(&ys[p..c]) {
+                add(t, y);
+            }
+        }
+        if c < q {
+            // r = c..q takes T[20 − r]: T[20 − c] down to T[21 − q].
+            for (&t, &y) in TRIANGLE[PER_SET + 1 - q..=PER_SET - c].iter().rev().zip(&ys[c..q]) {
+                add(t, y);
+            }
+        }
+        for &y in &ys[c.max(q)..] {
+            add(rising, y);
+        }
     }
+    // Sample 200, MF10's centre, alone.
+    add(lesser(sets[10], TRIANGLE[0]), Y[SAMPLES - 1]);
     if den > 1e-9 { (num / den).clamp(0.0, 1.0) } else { 0.0 }
 }
 
@@ -318,7 +429,10 @@ mod tests {
     /// The centroid loop as it was before it was written for a microcontroller: every sample,
     /// three candidate sets, the triangle divided out, f32::min/max.
     fn centroid_before(strengths: &[f32; 18]) -> f32 {
-        let sets = set_strengths(strengths);
+        centroid_before_sets(&set_strengths(strengths))
+    }
+
+    fn centroid_before_sets(sets: &[f32; 11]) -> f32 {
         let (mut num, mut den) = (0.0f32, 0.0f32);
         for i in 0..SAMPLES {
             let mid = i / PER_SET;
@@ -362,6 +476,34 @@ mod tests {
             n += 1;
         }
         assert!(n > 100_000);
+    }
+
+    /// The centroid's breaks fall where a set strength equals a triangle sample, or is next to
+    /// one: every pair of such strengths (and 0, 1, ½ and their neighbours) on every pair of
+    /// neighbouring sets, against the sample-by-sample loop, bit for bit.
+    #[test]
+    fn the_centroid_is_the_same_bits_at_every_break() {
+        let up = |x: f32| f32::from_bits(x.to_bits() + 1);
+        let down = |x: f32| if x > 0.0 { f32::from_bits(x.to_bits() - 1) } else { x };
+        let mut values = std::vec![0.0f32, 1.0, 0.5, up(0.5), down(0.5), 1e-30, down(1.0)];
+        for &t in TRIANGLE.iter() {
+            values.extend([t, up(t), down(t)]);
+        }
+        let mut n = 0;
+        for k in 0..10 {
+            for &a in &values {
+                for &b in &values {
+                    let mut sets = [0.0f32; 11];
+                    sets[k] = a;
+                    sets[k + 1] = b;
+                    // A third set elsewhere, so that the centroid is not one segment's alone.
+                    sets[(k + 5) % 11] = 0.3;
+                    assert_eq!(centroid_of_sets(&sets).to_bits(), centroid_before_sets(&sets).to_bits(), "{sets:?}");
+                    n += 1;
+                }
+            }
+        }
+        assert!(n > 40_000, "{n}");
     }
 
     #[test]
