@@ -9,7 +9,8 @@
 //! and its script are compiled into the binary: it loads with no network.
 //!
 //! The server listens on loopback unless told otherwise (`--live 0.0.0.0:8080` is the user's
-//! choice, never the default). When the run ends, the verdict goes to every connected page
+//! choice, never the default, and is served with a warning on stderr: the page has no
+//! authentication). When the run ends, the verdict goes to every connected page
 //! before the bench exits (waiting at most [`FINAL_WAIT`]).
 
 pub mod view;
@@ -46,6 +47,24 @@ const PAGE_JS: &str = include_str!("page.js");
 /// The default address: loopback, a free port.
 pub fn default_addr() -> SocketAddr {
     SocketAddr::from(([127, 0, 0, 1], 0))
+}
+
+/// What to tell the user when the page is served beyond this machine (`--live 0.0.0.0:8080`, or
+/// any address that is not loopback): the server has no authentication and no encryption, so
+/// anyone who can reach the address sees the run. None on loopback.
+pub fn exposure_warning(addr: SocketAddr) -> Option<String> {
+    if addr.ip().is_loopback() {
+        return None;
+    }
+    let reach = if addr.ip().is_unspecified() {
+        "on every network interface of this machine".to_string()
+    } else {
+        format!("on {}", addr.ip())
+    };
+    Some(format!(
+        "warning: the live view at {addr} is served {reach} with no authentication and no encryption: anyone who \
+         can reach it can watch the run (the page is read-only); leave --live's address out to serve loopback only"
+    ))
 }
 
 #[derive(Default)]
@@ -156,6 +175,11 @@ impl LiveServer {
             .and_then(|l| l.set_nonblocking(true).map(|()| l))
             .map_err(|e| BenchError::Input(format!("--live {addr}: cannot listen: {e}")))?;
         let addr = listener.local_addr().map_err(|e| BenchError::Input(format!("--live {addr}: {e}")))?;
+        // Printed here, where `run --live` and `monitor --live` both pass, and not only logged:
+        // `-q` must not hide that the page is open to the network.
+        if let Some(w) = exposure_warning(addr) {
+            eprintln!("hilbench: {w}");
+        }
         let rt = tokio::runtime::Builder::new_current_thread()
             .enable_all()
             .build()

@@ -97,3 +97,15 @@ fn an_address_in_use_is_a_clear_error() {
     let err = LiveServer::start_monitor(addr, Value::Null).err().expect("refused");
     assert!(err.to_string().starts_with(&format!("--live {addr}: cannot listen")), "{err}");
 }
+
+#[test]
+fn an_address_beyond_loopback_gets_a_warning_and_loopback_none() {
+    let at = |a: &str| exposure_warning(a.parse().expect("address"));
+    assert_eq!(at("127.0.0.1:8080"), None);
+    assert_eq!(at("[::1]:8080"), None);
+    let w = at("0.0.0.0:8080").expect("a warning");
+    assert!(w.contains("every network interface") && w.contains("no authentication"), "{w}");
+    assert!(at("[::]:8080").expect("a warning").contains("every network interface"));
+    let w = at("192.168.1.20:8080").expect("a warning");
+    assert!(w.contains("on 192.168.1.20 with no authentication"), "{w}");
+}

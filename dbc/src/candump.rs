@@ -116,6 +116,126 @@ pub fn parse_line(line: &str) -> Result<LogFrame, ParseError> {
     Ok(LogFrame { time_s, iface: iface.to_string(), id, extended, remote: false, error, data })
 }
 
+/// The longest line [`LogReader`] reads. A candump `-L` line is at most about 90 bytes (a 20-digit
+/// timestamp, a 15-byte interface name, a 29-bit id, 8 data bytes, `-x`'s direction); 1 KiB
+/// leaves room for any whitespace a tool adds and still bounds what one line can cost.
+pub const MAX_LINE_BYTES: usize = 1024;
+
+/// Why [`LogReader`] skipped a line.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum Skip {
+    /// The line is longer than [`MAX_LINE_BYTES`]: no candump line is; its bytes were read
+    /// through, not kept.
+    #[error("{0} bytes long, longer than any candump line ({MAX_LINE_BYTES} bytes at most)")]
+    TooLong(u64),
+    /// Not UTF-8 text.
+    #[error("not UTF-8")]
+    NotUtf8,
+    /// Text, but not a frame.
+    #[error("{0}")]
+    Malformed(ParseError),
+}
+
+/// Reads a candump `-L` log line by line in memory that does not depend on the input: a line
+/// longer than [`MAX_LINE_BYTES`] is read through and reported as [`Skip::TooLong`] instead of
+/// being collected (a log with a 1 GB line once cost 1 GB to decode). Yields each line that is
+/// not blank, with its 1-based number, as a frame or the reason it was skipped; a read error
+/// ends the iteration (as an `Err` naming the line). [`LogReader::offset`] and
+/// [`LogReader::resume`] let a second pass start where an earlier one noted a position.
+#[derive(Debug)]
+pub struct LogReader<R> {
+    inner: R,
+    line: Vec<u8>,
+    /// Lines consumed so far.
+    lines: usize,
+    /// Bytes consumed so far.
+    offset: u64,
+    failed: bool,
+}
+
+impl<R: std::io::BufRead> LogReader<R> {
+    /// Reads `inner` from its start.
+    pub fn new(inner: R) -> Self {
+        Self::resume(inner, 0, 0)
+    }
+
+    /// Reads `inner`, positioned `offset` bytes into a log after `lines` whole lines (as
+    /// [`LogReader::offset`] and [`LogReader::lines`] gave them), numbering lines from there.
+    pub fn resume(inner: R, lines: usize, offset: u64) -> Self {
+        Self { inner, line: Vec::with_capacity(128), lines, offset, failed: false }
+    }
+
+    /// Bytes consumed: the offset of the next line.
+    pub fn offset(&self) -> u64 {
+        self.offset
+    }
+
+    /// Lines consumed (blank ones included).
+    pub fn lines(&self) -> usize {
+        self.lines
+    }
+
+    /// The next line's bytes into `self.line` (at most [`MAX_LINE_BYTES`] of them); its full
+    /// length, or None at the end of the input.
+    fn next_line(&mut self) -> std::io::Result<Option<u64>> {
+        self.line.clear();
+        let mut len = 0u64;
+        loop {
+            let buf = match self.inner.fill_buf() {
+                Ok(b) => b,
+                Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                Err(e) => return Err(e),
+            };
+            if buf.is_empty() {
+                return Ok((len > 0).then_some(len));
+            }
+            let (take, end) = match buf.iter().position(|&b| b == b'\n') {
+                Some(i) => (i, true),
+                None => (buf.len(), false),
+            };
+            let room = MAX_LINE_BYTES.saturating_sub(self.line.len()).min(take);
+            self.line.extend_from_slice(&buf[..room]);
+            len += take as u64;
+            let used = take + usize::from(end);
+            self.inner.consume(used);
+            self.offset += used as u64;
+            if end {
+                return Ok(Some(len));
+            }
+        }
+    }
+}
+
+impl<R: std::io::BufRead> Iterator for LogReader<R> {
+    type Item = std::io::Result<(usize, Result<LogFrame, Skip>)>;
+
+    fn next(&mut self) -> Option<Self::Item> {
+        while !self.failed {
+            let len = match self.next_line() {
+                Ok(Some(len)) => len,
+                Ok(None) => return None,
+                Err(e) => {
+                    self.failed = true;
+                    let msg = format!("reading line {}: {e}", self.lines + 1);
+                    return Some(Err(std::io::Error::new(e.kind(), msg)));
+                }
+            };
+            self.lines += 1;
+            if len > MAX_LINE_BYTES as u64 {
+                return Some(Ok((self.lines, Err(Skip::TooLong(len)))));
+            }
+            let Ok(text) = core::str::from_utf8(&self.line) else {
+                return Some(Ok((self.lines, Err(Skip::NotUtf8))));
+            };
+            if text.trim().is_empty() {
+                continue;
+            }
+            return Some(Ok((self.lines, parse_line(text).map_err(Skip::Malformed))));
+        }
+        None
+    }
+}
+
 /// Appends one log line (with a trailing newline) for a frame at `time_us` microseconds.
 pub fn write_line(out: &mut String, time_us: u64, iface: &str, id: u32, extended: bool, data: &[u8]) {
     let mut bytes = Vec::with_capacity(64);
@@ -290,6 +410,85 @@ mod tests {
         let line = std::str::from_utf8(b"(5) G 2ee#.FF\xf3\xb6\x88\x80").unwrap();
         assert!(parse_line(line).unwrap_err().0.contains("not hexadecimal"));
         assert!(parse_line("(1.0) vcan0 +FF#00").unwrap_err().0.contains("not hexadecimal"));
+    }
+
+    /// A reader that hands out at most 7 bytes per `fill_buf`, so lines span many refills.
+    struct Trickle<'a>(&'a [u8]);
+
+    impl std::io::Read for Trickle<'_> {
+        fn read(&mut self, out: &mut [u8]) -> std::io::Result<usize> {
+            let n = out.len().min(self.0.len()).min(7);
+            out[..n].copy_from_slice(&self.0[..n]);
+            self.0 = &self.0[n..];
+            Ok(n)
+        }
+    }
+
+    #[test]
+    fn the_reader_numbers_lines_skips_bad_ones_and_resumes_at_an_offset() {
+        let text = b"(1.000000) can0 123#11\n\n(1.5) can0 ZZZ#00\n\xff\xfe\n(2.000000) can0 7FF#\r\n(3.0) can0 001#01";
+        let mut r = LogReader::new(std::io::BufReader::with_capacity(3, Trickle(text)));
+        let (n, f) = r.next().unwrap().unwrap();
+        assert_eq!((n, f.unwrap().id), (1, 0x123));
+        let (n, skip) = r.next().unwrap().unwrap();
+        assert_eq!(n, 3, "blank line 2 is not yielded but counted");
+        assert!(matches!(skip, Err(Skip::Malformed(_))), "{skip:?}");
+        assert_eq!(r.next().unwrap().unwrap(), (4, Err(Skip::NotUtf8)));
+        let at = (r.lines(), r.offset());
+        let (n, f) = r.next().unwrap().unwrap();
+        assert_eq!((n, f.unwrap().id), (5, 0x7FF));
+        let (n, f) = r.next().unwrap().unwrap();
+        assert_eq!((n, f.unwrap().data), (6, vec![1]), "a last line without a newline");
+        assert!(r.next().is_none());
+        // A second pass from the noted position reads the same lines under the same numbers.
+        let rest = &text[usize::try_from(at.1).unwrap()..];
+        let again: Vec<usize> = LogReader::resume(rest, at.0, at.1).map(|x| x.unwrap().0).collect();
+        assert_eq!(again, vec![5, 6]);
+    }
+
+    #[test]
+    fn an_overlong_line_is_read_through_in_bounded_memory_and_reported() {
+        // 10 MB of one line between two frames: skipped with its length, the next line read,
+        // and the reader never holds more than MAX_LINE_BYTES of it.
+        let mut text = b"(1.0) can0 123#11\n".to_vec();
+        text.extend(std::iter::repeat_n(b'A', 10_000_000));
+        text.extend_from_slice(b"\n(2.0) can0 124#22\n");
+        let mut r = LogReader::new(std::io::BufReader::new(&text[..]));
+        assert!(r.next().unwrap().unwrap().1.is_ok());
+        assert_eq!(r.next().unwrap().unwrap(), (2, Err(Skip::TooLong(10_000_000))));
+        assert!(r.line.capacity() <= MAX_LINE_BYTES.max(128), "held {} bytes", r.line.capacity());
+        let (n, f) = r.next().unwrap().unwrap();
+        assert_eq!((n, f.unwrap().id), (3, 0x124));
+        // Exactly MAX_LINE_BYTES is still read as a line (here: a malformed one).
+        let mut text = vec![b' '; MAX_LINE_BYTES - 17];
+        text.extend_from_slice(b"(1.0) can0 123#11");
+        assert_eq!(text.len(), MAX_LINE_BYTES);
+        let (_, f) = LogReader::new(&text[..]).next().unwrap().unwrap();
+        assert_eq!(f.unwrap().id, 0x123);
+        text.insert(0, b' ');
+        let (_, f) = LogReader::new(&text[..]).next().unwrap().unwrap();
+        assert_eq!(f, Err(Skip::TooLong(MAX_LINE_BYTES as u64 + 1)));
+    }
+
+    #[test]
+    fn a_read_error_names_its_line_and_ends_the_reading() {
+        struct Broken(usize);
+        impl std::io::Read for Broken {
+            fn read(&mut self, out: &mut [u8]) -> std::io::Result<usize> {
+                if self.0 == 0 {
+                    return Err(std::io::Error::other("disk on fire"));
+                }
+                self.0 -= 1;
+                out[..18].copy_from_slice(b"(1.0) can0 123#11\n");
+                Ok(18)
+            }
+        }
+        let mut r = LogReader::new(std::io::BufReader::new(Broken(2)));
+        assert!(r.next().unwrap().is_ok());
+        assert!(r.next().unwrap().is_ok());
+        let e = r.next().unwrap().unwrap_err();
+        assert_eq!(e.to_string(), "reading line 3: disk on fire");
+        assert!(r.next().is_none());
     }
 
     #[test]

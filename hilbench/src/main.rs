@@ -3,15 +3,37 @@
 //! A thin `main` → `run() -> Result<ExitCode>`: each subcommand lives in its own file under
 //! `cmd/`, parses its arguments into a plan, and returns the exit code it means (0 success,
 //! 1 problems found or expectations failed, 2 unreadable input or a run that could not complete).
+//! A closed standard output (`hilbench decode LOG | head`) ends a command quietly with exit 0.
 
 use std::process::ExitCode;
+use std::sync::OnceLock;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, Parser, Subcommand};
 
 mod cmd;
 
+/// `--version`: the program's version and the versions it speaks on the bus, the DBC's message
+/// set (`dbc/regen.dbc`'s VERSION) and the session protocol (PlantSession/EcuInfo), which a
+/// board must match.
+fn version_text() -> &'static str {
+    static TEXT: OnceLock<String> = OnceLock::new();
+    TEXT.get_or_init(|| {
+        let (m, n) = dbc::messages::MESSAGE_SET_VERSION;
+        let (p, q) = ecu::session::PROTOCOL_VERSION;
+        format!("{} (message set {m}.{n}, session protocol {p}.{q})", env!("CARGO_PKG_VERSION"))
+    })
+}
+
 #[derive(Parser)]
-#[command(name = "hilbench", version, about = "Hardware-in-the-loop bench for regenerative-braking controllers")]
+#[command(
+    name = "hilbench",
+    version = version_text(),
+    about = "Hardware-in-the-loop bench for regenerative-braking controllers",
+    after_long_help = "Exit status: 0 success; 1 a verdict, check or expectation failed; 2 input that cannot be \
+                       used (a missing or unreadable file, a file that is not a DBC, a scenario with errors) or a run \
+                       that could not start or complete; 130 a run interrupted by Ctrl-C. A closed standard output \
+                       (hilbench decode LOG | head) ends a command quietly with 0."
+)]
 struct Cli {
     /// More log output on stderr (-v info, -vv debug, -vvv trace); RUST_LOG overrides.
     #[arg(short, long, global = true, action = clap::ArgAction::Count)]
@@ -51,7 +73,7 @@ enum Command {
     },
     /// Convert a candump -L log (frames.log) to Vector ASC or BLF.
     Convert(cmd::convert::Args),
-    /// Decode a candump -L log into one JSON object per frame.
+    /// Decode a candump -L log with a DBC: one JSON object per frame, or a table (--format table).
     Decode(cmd::decode::Args),
     /// Fit the plant's parameters to a recorded run (candump log or CSV).
     Fit(cmd::fit::Args),
@@ -65,6 +87,17 @@ enum Command {
     Sweep(cmd::sweep::Args),
     /// Regenerate the paper's and the report's results beside the published values.
     Reproduce(cmd::reproduce::Args),
+    /// Print a shell completion script (e.g. `hilbench completions bash > ~/.local/share/bash-completion/completions/hilbench`).
+    Completions {
+        /// The shell.
+        shell: clap_complete::Shell,
+    },
+    /// Print the man page (roff), or write one page per command into a folder with --out.
+    Man {
+        /// Write hilbench.1 and hilbench-COMMAND.1 for every command into this folder.
+        #[arg(long, value_name = "DIR")]
+        out: Option<std::path::PathBuf>,
+    },
 }
 
 #[derive(Subcommand)]
@@ -85,6 +118,8 @@ fn main() -> ExitCode {
         Command::List(args) => cmd::list::main(&args),
         Command::Monitor(args) => cmd::monitor::main(&args),
         Command::Reproduce(args) => cmd::reproduce::main(&args),
+        Command::Completions { shell } => cmd::completions(Cli::command(), shell),
+        Command::Man { out } => cmd::man(Cli::command(), out.as_deref()),
         Command::Sweep(args) => match cmd::sweep::main(&args) {
             Ok(code) => Ok(code),
             Err(e) => {
@@ -95,6 +130,7 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(code) => code,
+        Err(e) if cmd::is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("hilbench: error: {e:#}");
             ExitCode::from(2)

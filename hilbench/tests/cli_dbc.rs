@@ -1,8 +1,9 @@
 //! `hilbench dbc check` and `hilbench decode` as a user runs them: the real binary, its exit codes
 //! and its output.
 
+use std::io::{BufRead, BufReader, Read};
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
 
 fn hilbench(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_hilbench")).args(args).output().expect("hilbench runs")
@@ -132,4 +133,116 @@ fn decode_reads_what_candump_x_writes_and_only_the_active_mux_branch() {
     assert!(table.contains("(1.000000) can0 0x100 [8] 01 10 00 07 00 00 00 00 ::\nMuxed(\n    Switch: 1,\n    Speed: 1.6 km/h,\n    Always: 7\n)"), "{table}");
     assert!(table.contains(":: error frame"), "{table}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn temp_dir(tag: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("hilbench-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("temp dir");
+    dir
+}
+
+#[test]
+fn a_file_that_is_not_a_dbc_is_unreadable_input_and_the_message_says_what_it_is() {
+    // Exit 2 (unreadable input) in every command, with what the file is instead of the parser's
+    // grammar rules; exit 1 is for a DBC that loads and has problems.
+    let dir = temp_dir("not-dbc");
+    let text = dir.join("notes.txt");
+    std::fs::write(&text, "hello\nworld\n").expect("write");
+    let binary = dir.join("image.dbc");
+    std::fs::write(&binary, [0x7F, b'E', b'L', b'F', 0xFF, 0xFE, 0x00, 0x01]).expect("write");
+    let regen =
+        std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../dbc/regen.dbc")).expect("dbc");
+    let colon = regen.replacen("BO_ 128 PlantFast: 8 PLANT", "BO_ 128 PlantFast 8 PLANT", 1);
+    assert_ne!(colon, regen);
+    let line = regen.lines().position(|l| l.starts_with("BO_ 128 PlantFast")).expect("PlantFast") + 1;
+    let broken = dir.join("broken.dbc");
+    std::fs::write(&broken, colon).expect("write");
+    let empty = dir.join("empty.dbc");
+    std::fs::write(&empty, "").expect("write");
+    let stderr = |o: &Output| String::from_utf8_lossy(&o.stderr).into_owned();
+
+    let o = hilbench(&["dbc", "check", "--dbc", text.to_str().expect("path")]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("notes.txt:1: not a DBC file: nothing in it is DBC syntax"), "{}", stderr(&o));
+    let o = hilbench(&["dbc", "check", "--dbc", binary.to_str().expect("path")]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("image.dbc: not a DBC file: not UTF-8 text"), "{}", stderr(&o));
+    let o = hilbench(&["dbc", "check", "--dbc", broken.to_str().expect("path")]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(
+        err.contains(&format!("broken.dbc:{line}: not valid DBC syntax: this line starts no DBC statement")),
+        "{err}"
+    );
+    assert!(err.contains(" BO_, ") && err.contains("or the end of the file"), "{err}");
+    assert!(!err.contains("env_var") && !err.contains("EOI"), "grammar rule names: {err}");
+    // The same loader behind decode (and monitor, fit): the same message and exit code.
+    let log = dir.join("one.log");
+    std::fs::write(&log, "(1.0) vcan0 100#00\n").expect("write");
+    let o = hilbench(&["decode", "--dbc", text.to_str().expect("path"), log.to_str().expect("path")]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("not a DBC file"), "{}", stderr(&o));
+    // An empty file loads (it is a DBC without messages): a problem, exit 1, the file named once.
+    let o = hilbench(&["dbc", "check", "--dbc", empty.to_str().expect("path")]);
+    assert_eq!(o.status.code(), Some(1));
+    let out = stdout(&o);
+    assert!(out.contains("error: ") && out.contains("empty.dbc:1: no messages (BO_)"), "{out}");
+    assert!(!out.contains("empty.dbc: no messages"), "the file named twice: {out}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn decode_skips_a_line_longer_than_any_candump_line_and_reads_on() {
+    let dir = temp_dir("decode-long");
+    let log = dir.join("long.log");
+    let mut text = b"(1.000000) vcan0 100#0020000000000000\n(1.1) vcan0 ".to_vec();
+    text.extend(std::iter::repeat_n(b'F', 5_000_000));
+    text.extend_from_slice(b"\n(1.200000) vcan0 7AB#0102\n");
+    std::fs::write(&log, text).expect("write log");
+    let o = hilbench(&["decode", log.to_str().expect("path")]);
+    assert_eq!(o.status.code(), Some(0));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("long.log:2: skipped: 5000012 bytes long, longer than any candump line"), "{err}");
+    let lines: Vec<serde_json::Value> = stdout(&o).lines().map(|l| serde_json::from_str(l).expect("json")).collect();
+    assert_eq!(lines.len(), 2, "{}", stdout(&o));
+    assert_eq!((lines[0]["message"].as_str(), lines[1]["t"].as_f64()), (Some("EcuFast"), Some(1.2)));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn decode_into_a_closed_pipe_ends_quietly_with_exit_0() {
+    // `hilbench decode LOG | head -1`: far more output than a pipe holds, the reader gone after
+    // one line. Like other Unix tools: no "Broken pipe" error, exit 0.
+    let dir = temp_dir("decode-pipe");
+    let log = dir.join("many.log");
+    let text: String =
+        (0..100_000).map(|k| format!("({}.{:06}) vcan0 100#0020000000000000\n", k / 1000, k % 1000 * 1000)).collect();
+    std::fs::write(&log, text).expect("write log");
+    for format in ["json", "table"] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_hilbench"))
+            .args(["decode", "--format", format, log.to_str().expect("path")])
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn");
+        let mut first = String::new();
+        BufReader::new(child.stdout.take().expect("stdout")).read_line(&mut first).expect("a line");
+        assert!(first.contains("0x100") || first.contains("EcuFast"), "{first}");
+        // The reader is dropped here: the pipe is closed with most of the output unwritten.
+        let status = child.wait().expect("wait");
+        let mut err = String::new();
+        child.stderr.take().expect("stderr").read_to_string(&mut err).expect("stderr");
+        assert_eq!(status.code(), Some(0), "{format}: {err}");
+        assert!(err.is_empty(), "{format}: {err}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn decode_help_names_both_output_formats() {
+    let o = hilbench(&["--help"]);
+    let help = stdout(&o);
+    let line = help.lines().find(|l| l.trim_start().starts_with("decode")).expect("decode in --help");
+    assert!(line.contains("one JSON object per frame, or a table"), "{line}");
 }

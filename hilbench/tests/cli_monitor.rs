@@ -1,11 +1,15 @@
 //! `hilbench monitor` against a recorded log replayed on the virtual bus: the table's counts,
 //! rates and E2E column match the log, a corrupted frame shows as such, a bad line is reported
-//! with its number and loses nothing else.
+//! with its number and loses nothing else; a replay stops at once on a signal or its duration,
+//! even in the middle of an hour-long gap between two frames; a page served beyond loopback is
+//! announced with a warning.
 
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
+use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 fn hilbench(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_hilbench")).args(args).current_dir(root()).output().unwrap()
@@ -71,4 +75,97 @@ fn the_monitor_refuses_what_it_cannot_watch() {
     let o = hilbench(&["monitor", "--replay", "no/such.log"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no/such.log: cannot open"));
+}
+
+/// Two frames an hour apart: at `--speed 1` the replay waits an hour between them. The line
+/// between them is not a frame: the monitor reports it once it has played the first frame and
+/// read on, so a test that has seen the report knows the monitor is in the gap (or about to be).
+fn gap_log(tag: &str) -> (PathBuf, PathBuf) {
+    let dir = std::env::temp_dir().join(format!("hilbench-monitor-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let log = dir.join("gap.log");
+    let frame = "vbus0 080#1B100300004C0B00";
+    std::fs::write(&log, format!("(1767225600.000000) {frame}\nnot a frame\n(1767229200.000000) {frame}\n")).unwrap();
+    (dir, log)
+}
+
+fn spawn(args: &[&str]) -> Child {
+    Command::new(env!("CARGO_BIN_EXE_hilbench"))
+        .args(args)
+        .current_dir(root())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
+/// Waits for the child to exit, for at most `limit` (the hour-long gap is far beyond it); kills it
+/// and fails if it does not.
+fn exits_within(mut child: Child, limit: Duration, what: &str) -> Output {
+    let start = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{what}: still running after {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+fn a_replay_in_a_gap_between_frames_stops_at_once_on_its_duration() {
+    let (dir, log) = gap_log("duration");
+    let child = spawn(&["monitor", "--replay", log.to_str().unwrap(), "--duration", "0.5"]);
+    let o = exits_within(child, Duration::from_secs(60), "--duration 0.5 in an hour-long gap");
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let table = String::from_utf8_lossy(&o.stdout);
+    assert!(table.starts_with("1 frames"), "the first frame was shown, the second not yet: {table}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_replay_in_a_gap_between_frames_stops_at_once_on_sigterm_and_ctrl_c() {
+    let (dir, log) = gap_log("signal");
+    for sig in ["-TERM", "-INT"] {
+        let mut child = spawn(&["monitor", "--replay", log.to_str().unwrap()]);
+        // Line 2's report comes after the first frame was played and before the wait for the
+        // second: the signal arrives in the gap, not before it.
+        let err = BufReader::new(child.stderr.take().unwrap());
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for line in err.lines().map_while(Result::ok) {
+                if line.contains("gap.log:2: skipped") {
+                    let _ = tx.send(());
+                }
+            }
+        });
+        if rx.recv_timeout(Duration::from_secs(60)).is_err() {
+            let _ = child.kill();
+            panic!("{sig}: the monitor did not report line 2 within 60 s");
+        }
+        let killed = Command::new("kill").args([sig, &child.id().to_string()]).status().unwrap();
+        assert!(killed.success());
+        let o = exits_within(child, Duration::from_secs(60), sig);
+        assert_eq!(o.status.code(), Some(0), "{sig}: the monitor ends cleanly, not by the signal");
+        assert!(String::from_utf8_lossy(&o.stdout).starts_with("1 frames"), "{sig}: the table is printed");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_live_page_beyond_loopback_is_served_with_a_warning() {
+    let (dir, log) = gap_log("live");
+    let o = hilbench(&["monitor", "--replay", log.to_str().unwrap(), "--speed", "0", "--live", "0.0.0.0:0"]);
+    assert_eq!(o.status.code(), Some(0));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("served on every network interface of this machine with no authentication"), "{err}");
+    // Loopback, the default: no warning.
+    let o = hilbench(&["monitor", "--replay", log.to_str().unwrap(), "--speed", "0", "--live"]);
+    assert_eq!(o.status.code(), Some(0));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("live view at http://127.0.0.1:") && !err.contains("warning"), "{err}");
+    let _ = std::fs::remove_dir_all(&dir);
 }

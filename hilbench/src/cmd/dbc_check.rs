@@ -7,6 +7,7 @@
 //! bus load ≤ 50 %): printed, and exit 1 only with `--strict`, which is the default for the
 //! embedded regen.dbc. Most public DBCs (opendbc's) are valid and break our lints.
 
+use std::io::Write as _;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -29,11 +30,13 @@ pub struct Args {
     strict: bool,
 }
 
-/// Runs the check: exit 0 valid, 1 problems found, 2 unreadable input.
+/// Runs the check: exit 0 valid, 1 problems found, 2 unreadable input (a missing file, or one
+/// that is not a DBC at all: no check can run on it).
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     if args.bitrate == 0 {
         anyhow::bail!("--bitrate: expected a positive number of bit/s");
     }
+    let mut out = std::io::stdout().lock();
     let decoder = match super::load_dbc(args.dbc.as_deref()) {
         Ok(d) => d,
         Err(e) => {
@@ -44,13 +47,21 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let db = decoder.database();
     let problems = db.problems();
     let load = db.bus_load(args.bitrate);
-    println!("{}: {} messages, VERSION \"{}\", nodes {}", db.file, db.messages.len(), db.version, db.nodes.join(" "));
-    println!();
-    println!("bus load at {} bit/s, worst-case bit stuffing:", args.bitrate);
-    println!("{:<14} {:>6} {:>4} {:>9} {:>10} {:>8}", "message", "id", "dlc", "cycle ms", "bits/frame", "load %");
+    writeln!(
+        out,
+        "{}: {} messages, VERSION \"{}\", nodes {}",
+        db.file,
+        db.messages.len(),
+        db.version,
+        db.nodes.join(" ")
+    )?;
+    writeln!(out)?;
+    writeln!(out, "bus load at {} bit/s, worst-case bit stuffing:", args.bitrate)?;
+    writeln!(out, "{:<14} {:>6} {:>4} {:>9} {:>10} {:>8}", "message", "id", "dlc", "cycle ms", "bits/frame", "load %")?;
     for m in &load.messages {
         let dlc = db.message_by_name(&m.name).map_or(0, |x| x.size);
-        println!(
+        writeln!(
+            out,
             "{:<14} {:>#6x} {:>4} {:>9} {:>10} {:>8.3}",
             m.name,
             m.id,
@@ -58,38 +69,44 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             m.cycle_time_ms,
             m.frame_bits,
             m.load * 100.0 + 0.0 // + 0.0: a message without a cycle time prints 0.000, not -0.000
-        );
+        )?;
     }
-    println!("{:<14} {:>6} {:>4} {:>9} {:>10} {:>8.3}", "total", "", "", "", "", load.total * 100.0 + 0.0);
+    writeln!(out, "{:<14} {:>6} {:>4} {:>9} {:>10} {:>8.3}", "total", "", "", "", "", load.total * 100.0 + 0.0)?;
     let strict = args.strict || args.dbc.is_none();
-    println!();
+    writeln!(out)?;
     for p in &problems {
         let kind = match p.severity {
             Severity::Error => "error",
             Severity::Lint => "lint",
         };
-        println!("{kind}: {}:{p}", db.file);
+        // A problem of the whole file names no message or signal: its place is the file.
+        if p.place == db.file {
+            writeln!(out, "{kind}: {}:{}: {}", db.file, p.line, p.text)?;
+        } else {
+            writeln!(out, "{kind}: {}:{p}", db.file)?;
+        }
     }
     let overloaded = load.total > MAX_BUS_LOAD;
     if overloaded {
-        println!(
+        writeln!(
+            out,
             "lint: bus load {:.1} % exceeds {:.0} % at {} bit/s",
             load.total * 100.0,
             MAX_BUS_LOAD * 100.0,
             args.bitrate
-        );
+        )?;
     }
     let errors = problems.iter().filter(|p| p.severity == Severity::Error).count();
     let lints = problems.len() - errors + usize::from(overloaded);
     let mode = if strict { "strict: lints fail" } else { "lints do not fail without --strict" };
     if errors > 0 || (strict && lints > 0) {
-        println!("{errors} error(s), {lints} lint(s) ({mode})");
+        writeln!(out, "{errors} error(s), {lints} lint(s) ({mode})")?;
         Ok(ExitCode::from(1))
     } else if lints > 0 {
-        println!("ok: no errors; {lints} lint(s) ({mode}), bus load {:.1} %", load.total * 100.0 + 0.0);
+        writeln!(out, "ok: no errors; {lints} lint(s) ({mode}), bus load {:.1} %", load.total * 100.0 + 0.0)?;
         Ok(ExitCode::SUCCESS)
     } else {
-        println!("ok: no problems, bus load {:.1} % (limit {:.0} %)", load.total * 100.0, MAX_BUS_LOAD * 100.0);
+        writeln!(out, "ok: no problems, bus load {:.1} % (limit {:.0} %)", load.total * 100.0, MAX_BUS_LOAD * 100.0)?;
         Ok(ExitCode::SUCCESS)
     }
 }

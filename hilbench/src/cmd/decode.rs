@@ -1,9 +1,9 @@
 //! `hilbench decode`: a candump `-L` log (with or without `-x`'s R/T) decoded with any DBC, as
 //! JSON lines or as a table people read (`--format table`, like `cantools decode`).
 //!
-//! One object (or block) per frame on stdout. A malformed line, or one that is not UTF-8, is
-//! reported on stderr with its line number and skipped, so one bad line never loses the rest of a
-//! capture. Error frames are reported as error frames, remote frames as remote frames. Only the
+//! One object (or block) per frame on stdout. A malformed line, one that is not UTF-8, or one
+//! longer than any candump line is reported on stderr with its line number and skipped, so one bad
+//! line never loses the rest of a capture; lines are read in bounded memory whatever their length. Error frames are reported as error frames, remote frames as remote frames. Only the
 //! active branch of a multiplexed message is decoded; unsigned 64-bit signals stay unsigned;
 //! integer values print as integers.
 
@@ -59,8 +59,29 @@ fn number(v: f64) -> Value {
     serde_json::Number::from_f64(v).map_or(Value::Null, Value::Number)
 }
 
-/// Decodes the log; exit 0 (malformed lines are reported, not fatal), 2 if the DBC or the log
-/// cannot be read.
+/// Why decoding stopped early.
+enum Stop {
+    /// The log could not be read.
+    Read(std::io::Error),
+    /// Standard output could not be written.
+    Write(std::io::Error),
+}
+
+impl From<std::io::Error> for Stop {
+    fn from(e: std::io::Error) -> Self {
+        Stop::Write(e)
+    }
+}
+
+impl From<serde_json::Error> for Stop {
+    fn from(e: serde_json::Error) -> Self {
+        Stop::Write(e.into())
+    }
+}
+
+/// Decodes the log; exit 0 (malformed lines are reported, not fatal, and a closed standard output
+/// — `hilbench decode LOG | head` — ends the decoding quietly, as other Unix tools do), 2 if the
+/// DBC or the log cannot be read or standard output fails otherwise.
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let decoder = match super::load_dbc(args.dbc.as_deref()) {
         Ok(d) => d,
@@ -83,10 +104,32 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     };
     let stdout = std::io::stdout();
     let mut out = BufWriter::new(stdout.lock());
-    for item in super::log_frames(reader, &name) {
-        let (line_no, frame) = item?;
+    let result = decode(args, &decoder, reader, &name, &mut out).and_then(|()| out.flush().map_err(Stop::Write));
+    match result {
+        Ok(()) => Ok(ExitCode::SUCCESS),
+        Err(Stop::Write(e)) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(ExitCode::SUCCESS),
+        Err(Stop::Write(e)) => {
+            eprintln!("hilbench: standard output: cannot write: {e}");
+            Ok(ExitCode::from(2))
+        }
+        Err(Stop::Read(e)) => {
+            eprintln!("hilbench: {e}");
+            Ok(ExitCode::from(2))
+        }
+    }
+}
+
+fn decode(
+    args: &Args,
+    decoder: &dbc::runtime::Decoder,
+    reader: Box<dyn BufRead>,
+    name: &str,
+    out: &mut impl Write,
+) -> Result<(), Stop> {
+    for item in super::log_frames(reader, name) {
+        let (line_no, frame) = item.map_err(Stop::Read)?;
         if args.format == Format::Table {
-            table(&mut out, &decoder, &frame, &name, line_no)?;
+            table(out, decoder, &frame, name, line_no)?;
             continue;
         }
         let mut obj = Map::new();
@@ -98,7 +141,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             obj.insert("error_frame".into(), json!(true));
             obj.insert("message".into(), Value::Null);
             obj.insert("data".into(), json!(hex(&frame.data)));
-            serde_json::to_writer(&mut out, &Value::Object(obj))?;
+            serde_json::to_writer(&mut *out, &Value::Object(obj))?;
             out.write_all(b"\n")?;
             continue;
         }
@@ -145,11 +188,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         if frame.extended {
             obj.insert("extended".into(), json!(true));
         }
-        serde_json::to_writer(&mut out, &Value::Object(obj))?;
+        serde_json::to_writer(&mut *out, &Value::Object(obj))?;
         out.write_all(b"\n")?;
     }
-    out.flush()?;
-    Ok(ExitCode::SUCCESS)
+    Ok(())
 }
 
 /// A signal's unit, if it has one that says something ("" and "-" do not).
@@ -164,7 +206,7 @@ fn table(
     frame: &candump::LogFrame,
     name: &str,
     line: usize,
-) -> anyhow::Result<()> {
+) -> std::io::Result<()> {
     let bytes: Vec<String> = frame.data.iter().map(|b| format!("{b:02X}")).collect();
     let head = format!(
         "({:.6}) {} {} [{}] {}",

@@ -5,11 +5,17 @@
 //! candump `-L` log replayed on the in-process virtual bus (`--replay LOG`, at its recorded pace
 //! or faster), which is how it is tested without a kernel CAN stack. The terminal view is redrawn
 //! four times a second when stdout is a terminal; the final table is always printed at the end.
-//! Exit codes: 0 it ran; 2 bad input (an unreadable DBC or log, a missing interface).
+//!
+//! It stops on Ctrl-C, SIGTERM or `--duration` at once, whatever it is doing: a replay waiting out
+//! a gap in the log's timestamps (an hour between two lines is an hour's wait at `--speed 1`)
+//! waits on the signal and the deadline as well as on the next frame's time. A replay reads its
+//! log as it plays it, in bounded memory.
+//! Exit codes: 0 it ran (also when stopped); 2 bad input (an unreadable DBC or log, a missing
+//! interface).
 
 use std::io::{IsTerminal, Write};
 use std::net::SocketAddr;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::{Duration, Instant};
 
@@ -19,8 +25,9 @@ use firmware_link::frame::{Envelope, Frame};
 use firmware_link::transport::CanRx;
 use firmware_link::vbus::VirtualBus;
 use serde_json::json;
+use tokio::signal::unix::{Signal, SignalKind, signal};
 
-use super::run::{Bus, stop_on_signals};
+use super::run::Bus;
 
 /// Arguments.
 #[derive(clap::Args)]
@@ -69,7 +76,7 @@ fn monitor(args: &Args) -> Result<(), String> {
     }
     let decoder = super::load_dbc(args.dbc.as_deref()).map_err(|e| e.to_string())?;
     let replay = match &args.replay {
-        Some(path) => Some(read_log(path)?),
+        Some(path) => Some(open_log(path)?),
         None => None,
     };
     let source = match (&args.bus, &args.replay) {
@@ -109,27 +116,99 @@ fn speed_text(speed: f64) -> String {
     if speed == 0.0 { "full speed".into() } else { format!("{speed}× the recorded pace") }
 }
 
-/// The frames of a candump log with their times, µs from the first; malformed lines are
-/// reported with their numbers and skipped.
-fn read_log(path: &std::path::Path) -> Result<Vec<(u64, Frame)>, String> {
+/// A candump log being replayed: its frames are read as they are played.
+struct Replay {
+    name: String,
+    lines: dbc::candump::LogReader<std::io::BufReader<std::fs::File>>,
+    t0_s: Option<f64>,
+}
+
+fn open_log(path: &Path) -> Result<Replay, String> {
     let name = path.display().to_string();
     let file = std::fs::File::open(path).map_err(|e| format!("{name}: cannot open: {e}"))?;
-    let mut frames = Vec::new();
-    let mut t0 = None;
-    for item in super::log_frames(std::io::BufReader::new(file), &name) {
-        let (line, f) = item.map_err(|e| e.to_string())?;
-        if f.remote || f.error {
-            continue;
-        }
-        match Frame::from_raw(f.id, f.extended, &f.data) {
-            Some(frame) => {
-                let t0 = *t0.get_or_insert(f.time_s);
-                frames.push((((f.time_s - t0).max(0.0) * 1e6).round() as u64, frame));
+    Ok(Replay { name, lines: dbc::candump::LogReader::new(std::io::BufReader::new(file)), t0_s: None })
+}
+
+impl Replay {
+    /// The next CAN frame with its time, µs from the first; lines that are not frames are
+    /// reported with their numbers and skipped (error and remote frames silently: the virtual
+    /// bus carries data frames only).
+    fn next_frame(&mut self) -> Result<Option<(u64, Frame)>, String> {
+        for item in self.lines.by_ref() {
+            let (line, f) = match item {
+                Ok((line, Ok(f))) => (line, f),
+                Ok((line, Err(skip))) => {
+                    eprintln!("{}:{line}: skipped: {skip}", self.name);
+                    continue;
+                }
+                Err(e) => return Err(format!("{}: {e}", self.name)),
+            };
+            if f.remote || f.error {
+                continue;
             }
-            None => eprintln!("{name}:{line}: skipped: not a CAN frame"),
+            match Frame::from_raw(f.id, f.extended, &f.data) {
+                Some(frame) => {
+                    let t0 = *self.t0_s.get_or_insert(f.time_s);
+                    return Ok(Some((((f.time_s - t0).max(0.0) * 1e6).round() as u64, frame)));
+                }
+                None => eprintln!("{}:{line}: skipped: not a CAN frame", self.name),
+            }
         }
+        Ok(None)
     }
-    Ok(frames)
+}
+
+/// What ends the monitor: SIGINT, SIGTERM or the `--duration` deadline. Waited on beside whatever
+/// the monitor waits for, so a stop is never held up by a quiet bus or a gap in a replay.
+struct Stop {
+    sigint: Signal,
+    sigterm: Signal,
+    deadline: Option<tokio::time::Instant>,
+    stopped: bool,
+}
+
+impl Stop {
+    /// Installs the handlers; from here on Ctrl-C and SIGTERM stop the monitor instead of the
+    /// process.
+    fn install(duration_s: Option<f64>) -> Result<Self, String> {
+        let handler = |kind: SignalKind, name: &str| signal(kind).map_err(|e| format!("cannot handle {name}: {e}"));
+        Ok(Self {
+            sigint: handler(SignalKind::interrupt(), "SIGINT")?,
+            sigterm: handler(SignalKind::terminate(), "SIGTERM")?,
+            deadline: duration_s.map(|d| tokio::time::Instant::now() + Duration::from_secs_f64(d)),
+            stopped: false,
+        })
+    }
+
+    /// Resolves when the monitor is to stop.
+    async fn wait(&mut self) {
+        if self.stopped {
+            return;
+        }
+        let deadline = async {
+            match self.deadline {
+                Some(d) => tokio::time::sleep_until(d).await,
+                None => std::future::pending().await,
+            }
+        };
+        tokio::select! {
+            _ = self.sigint.recv() => {}
+            _ = self.sigterm.recv() => {}
+            () = deadline => {}
+        }
+        self.stopped = true;
+    }
+
+    /// Whether the monitor is to stop, without waiting (for a replay at full speed, which never
+    /// waits for anything else).
+    fn now(&mut self) -> bool {
+        if !self.stopped {
+            let mut cx = std::task::Context::from_waker(std::task::Waker::noop());
+            let signalled = self.sigint.poll_recv(&mut cx).is_ready() || self.sigterm.poll_recv(&mut cx).is_ready();
+            self.stopped = signalled || self.deadline.is_some_and(|d| tokio::time::Instant::now() >= d);
+        }
+        self.stopped
+    }
 }
 
 /// Redraws the terminal and publishes to the live page, at most every [`REDRAW`].
@@ -159,25 +238,28 @@ impl Screen<'_> {
 async fn watch(
     args: &Args,
     source: &str,
-    replay: Option<Vec<(u64, Frame)>>,
+    replay: Option<Replay>,
     mon: &mut Monitor,
     live: Option<&LiveServer>,
 ) -> Result<(), String> {
-    let stop = stop_on_signals();
+    let mut stop = Stop::install(args.duration)?;
     let mut screen = Screen { tty: std::io::stdout().is_terminal(), live, last: None };
-    let deadline = args.duration.map(|d| Instant::now() + Duration::from_secs_f64(d));
-    let over = || stop.requested().is_some() || deadline.is_some_and(|d| Instant::now() >= d);
     match (replay, &args.bus) {
-        (Some(frames), _) => {
+        (Some(mut log), _) => {
             // The log goes out on one node of the virtual bus and the monitor listens on another.
             let bus = VirtualBus::new();
             let (tx, _) = bus.node().split();
             let (_, mut rx) = bus.node().split();
             eprintln!("hilbench: monitoring {source}; Ctrl-C stops");
             let start = tokio::time::Instant::now();
-            for (t_us, frame) in frames {
+            while !stop.now() {
+                let Some((t_us, frame)) = log.next_frame()? else { break };
                 if args.speed > 0.0 {
-                    tokio::time::sleep_until(start + Duration::from_secs_f64(t_us as f64 * 1e-6 / args.speed)).await;
+                    let due = start + Duration::from_secs_f64(t_us as f64 * 1e-6 / args.speed);
+                    tokio::select! {
+                        () = tokio::time::sleep_until(due) => {}
+                        () = stop.wait() => break,
+                    }
                 }
                 bus.set_time_us(t_us);
                 tx.send_now(&frame).map_err(|e| e.to_string())?;
@@ -185,9 +267,6 @@ async fn watch(
                     mon.on_frame(env.time.as_micros(), env.frame.id(), env.frame.data());
                 }
                 screen.show(mon, false);
-                if over() {
-                    break;
-                }
             }
         }
         (None, Some(Bus::SocketCan(iface))) => {
@@ -195,13 +274,14 @@ async fn watch(
             // Said once the socket is bound: from here on no frame on the bus is missed.
             eprintln!("hilbench: monitoring {source}; Ctrl-C stops");
             let mut tick = tokio::time::interval(REDRAW);
-            while !over() {
+            loop {
                 tokio::select! {
                     r = rx.recv() => {
                         let env: Envelope = r.map_err(|e| format!("{iface}: {e}"))?;
                         mon.on_frame(env.time.as_micros(), env.frame.id(), env.frame.data());
                     }
                     _ = tick.tick() => {}
+                    () = stop.wait() => break,
                 }
                 screen.show(mon, false);
             }
