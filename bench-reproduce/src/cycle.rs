@@ -287,10 +287,10 @@ fn top_speed(out: &mut Out, p: &PlantParams) -> Result<(), BenchError> {
     bp.initial_soc = soc[i_max];
     let pack = plant::battery::Battery::new(&bp).electrics();
     let (vp, mp) = (&scn.plant.vehicle, &scn.plant.motor);
-    // Quasi-static, from the parameters: the inverter's voltage at most the pack's OCV (as the
-    // plant models it), the winding current (V_oc − E) / (2R + R_c) within the torque, current
-    // and power limits and the power the pack can give above the undervoltage floor, against
-    // rolling, drag and iron loss.
+    // Quasi-static, from the parameters alone: at full duty the pack is in series with the
+    // windings, so the winding current is (V_oc − E) / (2R + R_c + R_d) — the terminal sags by
+    // R_d·i under it — within the torque, current and power limits and the power the pack can
+    // give above the undervoltage floor, against rolling, drag and iron loss.
     let r_tot = 2.0 * mp.phase_resistance_ohm + mp.converter_resistance_ohm;
     let v_floor = mp.min_voltage_v.max(0.5 * pack.ocv_v);
     let p_avail = (v_floor * (pack.ocv_v - v_floor) / pack.r_discharge_ohm).max(0.0);
@@ -300,7 +300,8 @@ fn top_speed(out: &mut Out, p: &PlantParams) -> Result<(), BenchError> {
         let limit = mp.max_torque_nm.min(mp.ke_vs_per_rad * mp.max_current_a).min(mp.max_power_w / w.max(1e-6));
         // (E + R·i)·i ≤ p_avail.
         let i_power = (-emf + (emf * emf + 4.0 * r_tot * p_avail).sqrt()) / (2.0 * r_tot);
-        let i = ((pack.ocv_v - emf) / r_tot).max(0.0).min(limit / mp.ke_vs_per_rad).min(i_power);
+        let i_voltage = ((pack.ocv_v - emf) / (r_tot + pack.r_discharge_ohm)).max(0.0);
+        let i = i_voltage.min(limit / mp.ke_vs_per_rad).min(i_power);
         let drive_n = mp.ke_vs_per_rad * i * mp.gear_ratio / vp.wheel_radius_m;
         let road_n = vp.rolling_coefficient * vp.mass_kg * vp.gravity_mps2
             + 0.5 * vp.air_density_kgpm3 * vp.drag_coefficient * vp.frontal_area_m2 * v * v
@@ -323,12 +324,12 @@ fn top_speed(out: &mut Out, p: &PlantParams) -> Result<(), BenchError> {
         .ours(v_max, "km/h")
         .agreement(Agreement::Differs)
         .why(format!(
-            "K_e 0.868 V·s/rad at gear 1 and no field weakening: the EMF equals the pack's {:.1} V OCV (SOC {:.2}) at {base_kph:.0} km/h, and the voltage left to push current runs out before that, whatever the strategy; the plant does not model field weakening, so the NEDC's EUDC part is driven below its trace and the range rows compare only the stretch both runs drive as traced",
+            "K_e 0.868 V·s/rad at gear 1 and no field weakening: the EMF equals the pack's {:.1} V OCV (SOC {:.2}) at {base_kph:.0} km/h, and the voltage left to push current, less the pack's sag under it, runs out before that, whatever the strategy; the plant does not model field weakening, so the NEDC's EUDC part is driven below its trace and the range rows compare only the stretch both runs drive as traced",
             pack.ocv_v,
             soc[i_max]
         ))
         .check(
-            format!("within 3 km/h of the quasi-static top speed where drive force meets road load ({limit_kph:.1} km/h)"),
+            format!("within 3 km/h of the quasi-static top speed where drive force meets road load, the pack sagging under the current ({limit_kph:.1} km/h)"),
             Check::Near { target: limit_kph, tol: 3.0 },
         );
     Ok(())

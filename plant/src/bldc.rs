@@ -13,7 +13,8 @@
 //!   The paper's limits — i_a = 2V_emf / (D'²R_b + 2R), T(D') = 2/(D' + 2K/D') with its maximum
 //!   1/√(2K) — come out of this equation at steady state; nothing imposes them.
 //! - Drive: an ideal current loop with a first-order lag, within torque, power, current, voltage
-//!   and undervoltage limits.
+//!   and undervoltage limits; the voltage it can put across the windings is the pack's terminal
+//!   voltage, which sags with the current drawn (at full duty V_oc − R_d·i).
 
 use std::f64::consts::PI;
 

@@ -579,16 +579,24 @@ impl Plant {
                 // floor (or at the maximum-power point, V_oc / 2, if that is higher).
                 let v_floor = mp.min_voltage_v.max(0.5 * pack.ocv_v);
                 let p_avail = (v_floor * (pack.ocv_v - v_floor) / pack.r_discharge_ohm).max(0.0);
-                // Voltage-limited current loop: 2L·di/dt = u − E − R·i with 0 ≤ u ≤ V_oc, the
+                // Voltage-limited current loop: 2L·di/dt = u − E − R·i with 0 ≤ u ≤ V_t, the
                 // loop asking for a first-order approach to the command. Trapezoidal in i:
-                // i₁ = a·u + c.
+                // i₁ = a·u + c, mean ī = ½(i₀ + i₁).
                 let e_signed = ke * omega_m;
                 let i0 = s.armature_current_a;
                 let lh = l / h;
                 let a = 1.0 / (lh + 0.5 * r_tot);
                 let c = (lh * i0 - 0.5 * r_tot * i0 - e_signed) * a;
                 let i_want = i0 + (i_cmd - i0) * drive_alpha;
-                let mut u = ((i_want - c) / a).clamp(0.0, pack.ocv_v);
+                // The bridge can put at most the pack's terminal voltage across the windings,
+                // and the terminal sags under the current it draws: at full duty the pack current
+                // is the winding current, so V_t = V_oc − R_d·ī, i.e. u ≤ (V_oc − ½R_d(i₀ + c)) /
+                // (1 + ½R_d·a). (It was capped at V_oc, which let the car drive 6 km/h faster than
+                // its pack can push it: issue 34.) When the current falls anyway the pack is not
+                // loaded and V_oc is the cap.
+                let r_d = pack.r_discharge_ohm;
+                let u_max = ((pack.ocv_v - 0.5 * r_d * (i0 + c)) / (1.0 + 0.5 * r_d * a)).clamp(0.0, pack.ocv_v);
+                let mut u = ((i_want - c) / a).clamp(0.0, u_max);
                 let power = |u: f64| u * 0.5 * (i0 + a * u + c);
                 if power(u) > p_avail {
                     // u·ī(u) = p_avail: a quadratic in u.

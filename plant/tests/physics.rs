@@ -327,3 +327,45 @@ fn a_current_that_stops_within_a_step_keeps_the_ledger_closed() {
         assert!(moved < share * held, "{mode:?}: one step moved the residual by {moved} J of the {held} J held");
     }
 }
+
+/// In drive the inverter is a buck stage from the pack to the windings: it puts at most the pack's
+/// terminal voltage across them, so the pack never carries more current than the windings (u·ī =
+/// V_t·i_b with u ≤ V_t). Regression (issue 34): the voltage was capped at the open-circuit voltage,
+/// so near base speed, where the loop runs out of voltage, the pack delivered up to V_oc/V_t ≈ 1.2
+/// times the winding current and the car reached 85 km/h where its sagging pack allows 79.
+#[test]
+fn in_drive_the_pack_never_carries_more_current_than_the_windings() {
+    let params = PlantParams::paper_vehicle();
+    let mut plant = Plant::new(params.clone()).unwrap();
+    // Below base speed (89 km/h at SOC 0.9), where the full-torque current needs all the voltage.
+    plant.set_initial_speed(70.0 / 3.6);
+    let full =
+        Actuation { mode: MotorMode::Drive, drive_torque_nm: params.motor.max_torque_nm, ..Actuation::default() };
+    let mut saturated_steps = 0;
+    let mut before_a = plant.state().armature_current_a;
+    for _ in 0..5_000 {
+        plant.step(&full, DT);
+        let (s, p) = (plant.state(), plant.sensors());
+        // The state's current is the end of the step, the pack's follows the last sub-step's
+        // mean, which lies between the step's first and last winding current.
+        let windings_a = before_a.max(s.armature_current_a);
+        before_a = s.armature_current_a;
+        assert!(
+            s.pack_current_a <= windings_a * (1.0 + 1e-9) + 1e-9,
+            "at {:.1} km/h the pack carries {:.2} A for {:.2} A in the windings (terminal {:.2} V)",
+            s.speed_mps * 3.6,
+            s.pack_current_a,
+            windings_a,
+            p.pack_voltage_v
+        );
+        // Count the steps in which the loop is voltage-limited: the current below its command.
+        if s.armature_current_a
+            < 0.95 * params.motor.max_torque_nm.min(params.motor.max_power_w / (s.wheel_front_radps.max(1.0)))
+                / params.motor.ke_vs_per_rad
+        {
+            saturated_steps += 1;
+        }
+    }
+    assert!(saturated_steps > 1_000, "the run must reach the voltage limit ({saturated_steps} steps)");
+    assert_ledger_closes(&plant, 1e-6);
+}
