@@ -1,10 +1,13 @@
 //! The BLDC machine and its inverter.
 //!
 //! - Waveforms: a trapezoidal back-EMF per phase, the phases 120° apart, and the three Hall
-//!   signals over electrical angle, as in the report's Fig. 4 and its `trap_emf` (Hall X is high
-//!   while phase X's EMF is positive). The report's trapezoid, and so ours, has 60° flat tops and
-//!   60° ramps either side of each zero crossing; an ideal 120° BLDC's flat tops are 120° long. The averaged model below needs only the conducting pair's line-to-line EMF, but
-//!   the Hall sector goes on the bus and the waveforms are a reproduction figure.
+//!   signals over electrical angle, as in the paper's and the report's Fig. 4 (Hall X is high
+//!   while phase X's EMF is positive). The trapezoid is the 120° one the report's text and the
+//!   paper describe: flat tops 120° long, 60° of ramp centred on each zero crossing. (The
+//!   report's `trap_emf` script draws 60° flat tops against its own text; both cross zero at 0°
+//!   and 180°, so the Hall signals are the same.) The averaged model below needs only the
+//!   conducting pair's line-to-line EMF, but the Hall sector goes on the bus and the waveforms are
+//!   a reproduction figure.
 //! - Regen and off: the paper's boost converter. High-side switches off, the low side of the
 //!   conducting pair under PWM with duty D; averaged over a switching period (paper eq. 1 with the
 //!   battery in place of R_b): 2L·di/dt = ke·ω − (2R + R_c)·i − D'·V_dc with V_dc = V_oc + R_b·D'·i
@@ -18,16 +21,17 @@
 
 use std::f64::consts::PI;
 
-/// Trapezoidal per-unit back-EMF of phase A at electrical angle `theta_rad` (report Fig. 4):
-/// ramps 0→1 over 0–60°, flat to 120°, down through 0 at 180° to −1 at 240°, flat to 300°, back.
+/// Trapezoidal per-unit back-EMF of phase A at electrical angle `theta_rad` (paper and report
+/// Fig. 4, 120° flat tops): ramps 0→1 over 0–30°, flat to 150°, down through 0 at 180° to −1 at
+/// 210°, flat to 330°, back to 0 at 360°.
 pub fn trapezoid(theta_rad: f64) -> f64 {
     let deg = theta_rad.to_degrees().rem_euclid(360.0);
     match deg {
-        d if d < 60.0 => d / 60.0,
-        d if d < 120.0 => 1.0,
-        d if d < 240.0 => 1.0 - (d - 120.0) / 60.0,
-        d if d < 300.0 => -1.0,
-        d => -1.0 + (d - 300.0) / 60.0,
+        d if d < 30.0 => d / 30.0,
+        d if d < 150.0 => 1.0,
+        d if d < 210.0 => 1.0 - (d - 150.0) / 30.0,
+        d if d < 330.0 => -1.0,
+        d => -1.0 + (d - 330.0) / 30.0,
     }
 }
 
@@ -236,6 +240,10 @@ mod tests {
         }
         assert_eq!(trapezoid(90f64.to_radians()), 1.0);
         assert_eq!(trapezoid(270f64.to_radians()), -1.0);
+        // 120° flat tops (the report's script drew 60°, against its text and the paper).
+        let flat = (0..3600).filter(|&k| trapezoid((f64::from(k) / 10.0).to_radians()) == 1.0).count();
+        assert_eq!(flat, 1200, "{flat} tenths of a degree at +1");
+        assert_eq!(trapezoid(180f64.to_radians()), 0.0);
     }
 
     /// The paper's check with the pack replaced by a resistor: V_dc / V_emf = T(D') and its
