@@ -147,6 +147,16 @@ pub struct PlantAdapter {
     peer_major: u8,
 }
 
+/// Each message's phase within its cycle (GenMsgStartDelayTime), µs.
+const PHASES_US: [u64; 6] = [
+    PlantFast::SPEC.start_delay_ms as u64 * 1000,
+    PlantChassis::SPEC.start_delay_ms as u64 * 1000,
+    PlantDriver::SPEC.start_delay_ms as u64 * 1000,
+    PlantBattery::SPEC.start_delay_ms as u64 * 1000,
+    PlantBms::SPEC.start_delay_ms as u64 * 1000,
+    PlantStatus::SPEC.start_delay_ms as u64 * 1000,
+];
+
 const CYCLES_MS: [u32; 6] = [
     PlantFast::CYCLE_TIME_MS,
     PlantChassis::CYCLE_TIME_MS,
@@ -165,7 +175,7 @@ impl PlantAdapter {
         Self {
             counters: [0; 6],
             tick_counter: 0,
-            next_due_us: [0; 6],
+            next_due_us: PHASES_US,
             command_slots: [EcuFast::ID, EcuBrake::ID, EcuStatus::ID].map(|id| supervisor.slot_id(id)),
             supervisor,
             fast: None,
@@ -201,7 +211,13 @@ impl PlantAdapter {
         let due: [bool; 6] = core::array::from_fn(|i| now_us >= self.next_due_us[i]);
         for (i, d) in due.iter().enumerate() {
             if *d {
-                self.next_due_us[i] = now_us + u64::from(CYCLES_MS[i]) * 1000;
+                // On the cycle's grid, not from the step that sent it: at a step that does not
+                // divide the cycle (4 ms steps, 10 ms cycle) the period averages the cycle
+                // (every 8 or 12 ms) instead of stretching to the next whole step (12 ms). After a
+                // gap the grid restarts from now rather than bursting to catch up.
+                let cycle = u64::from(CYCLES_MS[i]) * 1000;
+                let next = self.next_due_us[i] + cycle;
+                self.next_due_us[i] = if next > now_us { next } else { now_us + cycle };
             }
         }
         if due[0] {
@@ -465,7 +481,8 @@ mod tests {
         // actuation, and it said 0 there, against the contract ("1 until the first valid
         // commands").
         let mut a = PlantAdapter::new(true);
-        assert!(published_safe_flag(&mut a, 0));
+        // PlantStatus's phase is 8 ms into its 100 ms cycle (GenMsgStartDelayTime).
+        assert!(published_safe_flag(&mut a, 8_000));
         assert!(a.safe_state());
     }
 
@@ -475,7 +492,7 @@ mod tests {
         let mut a = PlantAdapter::new(true);
         // Start-up: nothing heard, the plant brakes on its own.
         a.actuation(0, &Pedals::default(), &p);
-        assert!(published_safe_flag(&mut a, 0));
+        assert!(published_safe_flag(&mut a, 8_000));
         // Valid commands: the plant obeys them.
         let mut c = 0;
         for t in 0..3 {
@@ -484,10 +501,10 @@ mod tests {
         }
         a.actuation(3000, &Pedals::default(), &p);
         assert!(!a.safe_state());
-        assert!(!published_safe_flag(&mut a, 100_000));
+        assert!(!published_safe_flag(&mut a, 108_000));
         // Silence past every timeout: the safe state, and the flag says so.
         a.actuation(1_000_000, &Pedals::default(), &p);
         assert!(a.safe_state());
-        assert!(published_safe_flag(&mut a, 1_000_000));
+        assert!(published_safe_flag(&mut a, 1_008_000));
     }
 }

@@ -158,6 +158,66 @@ impl BuiltinVirtual {
     }
 }
 
+impl BuiltinVirtual {
+    /// Hands the node every frame that has reached it (at its arrival time) and puts what it
+    /// answers on the bus; whether one of them answered a PlantStep.
+    fn feed_node(&mut self) -> Result<bool, BenchError> {
+        let mut answered = false;
+        while let Some(env) = self.ecu_rx.try_recv().map_err(|e| BenchError::link("controller receive", e))? {
+            let frames = self.node.receive(env.time.as_micros(), &env.frame);
+            answered |= env.frame.id() == dbc::messages::PlantStep::ID && !frames.is_empty();
+            for f in frames.iter() {
+                self.ecu_tx.send_now(f).map_err(|e| BenchError::link("controller send", e))?;
+            }
+        }
+        Ok(answered)
+    }
+
+    /// With the wire modelled, in both modes: a discrete-event loop over the step's bus time.
+    /// Each frame arrives when its transmission ends, the node reacts to it then (lockstep: its
+    /// tick; real time: also its own clock's steps), and what it sends contends for the bus from
+    /// then on. Frames that do not fit the step's wire time arrive in a later step, as they would
+    /// in real time: a bus-load fault shows in lockstep too (issue 30), deterministically.
+    fn exchange_timed(&mut self, now_us: u64, lockstep: bool) -> Result<(), BenchError> {
+        let end_us = now_us + self.step_us;
+        self.bus.set_time_us(now_us);
+        loop {
+            self.feed_node()?;
+            let node_at = if lockstep { u64::MAX } else { self.node.next_poll_us() };
+            let limit = end_us.min(node_at);
+            if self.bus.transmit_next(limit).is_some() {
+                continue;
+            }
+            if node_at > end_us {
+                break;
+            }
+            // The node's own step comes before the next frame ends.
+            self.bus.set_time_us(node_at);
+            for f in self.node.poll(node_at).iter() {
+                self.ecu_tx.send_now(f).map_err(|e| BenchError::link("controller send", e))?;
+            }
+        }
+        self.bus.set_time_us(end_us);
+        Ok(())
+    }
+
+    /// Without a wire model every frame is delivered as it is sent: in lockstep the node answers
+    /// the step's tick at once, in real time it steps on the step's time.
+    fn exchange_instant(&mut self, k: u32, now_us: u64, lockstep: bool) -> Result<(), BenchError> {
+        self.bus.set_time_us(now_us);
+        let answered = self.feed_node()?;
+        if lockstep && !answered {
+            return Err(BenchError::Controller(format!("lockstep: the builtin controller did not answer step {k}")));
+        }
+        if !lockstep {
+            for f in self.node.poll(now_us).iter() {
+                self.ecu_tx.send_now(f).map_err(|e| BenchError::link("controller send", e))?;
+            }
+        }
+        Ok(())
+    }
+}
+
 impl EcuPort for BuiltinVirtual {
     fn send(&mut self, frame: &Frame) -> Result<(), BenchError> {
         self.plant_tx.send_now(frame).map_err(|e| BenchError::link("plant send", e))
@@ -168,33 +228,10 @@ impl EcuPort for BuiltinVirtual {
             self.joined = true;
             self.node.start_session(ecu::SessionStart::new(1, lockstep, self.step_us as u32));
         }
-        self.bus.set_time_us(now_us);
-        if lockstep {
-            self.bus.flush();
-        }
-        let mut answered = false;
-        // The node's clock is the bus's here: simulated time, read by nobody but its bench-lost
-        // check (which a step every few ms never trips).
-        while let Some(env) = self.ecu_rx.try_recv().map_err(|e| BenchError::link("controller receive", e))? {
-            let frames = self.node.receive(now_us, &env.frame);
-            answered |= env.frame.id() == dbc::messages::PlantStep::ID && !frames.is_empty();
-            for f in frames.iter() {
-                self.ecu_tx.send_now(f).map_err(|e| BenchError::link("controller send", e))?;
-            }
-            if answered && lockstep {
-                break;
-            }
-        }
-        if lockstep && !answered {
-            return Err(BenchError::Controller(format!("lockstep: the builtin controller did not answer step {k}")));
-        }
-        if !lockstep {
-            for f in self.node.poll(now_us).iter() {
-                self.ecu_tx.send_now(f).map_err(|e| BenchError::link("controller send", e))?;
-            }
-        }
-        if lockstep {
-            self.bus.flush();
+        if self.bus.models_bitrate() {
+            self.exchange_timed(now_us, lockstep)?;
+        } else {
+            self.exchange_instant(k, now_us, lockstep)?;
         }
         self.plant_rx.drain_into(out);
         Ok(())
@@ -269,6 +306,9 @@ mod external {
         session_counter: u8,
         /// Set when an EcuInfo during the run says the board left the session.
         left: Option<String>,
+        /// The PlantStep with LastStep has been sent: the board's Idle after it is the session's
+        /// normal end, not a board that left.
+        last_step_sent: bool,
     }
 
     fn runtime() -> Result<tokio::runtime::Runtime, BenchError> {
@@ -377,6 +417,7 @@ mod external {
                 epoch: Instant::now(),
                 session_counter: 0,
                 left: None,
+                last_step_sent: false,
             }
         }
 
@@ -564,7 +605,12 @@ mod external {
                         s.residue += 1;
                     }
                     let still_in = info.echo == id && info.state == Some(EcuInfoSessionState::Ready);
-                    if !still_in && self.left.is_none() {
+                    let ended = self.last_step_sent && info.echo == id && info.state == Some(EcuInfoSessionState::Idle);
+                    if ended {
+                        if let Some(s) = self.session.as_mut() {
+                            s.state_after.get_or_insert("idle");
+                        }
+                    } else if !still_in && self.left.is_none() {
                         self.left = Some(format!(
                             "{}: the controller left session {id} (EcuInfo {}, echo {}): a board ends a session by itself after 5 s without a PlantStep (1 s in real time), or after a reset",
                             self.name,
@@ -587,6 +633,9 @@ mod external {
         }
 
         fn send_all(&mut self, frames: &[Frame]) -> Result<(), BenchError> {
+            self.last_step_sent |= frames
+                .iter()
+                .any(|f| f.id() == PlantStep::ID && PlantStep::from_bytes(f.data()).is_ok_and(|m| m.last_step()));
             let tx = &mut self.tx;
             let r = self.rt.block_on(tx.send_batch(frames));
             r.map_err(|e| self.link(e))

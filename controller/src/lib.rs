@@ -511,18 +511,14 @@ impl Controller {
     /// control, a wheel that slips spins back up towards the vehicle's speed within tens of
     /// milliseconds (faster than [`slip::PLATEAU_SPIN_UP_MPS2`]). Wheels that stay where they are
     /// for [`slip::PLATEAU_S`] are running at the vehicle's speed, and the estimate above them is
-    /// what is wrong: it takes the faster wheel. Without this, an estimate pulled up by forged
+    /// what is wrong: it takes the faster wheel, and slip control lets go. Without this, an estimate pulled up by forged
     /// wheel speeds (a masquerade on PlantChassis) fell only as fast as the body decelerates
     /// — which is slowly, with the brakes released — and slip control kept them released for
     /// seconds after the forgery ended (issue 30: no braking for up to 5.5 s at full pedal).
     fn correct_estimate(&mut self, v_front: f32, v_rear: f32, dt: f32) {
         let released = |a: &slip::Axle| a.active && a.scale <= slip::PLATEAU_RELEASED_SCALE;
-        let not_spinning_up =
-            |a: &slip::Axle| -a.decel_mps2() < slip::PLATEAU_SPIN_UP_MPS2;
-        if released(&self.front)
-            && released(&self.rear)
-            && not_spinning_up(&self.front)
-            && not_spinning_up(&self.rear)
+        let not_spinning_up = |a: &slip::Axle| -a.decel_mps2() < slip::PLATEAU_SPIN_UP_MPS2;
+        if released(&self.front) && released(&self.rear) && not_spinning_up(&self.front) && not_spinning_up(&self.rear)
         {
             self.plateau_s += dt;
         } else {
@@ -531,12 +527,24 @@ impl Controller {
         if self.plateau_s >= slip::PLATEAU_S {
             self.speed_mps = v_front.max(v_rear).max(0.0);
             self.plateau_s = 0.0;
+            // The release answered an estimate error, not a slip: the brakes go back on at
+            // once instead of ramping up as after a real slip.
+            self.front.restore();
+            self.rear.restore();
         }
     }
 
     /// The regen current command (slew-limited up, cut at once down) and the PID on the boost
     /// duty; raises the faults it finds (current tracking, BMS limit).
-    fn regen_current(&mut self, i: &Inputs, regen_n: f32, i_meas: f32, dt: f32, out: &mut Outputs, faults: &mut Faults) {
+    fn regen_current(
+        &mut self,
+        i: &Inputs,
+        regen_n: f32,
+        i_meas: f32,
+        dt: f32,
+        out: &mut Outputs,
+        faults: &mut Faults,
+    ) {
         let p = self.p;
         let i_target = (regen_n * p.k1_a_per_n()).min(p.motor.max_current_a);
         let i_target = if i_target < p.regen.min_current_a { 0.0 } else { i_target };

@@ -17,9 +17,12 @@ pub(crate) const PLATEAU_RELEASED_SCALE: f32 = 0.25;
 /// A released wheel that slips spins up faster than this towards the vehicle's speed, m/s²: on
 /// ice (μ 0.1) the tyre still accelerates a wheel of the paper's car at about 25 m/s² at the rim.
 pub(crate) const PLATEAU_SPIN_UP_MPS2: f32 = 2.0;
-/// Released and not spinning up for this long, the wheels run at the vehicle's speed: longer
-/// than a deceleration window (10 ms) several times over, short against a stop.
-pub(crate) const PLATEAU_S: f32 = 0.1;
+/// Released and not spinning up for this long, the wheels run at the vehicle's speed. It must
+/// cover the friction actuator's lag (40 ms: a released brake is still partly on for about
+/// 100 ms) and a slipping wheel's spin-up on ice (about a tenth of a second from a lock): at
+/// 100 ms a wheel genuinely locked on ice was taken for the vehicle's speed (dry_to_ice locked
+/// for 0.33 s). Short against the seconds the uncorrected estimate held the brakes off.
+pub(crate) const PLATEAU_S: f32 = 0.3;
 
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Axle {
@@ -43,6 +46,12 @@ impl Axle {
 }
 
 impl Axle {
+    /// Slip control lets go: full friction, not active.
+    pub(crate) fn restore(&mut self) {
+        self.scale = 1.0;
+        self.active = false;
+    }
+
     /// The wheel's deceleration over the last window, m/s² (negative: spinning up).
     pub(crate) fn decel_mps2(&self) -> f32 {
         self.decel_mps2

@@ -536,8 +536,8 @@ fn message_source(out: &mut String, m: &Message) {
     let _ = writeln!(out, "    /// `GenMsgCycleTime`, ms.\n    pub const CYCLE_TIME_MS: u32 = {cycle};");
     let _ = writeln!(
         out,
-        "    /// Static description.\n    pub const SPEC: MessageSpec = MessageSpec {{ name: \"{}\", id: Self::ID, dlc: {n}, cycle_time_ms: {cycle}, send_type: crate::spec::SendType::{:?}, sender: \"{}\", e2e: {}, signals: &{up}_SIGNALS }};",
-        m.name, m.send_type, m.sender, m.e2e
+        "    /// Static description.\n    pub const SPEC: MessageSpec = MessageSpec {{ name: \"{}\", id: Self::ID, dlc: {n}, cycle_time_ms: {cycle}, send_type: crate::spec::SendType::{:?}, start_delay_ms: {}, sender: \"{}\", e2e: {}, signals: &{up}_SIGNALS }};",
+        m.name, m.send_type, m.start_delay_ms, m.sender, m.e2e
     );
     let _ =
         writeln!(out, "    /// All bits zero (the CRC and counter then still need [`Self::protect`] where protected).");

@@ -95,6 +95,8 @@ pub struct Message {
     pub e2e: bool,
     /// `GenMsgSendType` (default `Cyclic`).
     pub send_type: SendType,
+    /// `GenMsgStartDelayTime` in ms (default 0): the phase of a cyclic message within its cycle.
+    pub start_delay_ms: u32,
     /// `CM_ BO_` comment.
     pub comment: Option<String>,
     /// Signals in file order.
@@ -303,6 +305,12 @@ impl Database {
                 .or(cycle_default)
                 .filter(|c| *c > 0.0 && *c <= f64::from(u32::MAX))
                 .map(|c| c as u32);
+            let start_delay_ms = dbc
+                .message_attribute(m.id, "GenMsgStartDelayTime")
+                .and_then(attribute_number)
+                .or_else(|| dbc.attribute_default("GenMsgStartDelayTime").and_then(attribute_number))
+                .filter(|d| *d >= 0.0 && *d <= f64::from(u32::MAX))
+                .map_or(0, |d| d as u32);
             let send_label = enum_label(&dbc, "GenMsgSendType", dbc.message_attribute(m.id, "GenMsgSendType"))
                 .or_else(|| enum_label(&dbc, "GenMsgSendType", dbc.attribute_default("GenMsgSendType")));
             let send_type = match send_label.as_deref() {
@@ -384,6 +392,7 @@ impl Database {
                 cycle_time_ms: cycle,
                 e2e,
                 send_type,
+                start_delay_ms,
                 comment: dbc.message_comment(m.id).map(str::to_string),
                 signals,
                 line: msg_line,

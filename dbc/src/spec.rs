@@ -196,6 +196,9 @@ pub struct MessageSpec {
     pub cycle_time_ms: u32,
     /// `GenMsgSendType`.
     pub send_type: SendType,
+    /// `GenMsgStartDelayTime`, ms: the first transmission's offset, the phase of the message
+    /// within its cycle.
+    pub start_delay_ms: u32,
     /// Transmitting node.
     pub sender: &'static str,
     /// Carries CRC (byte 0) and alive counter (bits 8..11).

@@ -178,7 +178,10 @@ impl Session {
             Command::Start(s) => {
                 let same = self.current().is_some_and(|cur| cur.id == s.id);
                 if same {
-                    return Action::None; // the bench repeats its Start until it hears Ready
+                    // The bench repeats its Start until it hears Ready: a repeat is not a new
+                    // session, but it is the bench, alive.
+                    self.last_plant_us = now_us;
+                    return Action::None;
                 }
                 self.echo = s.id;
                 if let Some(why) = s.refusal() {

@@ -145,43 +145,68 @@ impl<W: Wake> Inner<W> {
             return;
         }
         while self.waiting > 0 {
-            // Only the oldest frame of each node contends; the bus starts at the earliest of them
-            // (or when it frees), and of those ready then, the lowest id wins.
-            let mut earliest = u64::MAX;
-            let mut heads = 0;
-            let mut lone = 0;
-            for (i, q) in self.pending.iter().enumerate() {
-                if let Some(p) = q.front() {
-                    earliest = earliest.min(p.ready_ns);
-                    heads += 1;
-                    lone = i;
-                }
-            }
-            if heads == 1 {
+            if self.lone_node().is_some_and(|lone| {
                 // One node waiting (a lockstep step: the plant's batch, then the controller's
                 // answer): its frames go in order with no contest, until one would not complete
                 // by `t_ns` (then none after it can either).
                 while self.transmit_head(lone, t_ns) {}
+                true
+            }) {
                 return;
             }
-            let start = self.busy_until_ns.max(earliest);
-            // Arbitration: the lowest id in the bus's order (`Id`'s `Ord`: base id first, then a
-            // standard frame before an extended one), then the older frame.
-            let mut winner: Option<(usize, (crate::frame::Id, u64))> = None;
-            for (i, q) in self.pending.iter().enumerate() {
-                if let Some(p) = q.front().filter(|p| p.ready_ns <= start) {
-                    let key = (p.frame.id(), p.seq);
-                    if winner.is_none_or(|(_, w)| key < w) {
-                        winner = Some((i, key));
-                    }
-                }
-            }
-            // The winner was ready by `start`, so it starts then.
-            let Some((node, _)) = winner else { break };
+            let Some(node) = self.winner() else { break };
+            // The winner was ready by the bus's start, so it starts then.
             if !self.transmit_head(node, t_ns) {
                 break;
             }
         }
+    }
+
+    /// The one node with frames waiting, if only one has.
+    #[inline(always)]
+    fn lone_node(&self) -> Option<usize> {
+        let mut heads = 0;
+        let mut lone = 0;
+        for (i, q) in self.pending.iter().enumerate() {
+            if !q.is_empty() {
+                heads += 1;
+                lone = i;
+            }
+        }
+        (heads == 1).then_some(lone)
+    }
+
+    /// The node whose oldest frame goes next: only the oldest frame of each node contends; the
+    /// bus starts at the earliest of them (or when it frees), and of those ready then, the lowest
+    /// id wins (`Id`'s order: base id first, then a standard frame before an extended one), then
+    /// the older frame.
+    fn winner(&self) -> Option<usize> {
+        let earliest = self.pending.iter().filter_map(|q| q.front().map(|p| p.ready_ns)).min()?;
+        let start = self.busy_until_ns.max(earliest);
+        let mut winner: Option<(usize, (crate::frame::Id, u64))> = None;
+        for (i, q) in self.pending.iter().enumerate() {
+            if let Some(p) = q.front().filter(|p| p.ready_ns <= start) {
+                let key = (p.frame.id(), p.seq);
+                if winner.is_none_or(|(_, w)| key < w) {
+                    winner = Some((i, key));
+                }
+            }
+        }
+        winner.map(|(i, _)| i)
+    }
+
+    /// Transmits the one frame that goes next if it completes by `t_ns`; its completion time,
+    /// which is now the bus's clock (what a node that reacts to it sends is queued then).
+    fn transmit_next(&mut self, t_ns: u64) -> Option<u64> {
+        if self.bitrate_bps.is_none() || self.waiting == 0 {
+            return None;
+        }
+        let node = self.lone_node().or_else(|| self.winner())?;
+        if !self.transmit_head(node, t_ns) {
+            return None;
+        }
+        self.time_ns = self.time_ns.max(self.busy_until_ns);
+        Some(self.busy_until_ns)
     }
 
     /// Sends `node`'s oldest waiting frame as soon as both it and the bus are ready, if it then
@@ -445,6 +470,21 @@ impl LocalBus {
     /// Transmits every waiting frame now (see [`VirtualBus::flush`]).
     pub fn flush(&self) {
         self.inner.borrow_mut().advance(u64::MAX);
+    }
+
+    /// Transmits the one frame that goes next, if it completes by `limit_us`, and moves the
+    /// clock to its completion; returns that time (µs, the receivers' stamp), or `None` when no
+    /// frame completes by then (or there is no bitrate model: frames are then delivered as they
+    /// are sent). A discrete-event loop over this gives each node the chance to react to a frame
+    /// at the time it arrives, so a lockstep step models bus time as a real-time one does: frames
+    /// that do not fit a step's wire time arrive in later steps.
+    pub fn transmit_next(&self, limit_us: u64) -> Option<u64> {
+        self.inner.borrow_mut().transmit_next(limit_us.saturating_mul(1000)).map(|ns| ns / 1000)
+    }
+
+    /// Whether a bitrate is modelled.
+    pub fn models_bitrate(&self) -> bool {
+        self.inner.borrow().bitrate_bps.is_some()
     }
 
     /// The bus clock, µs.
