@@ -117,8 +117,13 @@ slurm_stop() {
         kill "$pid" 2>/dev/null && wait "$pid" 2>/dev/null || true
     done
     if [ -n "${SLURM_MUNGE:-}" ]; then
-        [ -f "$SLURM_MUNGE/munged.pid" ] && kill "$(cat "$SLURM_MUNGE/munged.pid")" 2>/dev/null || true
-        rm -rf "$SLURM_MUNGE"
+        if [ -f "$SLURM_MUNGE/munged.pid" ]; then
+            pid=$(cat "$SLURM_MUNGE/munged.pid")
+            # munged is a daemon, not our child: wait for it to go (it writes its seed file as it
+            # does), that is until it is gone or a zombie no one reaps.
+            kill "$pid" 2>/dev/null && slurm_until 10 sh -c 's=$(ps -o stat= -p "$1"); [ -z "$s" ] || [ "${s#Z}" != "$s" ]' _ "$pid" || true
+        fi
+        rm -rf "$SLURM_MUNGE" || true
     fi
     SLURMD_PID="" SLURM_CTLD_PID="" SLURM_MUNGE=""
 }

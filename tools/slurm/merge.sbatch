@@ -27,5 +27,8 @@ if [ ${#shards[@]} = 0 ]; then
     echo "merge.sbatch: no shard folders in $out (expected $out/shard-0 ...)" >&2
     exit 2
 fi
-echo "merge.sbatch: job ${SLURM_JOB_ID:-?}: merging ${#shards[@]} shard folders of $out"
-exec "${HILBENCH:-hilbench}" sweep merge "${shards[@]}" --out "$out/merged"
+echo "merge.sbatch: job ${SLURM_JOB_ID:-?}: merging ${#shards[@]} shard folders of $out at $(date -u +%Y-%m-%dT%H:%M:%S.%3NZ)"
+rc=0
+"${HILBENCH:-hilbench}" sweep merge "${shards[@]}" --out "$out/merged" || rc=$?
+echo "merge.sbatch: ended at $(date -u +%Y-%m-%dT%H:%M:%S.%3NZ) with exit status $rc"
+exit "$rc"

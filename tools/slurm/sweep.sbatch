@@ -54,7 +54,7 @@ if ! [ "$index" -lt "$shards" ] 2>/dev/null; then
     echo "sweep.sbatch: task $index is not a shard of $shards" >&2
     exit 2
 fi
-echo "sweep.sbatch: job ${SLURM_ARRAY_JOB_ID:-?} task $index: shard $index/$shards on ${SLURM_CPUS_PER_TASK:-1} CPU(s) of $(hostname -s)"
+echo "sweep.sbatch: job ${SLURM_ARRAY_JOB_ID:-?} task $index: shard $index/$shards on ${SLURM_CPUS_PER_TASK:-1} CPU(s) of $(hostname -s) at $(date -u +%Y-%m-%dT%H:%M:%S.%3NZ)"
 rc=0
 "${HILBENCH:-hilbench}" sweep "$@" --shard "$index/$shards" --jobs "${SLURM_CPUS_PER_TASK:-1}" --out "$out/shard-$index" || rc=$?
 if [ "$rc" = 1 ]; then

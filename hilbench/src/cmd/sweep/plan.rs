@@ -81,10 +81,11 @@ impl Plan {
             let text = shipped::file(&name).ok_or_else(|| anyhow!("{}: no shipped scenario {name}", file.display()))?;
             (text.to_string(), PathBuf::from(shipped::DIR))
         };
+        let plant_shown = args.plant.as_ref().map(|p| p.display().to_string());
         let def = GridDef::new(
             &base.name,
             (&base.file, &text),
-            args.plant.as_deref().zip(fit_text.as_deref()).map(|(p, t)| (p.to_str().unwrap_or("?"), t)),
+            plant_shown.as_deref().zip(fit_text.as_deref()),
             args.strategy.map(|s| s.name()),
             &grid,
         );
