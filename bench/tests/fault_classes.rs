@@ -118,7 +118,8 @@ fn measure(class: &str, fault: &str) -> Measured {
     let d = r.metrics.get(Metric::StoppingDistanceM).unwrap_or(f64::INFINITY);
     worst_extra_m = worst_extra_m.max(d - clean);
     let stops = if stopped == SEEDS { "yes".to_string() } else { format!("no ({stopped} of {SEEDS} seeds)") };
-    let farther = if worst_extra_m.is_finite() { format!("{:+.1} m", worst_extra_m.max(0.0)) } else { "no stop".into() };
+    let farther =
+        if worst_extra_m.is_finite() { format!("{:+.1} m", worst_extra_m.max(0.0)) } else { "no stop".into() };
     let fault_cell = fault.replace('\n', ", ");
     let row = format!(
         "| {class} | `{fault_cell}` | {} | {detected} | {} | {stops} | {farther} |",
@@ -136,9 +137,8 @@ fn measure(class: &str, fault: &str) -> Measured {
 fn after_a_masquerade_the_brakes_hold_and_the_car_stops_as_without_it_on_every_seed() {
     // Regression (issue 30): forged PlantChassis frames pulled the speed estimate up, and once
     // they stopped, slip control kept the brakes released for seconds (12 of 20 seeds).
-    let text = |fault: &str| {
-        format!("[driver]\nbraking = {{ initial_speed_kph = 60, z = 0.5, cruise_s = 1.5 }}\n{fault}")
-    };
+    let text =
+        |fault: &str| format!("[driver]\nbraking = {{ initial_speed_kph = 60, z = 0.5, cruise_s = 1.5 }}\n{fault}");
     let clean = Scenario::parse(&text(""), "clean.toml", Path::new(".")).unwrap();
     let clean_m = run_once(&clean, 1).metrics.get(Metric::StoppingDistanceM).unwrap();
     let forged = Scenario::parse(
@@ -150,7 +150,10 @@ fn after_a_masquerade_the_brakes_hold_and_the_car_stops_as_without_it_on_every_s
     for seed in 1..=12 {
         let r = run_once(&forged, seed);
         let d = r.metrics.get(Metric::StoppingDistanceM);
-        assert!(d.is_some_and(|d| d < clean_m + 1.0), "seed {seed}: stopped in {d:?} m, {clean_m:.1} m without the fault");
+        assert!(
+            d.is_some_and(|d| d < clean_m + 1.0),
+            "seed {seed}: stopped in {d:?} m, {clean_m:.1} m without the fault"
+        );
     }
 }
 

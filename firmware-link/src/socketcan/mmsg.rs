@@ -87,7 +87,10 @@ pub fn recv(fd: RawFd, buf: &mut [libc::can_frame; BATCH]) -> io::Result<usize> 
 /// real-time node waits for its next step, which is less than a millisecond away.
 pub fn wait_readable(fd: RawFd, timeout_us: i64) -> io::Result<bool> {
     let mut p = libc::pollfd { fd, events: libc::POLLIN, revents: 0 };
-    let ts = libc::timespec { tv_sec: (timeout_us / 1_000_000) as libc::time_t, tv_nsec: ((timeout_us % 1_000_000) * 1000) as _ };
+    let ts = libc::timespec {
+        tv_sec: (timeout_us / 1_000_000) as libc::time_t,
+        tv_nsec: ((timeout_us % 1_000_000) * 1000) as _,
+    };
     let tsp = if timeout_us < 0 { std::ptr::null() } else { &ts as *const libc::timespec };
     // SAFETY: one valid pollfd and a timespec (or null), alive across the call; no signal mask.
     let r = unsafe { libc::ppoll(&mut p, 1, tsp, std::ptr::null()) };
