@@ -3,7 +3,7 @@
 
 Both sides do the same work per iteration, for every message of regen.dbc: set every data signal
 from a physical value with the range checked (Rust: the generated setter; C: `_is_in_phys_range`
-then `_encode`, then `_pack`), write the alive counter and the E2E CRC (CRC-8 SAE J1850 over the
+then `_encode`, then `_pack`), write the alive counter and the E2E CRC (AUTOSAR Profile 1 over the
 data id and the payload, as `dbc::e2e`), then from the payload bytes check the CRC and decode every
 signal back to its physical value (Rust: `from_bytes` and the getters; C: `_unpack` and `_decode`).
 
@@ -82,13 +82,14 @@ static void crc_init(void) {
     }
 }
 
-/* CRC-8 SAE J1850 over the data id (low byte, high byte) and the payload but byte 0. */
+/* AUTOSAR E2E Profile 1 (data id mode both): CRC-8 0x1D from 0x00, no final XOR, over the data
+ * id (low byte, high byte) and the payload but byte 0. */
 static uint8_t frame_crc(uint16_t id, const uint8_t *p, int n) {
-    uint8_t c = 0xFF;
+    uint8_t c = 0x00;
     c = crc_table[c ^ (uint8_t)(id & 0xFF)];
     c = crc_table[c ^ (uint8_t)(id >> 8)];
     for (int i = 1; i < n; i++) c = crc_table[c ^ p[i]];
-    return c ^ 0xFF;
+    return c;
 }
 
 __attribute__((noinline)) int codec_workload(const double *in, long iterations, uint8_t *frames, double *out) {

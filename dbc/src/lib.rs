@@ -10,7 +10,8 @@
 //! Layout:
 //! - [`spec`]: static layout types shared by generated code, run-time decoder and build script.
 //! - [`bits`], [`codec`]: bit packing and physical ↔ raw conversion.
-//! - [`e2e`]: CRC-8 SAE J1850 and alive counter, AUTOSAR E2E Profile 1 style.
+//! - [`e2e`]: the contract's protection (AUTOSAR E2E Profile 1, variant 1A: CRC-8 0x1D and a 4-bit
+//!   alive counter) and the profiles a foreign bus uses (P1 in every data id mode, P2, P5).
 //! - [`messages`]: the generated codec.
 //! - `runtime`, `model`, `candump` (feature `std`, default): decode any frame of any DBC, validate
 //!   a DBC, compute bus load, read and write candump `-L` logs.

@@ -20,7 +20,7 @@ fn the_ecu_fast_example_encodes_as_the_contract_prints_it() {
         .set_step_echo_raw(7)
         .unwrap();
     m.protect(3);
-    assert_eq!(hex(m.bytes()), "4A 23 68 10 58 02 00 07");
+    assert_eq!(hex(m.bytes()), "36 23 68 10 58 02 00 07");
     assert_eq!(m.check_e2e(), dbc::e2e::E2eCheck::Ok { counter: 3 });
 }
 
@@ -42,7 +42,7 @@ fn the_plant_session_example_encodes_as_the_contract_prints_it() {
         .set_msg_set_minor_raw(0)
         .unwrap();
     m.protect(0);
-    assert_eq!(hex(m.bytes()), "F5 40 01 E8 03 02 02 00");
+    assert_eq!(hex(m.bytes()), "89 40 01 E8 03 02 02 00");
 }
 
 #[test]

@@ -25,11 +25,14 @@ uint8_t regen_e2e_crc(uint16_t data_id, const uint8_t *payload, size_t len)
     unsigned crc;
     id[0] = REGEN_OCTET(data_id);
     id[1] = REGEN_OCTET(data_id >> 8);
-    crc = crc8_continue(0xFFu, id, 2);
+    /* AUTOSAR E2E Profile 1 (data id mode both): start 0x00 and no final XOR, the net of
+     * Crc_CalculateCRC8's own 0xFF in and out and E2E_P01's final XOR (message set 2.0; 1.x used
+     * the stand-alone 0xFF/0xFF). */
+    crc = crc8_continue(0x00u, id, 2);
     if (len > 1) {
         crc = crc8_continue(crc, payload + 1, len - 1);
     }
-    return REGEN_OCTET(crc ^ 0xFFu);
+    return REGEN_OCTET(crc);
 }
 
 int regen_e2e_crc_ok(uint16_t data_id, const uint8_t *payload, size_t len)

@@ -37,12 +37,13 @@ class Failed(Exception):
 
 
 def crc8(data):
-    crc = 0xFF
+    """AUTOSAR E2E Profile 1: CRC-8 0x1D from 0x00, no final XOR (message set 2.0)."""
+    crc = 0x00
     for b in data:
         crc ^= b
         for _ in range(8):
             crc = ((crc << 1) ^ 0x1D) & 0xFF if crc & 0x80 else (crc << 1) & 0xFF
-    return crc ^ 0xFF
+    return crc
 
 
 def protect(frame_id, data, counter):

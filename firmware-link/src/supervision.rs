@@ -10,8 +10,8 @@
 //! corrupt frame does not drop a controller into its safe state, and one good frame does not
 //! lift it out. Frames with ids outside the table are counted as unknown.
 
-use dbc::e2e::{self, E2eCheck};
-use dbc::spec::MessageSpec;
+use dbc::e2e::{E2eCheck, Profile};
+use dbc::spec::{MessageSpec, SendType};
 
 /// Tuning of the supervisor.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -112,9 +112,39 @@ impl ErrorCounters {
     }
 }
 
+/// What a supervisor needs of a message: a generated one's [`MessageSpec`], or a bus map's
+/// message of any DBC.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Supervised {
+    /// Its id.
+    pub id: Id,
+    /// Its length in bytes (a frame of another length is unusable).
+    pub dlc: u8,
+    /// Its cycle time, ms; 0, or an event message, is never timed out.
+    pub cycle_time_ms: u32,
+    /// Whether a silence longer than the timeout counts (cyclic messages only).
+    pub timed_out: bool,
+    /// Its protection.
+    pub e2e: Profile,
+}
+
+impl Supervised {
+    /// A generated message: regen.dbc's protection (Profile 1 variant 1A, data id = the CAN id)
+    /// where it is protected, timed out where it is cyclic.
+    pub fn of(spec: &MessageSpec) -> Self {
+        Self {
+            id: spec.id,
+            dlc: spec.dlc,
+            cycle_time_ms: spec.cycle_time_ms,
+            timed_out: spec.send_type == SendType::Cyclic && spec.cycle_time_ms > 0,
+            e2e: if spec.e2e { Profile::regen(spec.raw_id() as u16) } else { Profile::None },
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug)]
 struct Slot {
-    spec: &'static MessageSpec,
+    spec: Supervised,
     timeout_us: u64,
     last_rx_us: Option<u64>,
     last_counter: Option<u8>,
@@ -145,12 +175,12 @@ struct Slot {
 /// assert_eq!(sup.validity(PlantFast::ID), Validity::Timeout);
 /// ```
 #[derive(Clone, Debug)]
-pub struct Supervisor {
+pub struct Supervisor<const N: usize = MAX_SUPERVISED> {
     cfg: SupervisorConfig,
-    slots: [Option<Slot>; MAX_SUPERVISED],
+    slots: [Option<Slot>; N],
     /// Each live slot's id with bit 31 set for an extended one: a frame finds its slot in a scan
     /// of a few words, not of the slots themselves (every frame and every validity query does).
-    keys: [u32; MAX_SUPERVISED],
+    keys: [u32; N],
     len: usize,
     /// The sum of every slot's counters plus unknown ids, kept as frames arrive: the bench asks
     /// for it every step, so it is read, not summed.
@@ -165,24 +195,37 @@ pub struct Supervisor {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SlotId(usize);
 
-use crate::frame::{Id, id_key as key, raw_id};
+use crate::frame::{Id, id_key as key};
 
 /// Messages one supervisor can watch: the message set's count, so that any part of it fits in a
 /// fixed table (no allocation on a board).
 pub const MAX_SUPERVISED: usize = dbc::messages::MESSAGE_COUNT;
 
-impl Supervisor {
-    /// Supervises `messages` (typically the ones the other node sends), at most
+impl Supervisor<MAX_SUPERVISED> {
+    /// Supervises generated `messages` (typically the ones the other node sends), at most
     /// [`MAX_SUPERVISED`] of them: a message past that is not supervised, and its frames count as
     /// unknown (a subset of the message set always fits).
     pub fn new(messages: &[&'static MessageSpec], cfg: SupervisorConfig) -> Self {
-        let mut slots = [None; MAX_SUPERVISED];
-        let mut keys = [u32::MAX; MAX_SUPERVISED];
+        let mut table = [Supervised::of(&dbc::messages::PlantFast::SPEC); MAX_SUPERVISED];
+        for (t, m) in table.iter_mut().zip(messages) {
+            *t = Supervised::of(m);
+        }
+        Self::with(&table[..messages.len().min(MAX_SUPERVISED)], cfg)
+    }
+}
+
+impl<const N: usize> Supervisor<N> {
+    /// Supervises `messages`, at most `N` of them (a message past that is not supervised, and
+    /// its frames count as unknown).
+    pub fn with(messages: &[Supervised], cfg: SupervisorConfig) -> Self {
+        let mut slots = [None; N];
+        let mut keys = [u32::MAX; N];
         for ((slot, k), spec) in slots.iter_mut().zip(keys.iter_mut()).zip(messages) {
             *k = key(spec.id);
+            let cycles = if spec.timed_out { u64::from(cfg.timeout_cycles.max(1)) } else { 0 };
             *slot = Some(Slot {
-                spec,
-                timeout_us: u64::from(spec.cycle_time_ms) * 1000 * u64::from(cfg.timeout_cycles.max(1)),
+                spec: *spec,
+                timeout_us: if spec.timed_out { u64::from(spec.cycle_time_ms) * 1000 * cycles } else { u64::MAX },
                 last_rx_us: None,
                 last_counter: None,
                 bad_run: 0,
@@ -191,14 +234,7 @@ impl Supervisor {
                 counters: ErrorCounters::default(),
             });
         }
-        Self {
-            cfg,
-            slots,
-            keys,
-            len: messages.len().min(MAX_SUPERVISED),
-            total: ErrorCounters::default(),
-            next_deadline_us: 0,
-        }
+        Self { cfg, slots, keys, len: messages.len().min(N), total: ErrorCounters::default(), next_deadline_us: 0 }
     }
 
     fn slot_index(&self, id: Id) -> Option<usize> {
@@ -223,10 +259,8 @@ impl Supervisor {
         let mut seen_counter = None;
         let verdict = if data.len() != usize::from(s.spec.dlc) {
             Verdict::WrongLength
-        } else if !s.spec.e2e {
-            Verdict::Ok
         } else {
-            match e2e::check(raw_id(s.spec.id) as u16, data) {
+            match s.spec.e2e.check(data) {
                 E2eCheck::WrongCrc | E2eCheck::TooShort => Verdict::WrongCrc,
                 E2eCheck::NotProtected => Verdict::Ok,
                 E2eCheck::InvalidCounter => Verdict::InvalidCounter,
@@ -235,7 +269,8 @@ impl Supervisor {
                     match s.last_counter {
                         None => Verdict::Ok,
                         Some(last) => {
-                            let delta = (counter + 15 - last) % 15;
+                            let m = s.spec.e2e.counter_modulus();
+                            let delta = ((u16::from(counter) + m - u16::from(last)) % m) as u8;
                             if delta == 0 {
                                 Verdict::Repeated
                             } else if delta == 1 {
@@ -285,7 +320,7 @@ impl Supervisor {
             }
         }
         if s.validity != Validity::Timeout {
-            self.next_deadline_us = self.next_deadline_us.min(s.last_rx_us.unwrap_or(0) + s.timeout_us);
+            self.next_deadline_us = self.next_deadline_us.min(s.last_rx_us.unwrap_or(0).saturating_add(s.timeout_us));
         }
         verdict
     }
@@ -304,6 +339,9 @@ impl Supervisor {
         for s in self.slots[..self.len].iter_mut().flatten() {
             if s.validity == Validity::Timeout {
                 continue;
+            }
+            if s.timeout_us == u64::MAX {
+                continue; // an event message: never timed out
             }
             let last = s.last_rx_us.unwrap_or(0);
             // A message never received counts from t = 0; only a message that was valid and then
@@ -357,6 +395,7 @@ impl Supervisor {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use dbc::e2e;
     use dbc::messages::{EcuFast, MESSAGES, PlantFast};
     use proptest::prelude::*;
 
