@@ -23,9 +23,9 @@ pub(super) fn fuzzy(out: &mut Out) {
     out.figures.push(Figure {
         name: "fig10a_membership_force".into(),
         svg: chart(
-            "Fig. 10(a): front braking force sets as used (L open below 400 N, H above 1500 N)",
+            "Fig. 10(a): front braking force sets as used (report's bells; L open below 400 N, H above 1500 N)",
             "front braking force (N)",
-            "membership",
+            "membership (0–1)",
             &xf,
             &sets(&xf, &|v| force_memberships(v).to_vec(), &["L", "M", "H"]),
         ),
@@ -34,9 +34,9 @@ pub(super) fn fuzzy(out: &mut Out) {
     out.figures.push(Figure {
         name: "fig10b_membership_soc".into(),
         svg: chart(
-            "Fig. 10(b): SOC sets as used (L open below 0.1, H above 0.85)",
+            "Fig. 10(b): SOC sets as used (report's bells; L open below 0.1, H above 0.85)",
             "SOC",
-            "membership",
+            "membership (0–1)",
             &xs,
             &sets(&xs, &|v| soc_memberships(v).to_vec(), &["L", "M", "H"]),
         ),
@@ -45,9 +45,9 @@ pub(super) fn fuzzy(out: &mut Out) {
     out.figures.push(Figure {
         name: "fig10c_membership_speed".into(),
         svg: chart(
-            "Fig. 10(c): speed sets as used, read in km/h (L open below 12, H above 332)",
+            "Fig. 10(c): speed sets as used (report's bells, read in km/h; L open below 12, H above 332)",
             "speed (km/h)",
-            "membership",
+            "membership (0–1)",
             &xv,
             &sets(&xv, &|v| speed_memberships(v).to_vec(), &["L", "H"]),
         ),
@@ -66,9 +66,9 @@ pub(super) fn fuzzy(out: &mut Out) {
     out.figures.push(Figure {
         name: "fig10d_output_sets".into(),
         svg: chart(
-            "Fig. 10(d): output sets of the regen ratio (triangles, half-width 0.1)",
+            "Fig. 10(d): output sets of the regen ratio (triangles of half-width 0.1: our choice)",
             "regen ratio",
-            "membership",
+            "membership (0–1)",
             &xy,
             &outputs,
         ),
@@ -84,7 +84,13 @@ pub(super) fn fuzzy(out: &mut Out) {
             .collect();
     out.figures.push(Figure {
         name: "fuzzy_surface_speed".into(),
-        svg: chart("Fuzzy regen ratio vs speed at SOC 0.5", "speed (km/h)", "ratio", &xv, &surface),
+        svg: chart(
+            "Fuzzy regen ratio vs speed at SOC 0.5 (Table I: printed low-speed half, our high-speed reading)",
+            "speed (km/h)",
+            "regen ratio (0–1)",
+            &xv,
+            &surface,
+        ),
     });
     let soc_curve: Vec<Series> = [(10.0, "#1f77b4", "10 km/h"), (60.0, "#d62728", "60 km/h")]
         .iter()
@@ -96,23 +102,29 @@ pub(super) fn fuzzy(out: &mut Out) {
         .collect();
     out.figures.push(Figure {
         name: "fuzzy_surface_soc".into(),
-        svg: chart("Fuzzy regen ratio vs SOC at F_front 600 N", "SOC", "ratio", &xs, &soc_curve),
+        svg: chart(
+            "Fuzzy regen ratio vs SOC at F_front 600 N (Table I: printed low-speed half, our high-speed reading)",
+            "SOC (0–1)",
+            "regen ratio (0–1)",
+            &xs,
+            &soc_curve,
+        ),
     });
     let lo = f64::from(infer(600.0, 0.5, 10.0).ratio);
     let hi = f64::from(infer(600.0, 0.5, 60.0).ratio);
     out.row("fig10.trend.speed", "fuzzy ratio at 60 km/h minus at 10 km/h (F 600 N, SOC 0.5)")
-        .paper("higher speed → more regen")
+        .paper("\"when speed is high, we can increase the ratio of the regenerative braking force to the biggest value\" (Sec. III-C2)")
         .ours(hi - lo, "-")
-        .agreement(Agreement::TrendAgrees)
-        .why("Mamdani inference with the report's sets and Table I as reconstructed")
+        .agreement(Agreement::trend(hi > lo))
+        .why("Mamdani inference with the report's membership sets and Table I: its low-speed half as printed, its high-speed half as we read it (printed garbled), so the trend is partly our reading")
         .check("positive", Check::Sign { positive: true });
     let mid = f64::from(infer(600.0, 0.5, 60.0).ratio);
     let edge = f64::from(infer(600.0, 0.95, 60.0).ratio.max(infer(600.0, 0.05, 60.0).ratio));
     out.row("fig10.trend.soc", "fuzzy ratio at SOC 0.5 minus the larger of SOC 0.05 and 0.95 (60 km/h)")
-        .paper("less regen at low and high SOC")
+        .paper("below 10 % and above 90 % SOC \"the regenerative braking force should be a smaller proportion\" / \"lower\" (Sec. III-C2)")
         .ours(mid - edge, "-")
-        .agreement(Agreement::TrendAgrees)
-        .why("as above")
+        .agreement(Agreement::trend(mid > edge))
+        .why("as above; at 60 km/h the rules that fire are mostly the high-speed half, our reading")
         .check("positive", Check::Sign { positive: true });
     let (ff, soc, kph) = (400.0, 0.48, 332.0);
     let mf10 = f64::from(infer(ff, soc, kph).ratio);
@@ -124,7 +136,7 @@ pub(super) fn fuzzy(out: &mut Out) {
     });
     out
         .row("table1.centroid_compression", "ratio of rule (H, M, L) → MF10 at its antecedents' centres")
-        .paper("1.0 (MF10)")
+        .paper("MF10 = 1.0 (Sec. III-C2; that rule (H, M, L) fires MF10 is our reading of Table I's garbled half)")
         .ours(mf10, "-")
         .agreement(Agreement::Differs)
         .why(format!(

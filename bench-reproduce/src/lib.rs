@@ -1,12 +1,20 @@
 //! `hilbench reproduce`: every result of the paper and the report that a plant and a controller can
 //! produce, beside the published value.
 //!
-//! Each row names the quantity, the published value as printed, ours, and whether they agree; where
-//! they differ it says why (a typo, a missing parameter, a different geometry, a limit the paper
-//! does not model). Every row also states a check on our own value — agreement with the paper where
-//! we agree, with our independent computation where we do not — and `reproduce --quick` fails if a
-//! check does not hold. Nothing is tuned to hit a number: every run uses the plant's and the
-//! controller's defaults (or the paper's Table II motor, for the test-bench figures).
+//! Each row names the quantity, the published value as printed, ours, and how they relate, in one
+//! of four words that claim only what the sources print: agrees with a printed value, agrees with
+//! a stated trend, a self-consistency check (the sources print no value for it), or differs (with
+//! the reason computed, where we can: a typo, a missing parameter, a different geometry, a limit
+//! the paper does not model). Every row also states a check on our own value — a closed form, a
+//! second method, a published number or a trend's sign, never the code path that produced the
+//! value — and `reproduce --quick` fails if a check does not hold or could not fail.
+//!
+//! Every run is judged as `hilbench run` judges it: the same run loop, the same builtin
+//! controller on the same virtual bus at the default bitrate, and the verdicts it returns (the
+//! hardware limits of [`bench::metrics::HARDWARE_LIMITS`]). A row built on a run that broke one
+//! says so in its agreement column. Nothing is tuned to hit a number: every run uses the plant's
+//! and the controller's defaults (or the paper's Table II motor, for the test-bench figures), and
+//! what a row changes (a forced ratio, a lifted limit) it names.
 
 use controller::Strategy;
 use plant::PlantParams;
@@ -19,8 +27,7 @@ use bench::BenchError;
 use bench::evidence::TableRecorder;
 use bench::metrics::{Metric, Metrics};
 use bench::plot::{Series, chart};
-use bench::port::BuiltinVirtual;
-use bench::port::calibration;
+use bench::port::{BuiltinVirtual, DEFAULT_BITRATE_BPS, calibration};
 use bench::record::{Column, SignalTable};
 use bench::run::{RunOptions, Status, StopFlag, run};
 use bench::scenario::{RunSpec, Scenario, StrategyName};
@@ -57,6 +64,9 @@ pub struct Row {
     /// The check would fail were our value 20 % off (or, for a trend, of the other sign): a check
     /// that survives that perturbation cannot fail and fails the reproduction.
     pub sensitive: bool,
+    /// The verdicts `hilbench run` would have failed on the runs this row is built on (empty when
+    /// every one passed, or the row needs no run).
+    pub broken_limits: Vec<String>,
 }
 
 /// What a row's value must satisfy. The bound comes from a source independent of the code path
@@ -147,37 +157,52 @@ struct Out {
     figures: Vec<Figure>,
 }
 
-/// How our value relates to the paper's.
+/// How our value relates to the paper's (or the report's): the four words of issue 34, each
+/// claiming only what the sources print.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum Agreement {
-    /// The same value, within the row's tolerance.
-    #[serde(rename = "agrees")]
-    Agrees,
-    /// A different value, for the reason the row gives.
+    /// The sources print a value (a number, or an equation evaluated), and ours is it within the
+    /// row's tolerance.
+    #[serde(rename = "agrees with a printed value")]
+    PrintedValue,
+    /// The sources state a trend, a sign or a shape, and ours follows it.
+    #[serde(rename = "agrees with a stated trend")]
+    StatedTrend,
+    /// The sources print nothing to compare with: the row checks our model against itself (a
+    /// second method, a closed form) or measures something the paper does not (a baseline
+    /// strategy, an attribution experiment).
+    #[serde(rename = "self-consistency check (no paper value)")]
+    SelfCheck,
+    /// The sources print a value or a trend and ours is not it; the explanation gives the reason
+    /// we computed.
     #[serde(rename = "differs")]
     Differs,
-    /// The paper states a trend (or a shape), and ours follows it.
-    #[serde(rename = "trend agrees")]
-    TrendAgrees,
-    /// The paper states a trend, and ours does not follow it.
-    #[serde(rename = "trend differs")]
-    TrendDiffers,
 }
 
 impl Agreement {
     /// As printed in reproduction.md.
     pub fn as_str(self) -> &'static str {
         match self {
-            Agreement::Agrees => "agrees",
+            Agreement::PrintedValue => "agrees with a printed value",
+            Agreement::StatedTrend => "agrees with a stated trend",
+            Agreement::SelfCheck => "self-consistency check (no paper value)",
             Agreement::Differs => "differs",
-            Agreement::TrendAgrees => "trend agrees",
-            Agreement::TrendDiffers => "trend differs",
         }
     }
 
-    /// Agrees, in value or trend.
+    /// Agrees with something the sources print, a value or a trend.
     pub fn agrees(self) -> bool {
-        matches!(self, Agreement::Agrees | Agreement::TrendAgrees)
+        matches!(self, Agreement::PrintedValue | Agreement::StatedTrend)
+    }
+
+    /// `StatedTrend` if `holds`, else `Differs`.
+    fn trend(holds: bool) -> Self {
+        if holds { Agreement::StatedTrend } else { Agreement::Differs }
+    }
+
+    /// `PrintedValue` if `holds`, else `Differs`.
+    fn value(holds: bool) -> Self {
+        if holds { Agreement::PrintedValue } else { Agreement::Differs }
     }
 }
 
@@ -203,6 +228,7 @@ impl Out {
                 check: String::new(),
                 holds: false,
                 sensitive: false,
+                broken_limits: Vec::new(),
             },
         }
     }
@@ -227,6 +253,20 @@ impl RowBuilder<'_> {
 
     fn why(mut self, e: impl Into<String>) -> Self {
         self.row.explanation = e.into();
+        self
+    }
+
+    /// The runs the row is built on: any verdict one of them failed goes into the agreement
+    /// column (each named once, with the run's name).
+    fn on(mut self, runs: &[&Sim]) -> Self {
+        for r in runs {
+            for b in &r.broken {
+                let b = format!("{}: {b}", r.name);
+                if !self.row.broken_limits.contains(&b) {
+                    self.row.broken_limits.push(b);
+                }
+            }
+        }
         self
     }
 
@@ -260,10 +300,23 @@ fn scenario(name: &str, plant: PlantParams, profile: Profile, duration_s: Option
     }
 }
 
-/// A reproduction run: its metrics and every 10 ms row of its signals.
+/// A reproduction run: its metrics, every 10 ms row of its signals, and the verdicts it failed.
 struct Sim {
+    /// What the run was (for the agreement column).
+    name: String,
     metrics: Metrics,
     table: SignalTable,
+    /// Every verdict the run failed, as `hilbench run` prints it ("name: detail"): the hardware
+    /// limits, since a reproduction scenario has no expectations of its own and lockstep has no
+    /// timing budget. Empty when `hilbench run` would have said PASS.
+    broken: Vec<String>,
+}
+
+impl Sim {
+    /// The run passed every verdict.
+    fn passed(&self) -> bool {
+        self.broken.is_empty()
+    }
 }
 
 fn simulate(scn: &Scenario, strategy: Strategy, setup: impl FnOnce(&mut Scenario)) -> Result<Sim, BenchError> {
@@ -282,14 +335,29 @@ fn simulate_with(
     setup(&mut scn);
     let mut cal = calibration(&scn.plant);
     tune(&mut cal);
-    let mut port = BuiltinVirtual::new(cal, strategy, None);
-    let opts = RunOptions { lockstep: true, seed: 1, rate_hz: 1000.0, progress: false };
+    // As `hilbench run` runs a scenario by default: lockstep, the builtin controller on the
+    // virtual bus at the contract's bitrate, the scenario's seed and rate.
+    let mut port = BuiltinVirtual::new(cal, strategy, Some(DEFAULT_BITRATE_BPS));
+    let opts = RunOptions { lockstep: true, seed: scn.seed, rate_hz: scn.run.rate_hz, progress: false };
     let mut rec = TableRecorder::new(10);
     let r = run(&scn, &opts, &mut port, &mut rec, &StopFlag::default())?;
     if let Some(a) = r.status.reason().filter(|_| r.status != Status::Completed) {
         return Err(BenchError::Controller(format!("reproduce: {}: {a}", scn.name)));
     }
-    Ok(Sim { metrics: r.metrics, table: rec.table })
+    let broken = r.outcomes.iter().filter(|o| !o.pass).map(|o| format!("{}: {}", o.name, o.detail)).collect();
+    Ok(Sim { name: scn.name.clone(), metrics: r.metrics, table: rec.table, broken })
+}
+
+/// Paper eq. 16: energy into the pack (eq. 18, chemical at OCV while charging) over the kinetic
+/// energy the body lost (eq. 17, every decrease of ½mv² summed), per cent.
+fn eq16_pct(r: &Sim) -> f64 {
+    100.0 * metric(r, Metric::EnergyRegenJ) / metric(r, Metric::EnergyKineticDropJ)
+}
+
+/// Our own measure: energy into the pack over the wheel braking energy (friction plus motor),
+/// per cent.
+fn wheel_pct(r: &Sim) -> f64 {
+    100.0 * metric(r, Metric::EnergyRecoveryRatio)
 }
 
 fn metric(r: &Sim, m: Metric) -> f64 {
@@ -323,8 +391,9 @@ pub fn reproduce(quick: bool, progress: &mut dyn FnMut(&str)) -> Result<(Vec<Row
     vehicle::distribution(&mut out, &p);
     progress("fuzzy controller (Table I, Fig. 10)");
     fuzzy::fuzzy(&mut out);
-    progress("fixed-pedal brakings (Figs. 12–14)");
+    progress("fixed-pedal brakings (Figs. 12–14) and the current loop's constant torque (Secs. III-C3, V-E)");
     braking::pedal_runs(&mut out)?;
+    braking::pid_claim(&mut out)?;
     progress(if quick {
         "urban cycle and the strategies on ECE-15 (Figs. 15–19)"
     } else {
@@ -349,8 +418,18 @@ pub fn markdown(rows: &[Row], quick: bool) -> String {
         "Full run (`hilbench reproduce`).\n\n"
     });
     s.push_str("Each row: the published value as printed, ours, and why they differ where they do; the check column is what our own value must satisfy for this reproduction to pass — a bound from a closed form, a second method, a published number or a trend's sign, never from the code path that produced the value. A check must also fail were our value 20 % off (a trend: of the other sign); one that would not is marked as unable to fail and fails the reproduction.\n\n");
+    s.push_str("Agreement: *agrees with a printed value* (the paper or the report prints the number, or the equation it comes from), *agrees with a stated trend* (they state a sign, an inequality or a shape), *self-consistency check (no paper value)* (they print nothing to compare with: the row checks our model against itself or measures what the paper does not), *differs* (with the reason we computed). Every run is judged as `hilbench run` judges it; a row built on a run that failed a verdict says so in its agreement column.\n\n");
     s.push_str("| id | quantity | paper | ours | unit | agreement | explanation | check |\n|---|---|---|---|---|---|---|---|\n");
     for r in rows {
+        let agreement = if r.broken_limits.is_empty() {
+            r.agreement.as_str().to_string()
+        } else {
+            format!(
+                "{} — **built on a run that broke a hardware limit** ({})",
+                r.agreement.as_str(),
+                r.broken_limits.join("; ")
+            )
+        };
         s.push_str(&format!(
             "| {} | {} | {} | {:.4} | {} | {} | {} | {} {} |\n",
             r.id,
@@ -358,7 +437,7 @@ pub fn markdown(rows: &[Row], quick: bool) -> String {
             r.paper,
             r.ours,
             r.unit,
-            r.agreement.as_str(),
+            agreement.replace('|', "/"),
             r.explanation.replace('|', "/"),
             r.check,
             match (r.holds, r.sensitive) {

@@ -64,3 +64,60 @@ fn table_one_is_printed_with_every_rule_and_its_source() {
     // Rule 13, (H, M, L) → MF10, the centroid row's rule.
     assert!(md.contains("| 13 | H | M | L | MF10 | reconstructed |"), "{md}");
 }
+
+/// A row on a run that failed a verdict says so in its agreement column, naming the run and the
+/// verdict; a row on runs that passed says nothing more.
+#[test]
+fn a_row_on_a_run_that_broke_a_limit_says_so_in_its_agreement_column() {
+    let sim = |name: &str, broken: &[&str]| Sim {
+        name: name.into(),
+        metrics: Metrics::default(),
+        table: SignalTable::default(),
+        broken: broken.iter().map(|b| b.to_string()).collect(),
+    };
+    let clean = sim("clean run", &[]);
+    let over = sim("over run", &["hardware limit: overvoltage_s ≤ 0.02 s: overvoltage_s = 0.7445 (max 0.02)"]);
+    let mut out = Out { rows: Vec::new(), figures: Vec::new() };
+    out.row("a", "on a clean run")
+        .ours(1.0, "-")
+        .agreement(Agreement::StatedTrend)
+        .on(&[&clean])
+        .check("positive", Check::Sign { positive: true });
+    out.row("b", "on both")
+        .ours(1.0, "-")
+        .agreement(Agreement::SelfCheck)
+        .on(&[&clean, &over, &over])
+        .check("positive", Check::Sign { positive: true });
+    assert!(out.rows[0].broken_limits.is_empty());
+    assert_eq!(
+        out.rows[1].broken_limits,
+        ["over run: hardware limit: overvoltage_s ≤ 0.02 s: overvoltage_s = 0.7445 (max 0.02)"]
+    );
+    let md = markdown(&out.rows, true);
+    let line = |id: &str| md.lines().find(|l| l.starts_with(&format!("| {id} |"))).unwrap_or_default().to_string();
+    assert!(line("a").contains("| agrees with a stated trend |"), "{}", line("a"));
+    assert!(
+        line("b").contains("| self-consistency check (no paper value) — **built on a run that broke a hardware limit** (over run: hardware limit: overvoltage_s"),
+        "{}",
+        line("b")
+    );
+}
+
+/// A reproduction run is judged by the verdicts `hilbench run` gives the same scenario: braking
+/// from 120 km/h, above the motor's base speed, the diodes rectify whatever the controller asks
+/// and the pack takes more than its charge limit (report.outcome1.speed leaves such points out).
+/// Two seconds are enough to break the limit; the same run from 60 km/h breaks none.
+#[test]
+fn a_reproduction_run_carries_the_verdicts_it_failed() {
+    let p = PlantParams::paper_vehicle();
+    let run_from = |kph: f64| {
+        let profile = Profile::Braking { initial_speed_mps: kph / 3.6, deceleration_mps2: 0.2 * 9.81, cruise_s: 0.5 };
+        let scn = scenario(&format!("{kph} km/h"), p.clone(), profile, Some(2.0), Strategy::Paper);
+        simulate(&scn, Strategy::Paper, |x| x.plant.battery.initial_soc = 0.6).expect("runs")
+    };
+    let fast = run_from(120.0);
+    assert!(!fast.passed(), "braking from 120 km/h must break a limit");
+    assert!(fast.broken.iter().any(|b| b.contains("charge_limit_exceeded_s")), "{:?}", fast.broken);
+    let slow = run_from(60.0);
+    assert!(slow.passed(), "{:?}", slow.broken);
+}

@@ -10,6 +10,7 @@
 //! - [`tyre`]: the simplified magic formula and road surfaces.
 //! - [`battery`]: the ESS_LI7-based pack, its BMS limits and a lumped thermal model.
 //! - [`bldc`]: back-EMF and Hall waveforms, the averaged boost-mode converter, motoring limits.
+//! - [`loss_map`]: the optional motor losses of ADVISOR's MC_PM8 efficiency map.
 //! - [`plant`]: vehicle longitudinal dynamics with load transfer, wheels, brakes and the step.
 //! - [`ledger`]: the energy ledger that must close.
 //! - [`cycles`], [`driver`]: drive cycles (built in and CSV) and the driver that follows them.
@@ -25,6 +26,7 @@ pub mod cycles;
 pub mod driver;
 pub mod error;
 pub mod ledger;
+pub mod loss_map;
 pub mod params;
 pub mod plant;
 pub mod tyre;

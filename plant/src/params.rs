@@ -106,8 +106,10 @@ impl Default for BrakeParams {
 /// BLDC machine on the front axle and its inverter.
 ///
 /// Losses are resistive (copper, 2·R·i² for the two conducting phases, and a lumped converter
-/// resistance) plus an iron-loss term c·E² in the back-EMF; we use these rather than the MC_PM8 efficiency map so
-/// that motoring and the boost-mode regen circuit share one set of electrical parameters.
+/// resistance) plus an iron-loss term c·E² in the back-EMF, so that motoring and the boost-mode
+/// regen circuit share one set of electrical parameters. The paper's own simulation used ADVISOR's
+/// MC_PM8 efficiency map instead, which gives power lost at a torque and speed but no circuit;
+/// [`crate::loss_map`] holds it and says why the plant cannot step with it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct MotorParams {

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context;
-use bench_reproduce::{markdown, reproduce};
+use bench_reproduce::{Agreement, markdown, reproduce};
 
 /// Arguments.
 #[derive(clap::Args)]
@@ -48,23 +48,28 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
     let failed: Vec<_> = rows.iter().filter(|r| !r.holds || !r.sensitive).collect();
     for r in &rows {
         eprintln!(
-            "  {} {:<44} paper {:<14} ours {:>12.4} {}",
+            "  {} {:<44} ours {:>12.4} {:<5} {}{}",
             match (r.holds, r.sensitive) {
                 (true, true) => "ok  ",
                 (false, _) => "FAIL",
                 (true, false) => "WEAK",
             },
             r.id,
-            truncate(&r.paper, 14),
             r.ours,
-            r.unit
+            r.unit,
+            r.agreement.as_str(),
+            if r.broken_limits.is_empty() { "" } else { " (on a run that broke a hardware limit)" }
         );
     }
+    let count = |a: Agreement| rows.iter().filter(|r| r.agreement == a).count();
     println!(
-        "{} rows ({} agree, {} differ with a stated reason), {} figures; {} check(s) failed or cannot fail; {}",
+        "{} rows ({} agree with a printed value, {} with a stated trend, {} self-consistency checks with no paper value, {} differ with a stated reason; {} built on a run that broke a hardware limit, and say so), {} figures; {} check(s) failed or cannot fail; {}",
         rows.len(),
-        rows.iter().filter(|r| r.agreement.agrees()).count(),
-        rows.iter().filter(|r| !r.agreement.agrees()).count(),
+        count(Agreement::PrintedValue),
+        count(Agreement::StatedTrend),
+        count(Agreement::SelfCheck),
+        count(Agreement::Differs),
+        rows.iter().filter(|r| !r.broken_limits.is_empty()).count(),
         figures.len(),
         failed.len(),
         args.out.join("reproduction.md").display()
@@ -76,8 +81,4 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::from(1)
     })
-}
-
-fn truncate(s: &str, n: usize) -> String {
-    if s.chars().count() <= n { s.to_string() } else { s.chars().take(n - 1).collect::<String>() + "…" }
 }
