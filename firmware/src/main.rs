@@ -1,17 +1,20 @@
 //! The reference controller as STM32F4 firmware: the `ecu` crate's node — the same code as
 //! `regen-ecu` and the bench's builtin controller — on a board's CAN port.
 //!
-//! The loop polls the port: every received frame goes to the node; in lockstep (feature
-//! `lockstep`) a valid PlantStep runs one control step and its frames go out, EcuFast last, and
-//! until the first PlantStep the node sends its heartbeat (EcuStatus) every 20 ms; free-running,
-//! the node steps every 1 ms on the SysTick clock. Nothing allocates; a malformed frame is counted
-//! by the node's supervisor and changes nothing.
+//! The loop does what every host of the node does (ecu's crate docs): every received frame goes
+//! to [`EcuNode::receive`], and [`EcuNode::poll`] runs whenever [`EcuNode::next_poll_us`] has
+//! passed; both return frames to send at once. The node decides the rest from the session the
+//! bench starts: EcuInfo every 20 ms while idle, one control step per PlantStep in a lockstep
+//! session (EcuFast last), a step every step length of the board's clock in a real-time one.
+//! Nothing allocates and nothing waits: a frame the bus does not take is queued or replaced
+//! (`board_logic::tx`), a malformed frame is counted by the node's supervisor and changes nothing.
 //!
-//! Resource figures go to the board's report channel when a PlantStep marked LastStep arrives:
-//! each control step's cost in CPU cycles (SysTick at the core clock; under QEMU's `-icount`
-//! that is a count of instructions), in lockstep counted over decoding and supervising the
-//! step's input frames, the controller and encoding its frames; and the stack's high-water mark
-//! (the stack is painted at boot).
+//! Resource figures go to the board's report channel when a session ends (and, on the NUCLEO,
+//! every second): the session's control steps, the largest and mean cost of one in the board
+//! clock's cycles (`Clock::unit`: SysTick under QEMU's `-icount`, a count of instructions × 0.168;
+//! the DWT cycle counter on the NUCLEO, the silicon's cycles), and the stack's high-water mark
+//! (the stack is painted at boot). A step's cost covers decoding and supervising the frames that
+//! are its inputs, the controller, and encoding its frames.
 #![no_std]
 #![no_main]
 
@@ -24,113 +27,180 @@ mod stack;
 use core::fmt::Write as _;
 
 use cortex_m_rt::entry;
-use ecu::EcuNode;
+use ecu::{EcuNode, SessionState, StepFrames};
 
 use board::Board;
+use heapless_line::Line;
 
-/// Cost of the control steps, in core clock cycles.
-#[derive(Default)]
+/// The status report's period (µs), 0 for none: the NUCLEO prints its step cost every second; the
+/// emulated board reports per session only (its report is a file the PIL check reads).
+#[cfg(feature = "nucleo-f446re")]
+const STATUS_PERIOD_US: u64 = 1_000_000;
+#[cfg(feature = "qemu")]
+const STATUS_PERIOD_US: u64 = 0;
+
+/// Cost of the control steps of one session, in the clock's cycles.
+#[derive(Clone, Copy, Default)]
 struct StepCost {
     steps: u64,
     total: u64,
-    max: u32,
+    max: u64,
+    /// Cycles spent on frames since the last step: the next step's inputs.
+    pending: u64,
 }
 
 impl StepCost {
-    fn add(&mut self, cycles: u32) {
-        self.steps += 1;
-        self.total += u64::from(cycles);
-        self.max = self.max.max(cycles);
+    /// One call into the node took `cycles`; `stepped` when it ran a control step.
+    fn account(&mut self, cycles: u64, stepped: bool) {
+        self.pending += cycles;
+        if stepped {
+            self.steps += 1;
+            self.total += self.pending;
+            self.max = self.max.max(self.pending);
+            self.pending = 0;
+        }
+    }
+
+    fn mean(&self) -> u64 {
+        self.total.checked_div(self.steps).unwrap_or(0)
+    }
+}
+
+/// The loop's state beside the node.
+struct Host {
+    cost: StepCost,
+    state: SessionState,
+    unit: &'static str,
+}
+
+impl Host {
+    /// After every call into the node: a session that ended is reported; one that begins starts
+    /// its figures afresh (the handshake's frames are no step's inputs).
+    fn observe(&mut self, node: &EcuNode, board: &mut Board) {
+        let state = node.session_state();
+        if state == self.state {
+            return;
+        }
+        if self.state == SessionState::Running {
+            let mut line = Line::default();
+            let _ = write!(
+                line,
+                "regen-firmware: session {} step {} us steps {} step cycles ({}) max {} mean {}",
+                node.session_echo(),
+                node.step_us(),
+                self.cost.steps,
+                self.unit,
+                self.cost.max,
+                self.cost.mean()
+            );
+            stack_and_board(&mut line, board);
+            let _ = line.write_str("\r\n");
+            board.report(line.as_bytes());
+        }
+        if state == SessionState::Ready {
+            self.cost = StepCost::default();
+        }
+        self.state = state;
+    }
+}
+
+fn stack_and_board(line: &mut Line, board: &Board) {
+    let (used, size) = stack::high_water();
+    let _ = write!(line, " stack used {used} of {size} bytes");
+    board.write_status(line);
+}
+
+fn send(board: &mut Board, out: &StepFrames) {
+    for f in out.iter() {
+        board.send(f);
     }
 }
 
 #[entry]
 fn main() -> ! {
     stack::paint();
-    let mut board = Board::init();
-    let mut clock = clock::Clock::start(board::CORE_HZ);
-    #[cfg(feature = "qemu")]
-    clock.wake_on_wrap();
+    let Some(cp) = cortex_m::Peripherals::take() else { halt() };
+    let mut clock = clock::Clock::start(cp.SYST, cp.DCB, cp.DWT, board::BOOT_HZ);
+    let mut board = Board::init(cp.NVIC);
+    clock.set_hz(board.core_hz());
     #[cfg(feature = "profile")]
     profile::run(&mut board, &mut clock);
     let mut node = EcuNode::new(controller::Strategy::Paper);
-    let mut cost = StepCost::default();
-    let mut started = false;
-    let mut next_beat_us = 0u64;
-    let mut next_tick_us = 0u64;
-    let mut inputs_cycles = 0u64;
+    let mut host = Host { cost: StepCost::default(), state: node.session_state(), unit: clock.unit() };
+    let mut next_status_us = STATUS_PERIOD_US;
+    // forever: the main loop. Every pass is short (a batch of frames, at most one step) and feeds
+    // the watchdog in `service`.
     loop {
+        board.service();
+        node.set_bus_health(board.bus_health());
         let now_us = clock.now_us();
-        while let Some(frame) = board.receive() {
-            if cfg!(feature = "lockstep") {
-                let t0 = clock.cycles();
-                let last = is_last_step(&frame);
-                let answer = node.receive(&frame);
-                // A step's cost includes decoding and supervising the frames that are its inputs.
-                inputs_cycles += clock.cycles().wrapping_sub(t0);
-                if let Some(out) = answer {
-                    cost.add(inputs_cycles as u32);
-                    inputs_cycles = 0;
-                    started = true;
-                    for f in out.iter() {
-                        board.send(f);
-                    }
-                    if last {
-                        report(&mut board, &cost);
-                    }
-                }
-            } else {
-                node.on_frame(now_us, &frame);
-            }
+        for _ in 0..board::RX_BATCH {
+            let Some(frame) = board.receive() else { break };
+            let (t0, before) = (clock.cycles(), node.steps());
+            let out = node.receive(now_us, &frame);
+            host.cost.account(clock.cycles() - t0, node.steps() > before);
+            send(&mut board, &out);
+            host.observe(&node, &mut board);
         }
-        if cfg!(feature = "lockstep") {
-            if !started && now_us >= next_beat_us {
-                let beat = node.heartbeat();
-                board.send(&beat);
-                next_beat_us = now_us + u64::from(dbc::messages::EcuStatus::CYCLE_TIME_MS) * 1000;
-            }
-            // Lockstep has nothing to do until the next frame: sleep (an emulator then idles).
-            board.idle();
-        } else if now_us >= next_tick_us {
-            let t0 = clock.cycles();
-            let out = node.tick(now_us);
-            cost.add(clock.cycles().wrapping_sub(t0) as u32);
-            for f in out.iter() {
-                board.send(f);
-            }
-            next_tick_us += node.step_us();
+        if now_us >= node.next_poll_us() {
+            let (t0, before) = (clock.cycles(), node.steps());
+            let out = node.poll(now_us);
+            host.cost.account(clock.cycles() - t0, node.steps() > before);
+            send(&mut board, &out);
+            host.observe(&node, &mut board);
         }
+        if STATUS_PERIOD_US > 0 && now_us >= next_status_us {
+            status(&node, &host, &mut board, now_us);
+            next_status_us += STATUS_PERIOD_US;
+        }
+        board.idle();
     }
 }
 
-fn is_last_step(frame: &firmware_link::Frame) -> bool {
-    use dbc::messages::PlantStep;
-    frame.id() == PlantStep::ID && PlantStep::from_bytes(frame.data()).is_ok_and(|m| m.last_step())
+/// The periodic status line: the session's step cost so far, as a share of the step.
+fn status(node: &EcuNode, host: &Host, board: &mut Board, now_us: u64) {
+    let c = host.cost;
+    let mut line = Line::default();
+    let cycles_per_step = u64::from(board.core_hz() / 1_000_000) * node.step_us();
+    let permille = (c.max * 1000).checked_div(cycles_per_step).unwrap_or(0);
+    let _ = write!(
+        line,
+        "regen-firmware: up {} s {:?} session {} step {} us steps {} step cycles ({}) max {} mean {} worst {}.{} % of the step",
+        now_us / 1_000_000,
+        node.session_state(),
+        node.session_echo(),
+        node.step_us(),
+        c.steps,
+        host.unit,
+        c.max,
+        c.mean(),
+        permille / 10,
+        permille % 10
+    );
+    stack_and_board(&mut line, board);
+    let _ = line.write_str("\r\n");
+    board.report(line.as_bytes());
 }
 
-fn report(board: &mut Board, cost: &StepCost) {
-    let mut line: heapless_line::Line = heapless_line::Line::default();
-    let mean = cost.total.checked_div(cost.steps).unwrap_or(0);
-    let (used, size) = stack::high_water();
-    let _ = writeln!(
-        line,
-        "regen-firmware: steps {} step cycles max {} mean {} stack used {} of {} bytes",
-        cost.steps, cost.max, mean, used, size
-    );
-    board.report(line.as_bytes());
+fn halt() -> ! {
+    // forever: nothing can run (the core peripherals were taken twice, or a panic); the NUCLEO's
+    // watchdog resets the chip.
+    loop {
+        cortex_m::asm::bkpt();
+    }
 }
 
 /// A fixed buffer that `write!` can fill.
 pub(crate) mod heapless_line {
-    /// Up to 160 bytes of text; what does not fit is cut.
+    /// Up to 400 bytes of text; what does not fit is cut.
     pub struct Line {
-        buf: [u8; 160],
+        buf: [u8; 400],
         len: usize,
     }
 
     impl Default for Line {
         fn default() -> Self {
-            Self { buf: [0; 160], len: 0 }
+            Self { buf: [0; 400], len: 0 }
         }
     }
 
@@ -152,7 +222,5 @@ pub(crate) mod heapless_line {
 
 #[panic_handler]
 fn panic(_: &core::panic::PanicInfo) -> ! {
-    loop {
-        cortex_m::asm::bkpt();
-    }
+    halt()
 }

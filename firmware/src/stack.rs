@@ -21,6 +21,7 @@ pub fn paint() {
     let (bottom, _) = bounds();
     let sp = cortex_m::register::msp::read() as usize - 64;
     let mut p = bottom;
+    // bounded: one word at a time from the statics' end to the stack pointer.
     while p < sp {
         // SAFETY: [bottom, sp) is RAM between the statics and the live stack, owned by no one.
         unsafe { core::ptr::write_volatile(p as *mut u32, PAINT) };
@@ -32,6 +33,7 @@ pub fn paint() {
 pub fn high_water() -> (usize, usize) {
     let (bottom, top) = bounds();
     let mut p = bottom;
+    // bounded: one word at a time up to the top of the stack.
     // SAFETY: reads within the RAM region painted at boot.
     while p < top && unsafe { core::ptr::read_volatile(p as *const u32) } == PAINT {
         p += 4;
