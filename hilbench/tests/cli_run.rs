@@ -526,3 +526,31 @@ fn the_log_says_when_faults_open_and_safe_states_begin() {
         .unwrap();
     assert!(stderr(&o).contains("DEBUG") && stderr(&o).contains("link supervision flagged frames"), "{}", stderr(&o));
 }
+
+#[test]
+fn a_fifo_or_directory_as_the_scenario_is_refused_at_once() {
+    // open(2) on a FIFO without a writer blocks forever: the loader must not open one.
+    let dir = tmp("fifo");
+    let fifo = dir.join("scenario.toml");
+    let made = Command::new("mkfifo").arg(&fifo).status().unwrap();
+    assert!(made.success());
+    for path in [dir.to_str().unwrap(), fifo.to_str().unwrap()] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_hilbench"))
+            .args(["run", path, "--out", dir.join("out").to_str().unwrap()])
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // A loader that opened the FIFO would wait for ever: give it a minute, then fail.
+        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+        while child.try_wait().unwrap().is_none() {
+            if std::time::Instant::now() > deadline {
+                let _ = child.kill();
+                panic!("{path}: hilbench still waiting after 60 s");
+            }
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        let o = child.wait_with_output().unwrap();
+        assert_eq!(o.status.code(), Some(2), "{path}: {}", stderr(&o));
+        assert!(stderr(&o).contains("not a regular file"), "{path}: {}", stderr(&o));
+    }
+}

@@ -1239,6 +1239,12 @@ fn check_expect(c: &mut Check<'_>, i: usize, x: ExpectSpec) -> Option<Expect> {
 
 /// Reads a file of at most `limit` bytes as UTF-8.
 fn read_limited(path: &Path, limit: u64) -> Result<String, String> {
+    // A FIFO with no writer would block open(2) forever, a device read without end: only a
+    // regular file is read (stat does not block).
+    let meta = std::fs::metadata(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    if !meta.is_file() {
+        return Err(format!("{}: not a regular file (a directory, FIFO or device)", path.display()));
+    }
     let f = std::fs::File::open(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let mut buf = Vec::new();
     f.take(limit + 1).read_to_end(&mut buf).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
