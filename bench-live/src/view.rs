@@ -10,6 +10,7 @@
 
 use serde_json::{Value, json};
 
+use bench::adapter::FaultBits;
 use bench::record::StepRecord;
 use bench::rt::Histogram;
 use bench::run::{Health, RxCounters};
@@ -236,7 +237,11 @@ impl View {
                 "heard": c.heard,
                 "state": format!("{:?}", c.state),
                 "fuzzy_ratio": c.fuzzy_ratio,
-                "faults": serde_json::to_value(c.faults).unwrap_or(Value::Null),
+                "faults": FaultBits::NAMES
+                    .iter()
+                    .enumerate()
+                    .map(|(i, n)| (n.to_string(), Value::Bool(c.faults.0 & (1 << i) != 0)))
+                    .collect::<serde_json::Map<_, _>>(),
             },
             "link": {
                 "plant_rx": counters(&h.plant_rx.into()),

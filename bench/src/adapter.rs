@@ -9,10 +9,11 @@
 
 use dbc::codec::CodecError;
 use dbc::messages::{
-    self, EcuBrake, EcuFast, EcuFastMode, EcuStatus, EcuStatusControllerState, PlantBattery, PlantBms, PlantChassis,
-    PlantDriver, PlantFast, PlantStatus, PlantStatusPlantMode, PlantStatusRunState,
+    self, EcuBrake, EcuFast, EcuFastMode, EcuStatus, PlantBattery, PlantBms, PlantChassis, PlantDriver, PlantFast,
+    PlantStatus, PlantStatusPlantMode, PlantStatusRunState,
 };
 use firmware_link::frame::Frame;
+use firmware_link::publish::Publisher;
 use firmware_link::supervision::{ErrorCounters, SlotId, Supervisor, SupervisorConfig, Validity};
 use plant::cycles::ideal_split_n;
 use plant::driver::Pedals;
@@ -28,62 +29,23 @@ pub enum RunState {
     Finished,
 }
 
-/// The controller's state as its heartbeat (EcuStatus) reports it.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ControllerState {
-    /// Not heard yet, or before its first step.
-    #[default]
-    Init,
-    /// Neither braking nor driving.
-    Standby,
-    /// Motoring.
-    Drive,
-    /// Braking on regen alone.
-    Regen,
-    /// Braking on regen and friction.
-    Blended,
-    /// Its inputs are stale or invalid: regen off, friction from the pedal.
-    SafeState,
-    /// Stopped by a fault.
-    Fault,
-}
+/// The controller's state as its heartbeat reports it: the DBC's value table (one source).
+pub use dbc::messages::EcuStatusControllerState as ControllerState;
+/// The controller's fault bits (EcuStatus.FaultBits), named by the DBC's `BitNames`.
+pub use dbc::messages::EcuStatusFaultBits as FaultBits;
 
-/// The controller's fault flags (EcuStatus.FaultBits), by name.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
-pub struct FaultFlags {
-    /// An input message is stale.
-    pub inputs_stale: bool,
-    /// An input message is invalid.
-    pub inputs_invalid: bool,
-    /// Front slip control active.
-    pub slip_front: bool,
-    /// Rear slip control active.
-    pub slip_rear: bool,
-    /// The BMS charge limit caps regen.
-    pub bms_limit: bool,
-    /// The measured current does not follow the command.
-    pub current_tracking: bool,
-    /// The plant's message set differs from the controller's.
-    pub version_mismatch: bool,
-    /// An input failed its plausibility check (an impossible wheel speed or acceleration).
-    pub implausible_input: bool,
-}
-
-impl FaultFlags {
-    /// The controller saw a link problem (stale or invalid inputs).
-    pub fn link(&self) -> bool {
-        self.inputs_stale || self.inputs_invalid
-    }
+/// The controller saw a link problem: its inputs are stale or invalid.
+pub fn link_fault(bits: FaultBits) -> bool {
+    bits.contains(FaultBits::INPUTS_STALE) || bits.contains(FaultBits::INPUTS_INVALID)
 }
 
 /// The controller's status as last received.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControllerReport {
-    /// State.
+    /// State (Init until heard; a raw value outside the table is taken as Fault).
     pub state: ControllerState,
-    /// Fault flags.
-    pub faults: FaultFlags,
+    /// Fault bits.
+    pub faults: FaultBits,
     /// Fuzzy ratio.
     pub fuzzy_ratio: f64,
     /// Regen current command, A (from EcuFast).
@@ -94,6 +56,22 @@ pub struct ControllerReport {
     fault_raw: u8,
     strategy_raw: u8,
     can_bus_raw: u8,
+}
+
+impl Default for ControllerReport {
+    fn default() -> Self {
+        Self {
+            state: ControllerState::Init,
+            faults: FaultBits::EMPTY,
+            fuzzy_ratio: 0.0,
+            regen_current_cmd_a: 0.0,
+            heard: false,
+            state_raw: 0,
+            fault_raw: 0,
+            strategy_raw: 0,
+            can_bus_raw: 0,
+        }
+    }
 }
 
 impl ControllerReport {
@@ -127,9 +105,8 @@ impl ControllerReport {
 /// The plant-side adapter.
 #[derive(Debug)]
 pub struct PlantAdapter {
-    counters: [u8; 6],
+    publish: Publishers,
     tick_counter: u8,
-    next_due_us: [u64; 6],
     supervisor: Supervisor,
     /// EcuFast, EcuBrake and EcuStatus in the supervisor (their validity decides every step's
     /// actuation), looked up once.
@@ -147,24 +124,29 @@ pub struct PlantAdapter {
     peer_major: u8,
 }
 
-/// Each message's phase within its cycle (GenMsgStartDelayTime), µs.
-const PHASES_US: [u64; 6] = [
-    PlantFast::SPEC.start_delay_ms as u64 * 1000,
-    PlantChassis::SPEC.start_delay_ms as u64 * 1000,
-    PlantDriver::SPEC.start_delay_ms as u64 * 1000,
-    PlantBattery::SPEC.start_delay_ms as u64 * 1000,
-    PlantBms::SPEC.start_delay_ms as u64 * 1000,
-    PlantStatus::SPEC.start_delay_ms as u64 * 1000,
-];
+/// The plant's cyclic messages, each with its counter and its schedule from the DBC.
+#[derive(Debug)]
+struct Publishers {
+    fast: Publisher,
+    chassis: Publisher,
+    driver: Publisher,
+    battery: Publisher,
+    bms: Publisher,
+    status: Publisher,
+}
 
-const CYCLES_MS: [u32; 6] = [
-    PlantFast::CYCLE_TIME_MS,
-    PlantChassis::CYCLE_TIME_MS,
-    PlantDriver::CYCLE_TIME_MS,
-    PlantBattery::CYCLE_TIME_MS,
-    PlantBms::CYCLE_TIME_MS,
-    PlantStatus::CYCLE_TIME_MS,
-];
+impl Publishers {
+    const fn new() -> Self {
+        Self {
+            fast: Publisher::of(&PlantFast::SPEC),
+            chassis: Publisher::of(&PlantChassis::SPEC),
+            driver: Publisher::of(&PlantDriver::SPEC),
+            battery: Publisher::of(&PlantBattery::SPEC),
+            bms: Publisher::of(&PlantBms::SPEC),
+            status: Publisher::of(&PlantStatus::SPEC),
+        }
+    }
+}
 
 impl PlantAdapter {
     /// A new adapter; `lockstep` goes into PlantStatus.
@@ -173,9 +155,8 @@ impl PlantAdapter {
             messages::MESSAGES.iter().copied().filter(|m| m.sender == "ECU").collect();
         let supervisor = Supervisor::new(&ecu, SupervisorConfig::default());
         Self {
-            counters: [0; 6],
+            publish: Publishers::new(),
             tick_counter: 0,
-            next_due_us: PHASES_US,
             command_slots: [EcuFast::ID, EcuBrake::ID, EcuStatus::ID].map(|id| supervisor.slot_id(id)),
             supervisor,
             fast: None,
@@ -194,12 +175,6 @@ impl PlantAdapter {
         }
     }
 
-    fn counter(&mut self, i: usize) -> u8 {
-        let c = self.counters[i];
-        self.counters[i] = dbc::e2e::next_counter(c);
-        c
-    }
-
     fn saturate(&mut self, r: Result<(), CodecError>) {
         if r.is_err() {
             self.encode_saturated += 1;
@@ -208,18 +183,17 @@ impl PlantAdapter {
 
     /// PLANT → ECU frames due at `now_us`, appended to `out` in id order.
     pub fn outbound(&mut self, now_us: u64, s: &Sensors, pedals: &Pedals, run: RunState, out: &mut Vec<Frame>) {
-        let due: [bool; 6] = core::array::from_fn(|i| now_us >= self.next_due_us[i]);
-        for (i, d) in due.iter().enumerate() {
-            if *d {
-                // On the cycle's grid, not from the step that sent it: at a step that does not
-                // divide the cycle (4 ms steps, 10 ms cycle) the period averages the cycle
-                // (every 8 or 12 ms) instead of stretching to the next whole step (12 ms). After a
-                // gap the grid restarts from now rather than bursting to catch up.
-                let cycle = u64::from(CYCLES_MS[i]) * 1000;
-                let next = self.next_due_us[i] + cycle;
-                self.next_due_us[i] = if next > now_us { next } else { now_us + cycle };
-            }
-        }
+        // Each on its cycle's grid, not from the step that sent it (firmware_link::publish).
+        // Evaluated before any frame is built, in id order.
+        let p = &mut self.publish;
+        let due = [
+            p.fast.due(now_us),
+            p.chassis.due(now_us),
+            p.driver.due(now_us),
+            p.battery.due(now_us),
+            p.bms.due(now_us),
+            p.status.due(now_us),
+        ];
         if due[0] {
             let mut m = PlantFast::new();
             let _ = m.set_hall_sector_raw(s.hall_sector.clamp(1, 6));
@@ -230,9 +204,7 @@ impl PlantAdapter {
                 m.set_back_emf_v_saturating(s.back_emf_v).map(|_| ()),
             ];
             r.into_iter().for_each(|r| self.saturate(r));
-            let c = self.counter(0);
-            m.protect(c);
-            out.push(Frame::from_message(&m));
+            out.push(self.publish.fast.frame(m));
         }
         if due[1] {
             let mut m = PlantChassis::new();
@@ -242,9 +214,7 @@ impl PlantAdapter {
                 m.set_long_accel_mps2_saturating(s.long_accel_mps2).map(|_| ()),
             ];
             r.into_iter().for_each(|r| self.saturate(r));
-            let c = self.counter(1);
-            m.protect(c);
-            out.push(Frame::from_message(&m));
+            out.push(self.publish.chassis.frame(m));
         }
         if due[2] {
             let mut m = PlantDriver::new();
@@ -253,9 +223,7 @@ impl PlantAdapter {
                 m.set_accel_pedal_pct_saturating(pedals.accel_pct).map(|_| ()),
             ];
             r.into_iter().for_each(|r| self.saturate(r));
-            let c = self.counter(2);
-            m.protect(c);
-            out.push(Frame::from_message(&m));
+            out.push(self.publish.driver.frame(m));
         }
         if due[3] {
             let mut m = PlantBattery::new();
@@ -265,9 +233,7 @@ impl PlantAdapter {
                 m.set_pack_current_a_saturating(s.pack_current_a).map(|_| ()),
             ];
             r.into_iter().for_each(|r| self.saturate(r));
-            let c = self.counter(3);
-            m.protect(c);
-            out.push(Frame::from_message(&m));
+            out.push(self.publish.battery.frame(m));
         }
         if due[4] {
             let mut m = PlantBms::new();
@@ -277,9 +243,7 @@ impl PlantAdapter {
                 m.set_pack_temperature_degc_saturating(s.pack_temperature_degc).map(|_| ()),
             ];
             r.into_iter().for_each(|r| self.saturate(r));
-            let c = self.counter(4);
-            m.protect(c);
-            out.push(Frame::from_message(&m));
+            out.push(self.publish.bms.frame(m));
         }
         if due[5] {
             let mut m = PlantStatus::new();
@@ -299,9 +263,7 @@ impl PlantAdapter {
             let _ = m.set_msg_set_minor_raw(messages::MESSAGE_SET_VERSION.1);
             let r = m.set_sim_time_s_saturating(now_us as f64 * 1e-6).map(|_| ());
             self.saturate(r);
-            let c = self.counter(5);
-            m.protect(c);
-            out.push(Frame::from_message(&m));
+            out.push(self.publish.status.frame(m));
         }
     }
 
@@ -329,27 +291,9 @@ impl PlantAdapter {
             EcuStatus::ID => {
                 if let Ok(m) = EcuStatus::from_bytes(f.data()) {
                     let bits = m.fault_bits_raw();
-                    let bit = |b: u8| bits & (1 << b) != 0;
                     self.report = ControllerReport {
-                        state: match m.controller_state() {
-                            Ok(EcuStatusControllerState::Init) => ControllerState::Init,
-                            Ok(EcuStatusControllerState::Standby) => ControllerState::Standby,
-                            Ok(EcuStatusControllerState::Drive) => ControllerState::Drive,
-                            Ok(EcuStatusControllerState::Regen) => ControllerState::Regen,
-                            Ok(EcuStatusControllerState::Blended) => ControllerState::Blended,
-                            Ok(EcuStatusControllerState::SafeState) => ControllerState::SafeState,
-                            Ok(EcuStatusControllerState::Fault) | Err(_) => ControllerState::Fault,
-                        },
-                        faults: FaultFlags {
-                            inputs_stale: bit(0),
-                            inputs_invalid: bit(1),
-                            slip_front: bit(2),
-                            slip_rear: bit(3),
-                            bms_limit: bit(4),
-                            current_tracking: bit(5),
-                            version_mismatch: bit(6),
-                            implausible_input: bit(7),
-                        },
+                        state: m.controller_state().unwrap_or(ControllerState::Fault),
+                        faults: m.fault_bits_named(),
                         fuzzy_ratio: m.fuzzy_ratio(),
                         regen_current_cmd_a: self.report.regen_current_cmd_a,
                         heard: true,

@@ -440,7 +440,7 @@ impl Tracker {
         if let Some(f0) = self.first_fault_us
             && self.detected_us.is_none()
             && now_us >= f0
-            && (r.controller.faults.link() || ctl_safe || r.plant_safe || link_sign)
+            && (crate::adapter::link_fault(r.controller.faults) || ctl_safe || r.plant_safe || link_sign)
         {
             self.detected_us = Some(now_us - f0);
         }
@@ -542,6 +542,8 @@ struct Runner<'s> {
 struct Was {
     plant_safe: bool,
     controller_safe: bool,
+    /// The controller has reported a state other than its safe state (start-up is over).
+    controller_started: bool,
     overruns: u64,
     faults_open: Vec<bool>,
 }
@@ -773,13 +775,19 @@ impl<'s> Runner<'s> {
         }
         let ctl = rec.controller.safe_state();
         if ctl != self.was.controller_safe {
-            if ctl {
-                tracing::warn!(step = k, t_s = %format_args!("{t:.3}"), faults = ?rec.controller.faults, "controller reports its safe state");
+            let faults = || rec.controller.faults.names().collect::<Vec<_>>().join(",");
+            if ctl && !self.was.controller_started {
+                // Before its first other report the controller waits for its inputs: the
+                // controller_safe_state metric leaves this start-up out, and so does the warning.
+                tracing::info!(step = k, t_s = %format_args!("{t:.3}"), faults = %faults(), "controller in its safe state at start-up (inputs not all received yet)");
+            } else if ctl {
+                tracing::warn!(step = k, t_s = %format_args!("{t:.3}"), faults = %faults(), "controller reports its safe state");
             } else {
                 tracing::info!(step = k, t_s = %format_args!("{t:.3}"), "controller leaves its safe state");
             }
             self.was.controller_safe = ctl;
         }
+        self.was.controller_started |= rec.controller.heard && !ctl;
         if let Some(p) = &self.pacer
             && p.overruns > self.was.overruns
         {

@@ -370,7 +370,7 @@ impl Profile {
         let [lo, hi] = data_id.to_le_bytes();
         let crc = match mode {
             DataIdMode::Both => crc8_continue(0x00, &[lo, hi]),
-            DataIdMode::Alt => crc8_continue(0x00, &[if counter % 2 == 0 { lo } else { hi }]),
+            DataIdMode::Alt => crc8_continue(0x00, &[if counter.is_multiple_of(2) { lo } else { hi }]),
             DataIdMode::Low => crc8_continue(0x00, &[lo]),
             DataIdMode::Nibble => crc8_continue(0x00, &[lo, 0]),
         };

@@ -38,6 +38,7 @@ use dbc::messages::{
 };
 use dbc::spec::{MessageSpec, SendType};
 pub use firmware_link::frame::Frame;
+use firmware_link::publish::Publisher;
 use firmware_link::supervision::{ErrorCounters, SlotId, Supervisor, SupervisorConfig, Validity};
 use session::{Action, Command, Refusal, Session};
 pub use session::{ProtocolCounters, SessionStart, SessionState};
@@ -128,20 +129,6 @@ impl CanState {
     }
 }
 
-/// A message's alive counter and the frame it makes: one per transmitted message.
-#[derive(Clone, Copy, Debug, Default)]
-struct Publisher {
-    counter: u8,
-}
-
-impl Publisher {
-    fn frame<M: dbc::message::Message>(&mut self, mut m: M) -> Frame {
-        m.protect_with(self.counter);
-        self.counter = e2e::next_counter(self.counter);
-        Frame::from_message(&m)
-    }
-}
-
 fn health(v: Validity) -> Health {
     match v {
         Validity::Valid => Health::Ok,
@@ -223,9 +210,9 @@ impl EcuNode {
                 controller: Controller::new(params, strategy),
                 supervisor,
                 inputs: Inputs::default(),
-                fast: Publisher::default(),
-                brake: Publisher::default(),
-                status: Publisher::default(),
+                fast: Publisher::of(&EcuFast::SPEC),
+                brake: Publisher::of(&EcuBrake::SPEC),
+                status: Publisher::of(&EcuStatus::SPEC),
                 steps: 0,
                 version_mismatch: false,
                 last_outputs: Outputs::default(),
@@ -234,7 +221,7 @@ impl EcuNode {
                 t0_us: 0,
             },
             session: Session::default(),
-            info: Publisher::default(),
+            info: Publisher::of(&EcuInfo::SPEC),
             next_info_us: 0,
             bus: BusHealth::default(),
             encode_errors: 0,
@@ -249,9 +236,9 @@ impl EcuNode {
             controller: Controller::new(self.params, self.strategy),
             supervisor: Supervisor::new(&table[..n], self.cfg),
             inputs: Inputs::default(),
-            fast: Publisher::default(),
-            brake: Publisher::default(),
-            status: Publisher::default(),
+            fast: Publisher::of(&EcuFast::SPEC),
+            brake: Publisher::of(&EcuBrake::SPEC),
+            status: Publisher::of(&EcuStatus::SPEC),
             steps: 0,
             version_mismatch: false,
             last_outputs: Outputs::default(),

@@ -49,6 +49,17 @@ async fn expect<R: CanRx>(rx: &mut R, want: &Frame, who: &str, i: usize, last: &
     Ok(())
 }
 
+/// `recv` behind a reference, so that A's and B's receivers of different types share one loop.
+trait DynRecv {
+    fn recv_frame(&mut self) -> std::pin::Pin<Box<dyn std::future::Future<Output = Result<Frame, String>> + '_>>;
+}
+
+impl<R: CanRx> DynRecv for R {
+    fn recv_frame(&mut self) -> std::pin::Pin<Box<dyn std::future::Future<Output = Result<Frame, String>> + '_>> {
+        Box::pin(async move { self.recv().await.map(|e| e.frame).map_err(|e| e.to_string()) })
+    }
+}
+
 fn check_batch(who: &str, got: &[Envelope], sent: &[Frame], last: &mut u64) -> Result<(), String> {
     if got.len() != sent.len() {
         return Err(format!("{who}: {} frames of a batch of {}", got.len(), sent.len()));
@@ -70,7 +81,7 @@ fn check_batch(who: &str, got: &[Envelope], sent: &[Frame], last: &mut u64) -> R
 pub async fn run<TA, RA, TB, RB, TC, RC>(
     (mut a_tx, mut a_rx): (TA, RA),
     (mut b_tx, mut b_rx): (TB, RB),
-    (_c_tx, mut c_rx): (TC, RC),
+    (mut c_tx, mut c_rx): (TC, RC),
     tick: impl Fn(),
 ) -> Result<Report, String>
 where
@@ -141,13 +152,18 @@ where
         }
     }
     check_batch(if sync { "C (wait_batch_sync)" } else { "C (recv_batch)" }, &got, &batch, &mut tc)?;
-    // Give a real bus time to deliver anything stray, then A must have nothing of its own.
-    tokio::time::sleep(Duration::from_millis(50)).await;
-    if let Some(e) = a_rx.try_recv().map_err(|e| e.to_string())? {
-        return Err(format!("A received {:?}: a node must not see its own frames", e.frame));
-    }
-    if let Some(e) = b_rx.try_recv().map_err(|e| e.to_string())? {
-        return Err(format!("B received its own flood frame {:?}", e.frame));
+    // Absence decided by an event, not a wait: C sends a marker after everything else, and a bus
+    // delivers in order, so a stray own frame would reach A or B before the marker does.
+    let marker = Frame::from_raw(0x7AB, false, b"MARK").ok_or("the marker frame")?;
+    c_tx.send(&marker).await.map_err(|e| format!("C: send the marker: {e}"))?;
+    tick();
+    for (who, rx) in [("A", &mut a_rx as &mut dyn DynRecv), ("B", &mut b_rx as &mut dyn DynRecv)] {
+        let got = tokio::time::timeout(Duration::from_secs(2), rx.recv_frame())
+            .await
+            .map_err(|_| format!("{who}: C's marker not received within 2 s"))??;
+        if got != marker {
+            return Err(format!("{who} received {got:?} before C's marker: a node must not see its own frames"));
+        }
     }
     Ok(Report { mixed: frames.len(), flood: flood.len() })
 }

@@ -9,6 +9,8 @@
 //! - the `ecu` crate: the controller as a CAN node (free-running or lockstep) on this crate's
 //!   no_std part; `regen-ecu` wraps it for SocketCAN.
 //! - [`lockstep`]: the lockstep protocol's frames and its plant-side wait.
+//! - [`publish`]: a message's sending side (alive counter, schedule on its cycle's grid), for
+//!   the plant's adapter and the controller node alike.
 //!
 //! Lockstep protocol: the plant publishes step k's frames, then `PlantStep(k)`; the ECU runs once
 //! and answers with its frames of step k, `EcuFast` last with `StepEcho = k mod 256`; the plant
@@ -25,6 +27,7 @@
 pub mod conformance;
 pub mod frame;
 pub mod lockstep;
+pub mod publish;
 pub mod slcan;
 #[cfg(all(feature = "std", unix))]
 pub mod slcan_tcp;
