@@ -4,7 +4,8 @@
 //! types: enums for the driver profile, the strategy, sensors, signals, metrics and fault kinds
 //! (`kind = "…"` selects a fault's own fields, so a field that does not belong to its kind is an
 //! error), `deny_unknown_fields` everywhere, and the plant's parameter table in place. Syntax and
-//! type errors carry the parser's line. Then every semantic rule runs and *every* problem of the
+//! type errors carry the parser's line; every unknown key is reported, not only the first (see
+//! [`spans::deserialize_reporting_unknown`]). Then every semantic rule runs and *every* problem of the
 //! file is reported, each with its file, line (found from its path, see [`spans`]), field and
 //! what was expected; a file with any problem does not run (exit 2).
 //!
@@ -39,6 +40,9 @@ pub const MAX_CYCLE_BYTES: u64 = 16 << 20;
 pub const MAX_EVENTS: usize = 10_000;
 /// Most faults in one scenario.
 pub const MAX_FAULTS: usize = 1_000;
+/// Most unknown keys reported from one file (each costs a deserialisation of the whole file);
+/// past them the next is reported alone, as the first problem it meets.
+pub const MAX_UNKNOWN_KEYS: usize = 100;
 /// Most expectations in one scenario.
 pub const MAX_EXPECTS: usize = 1_000;
 /// Longest run, simulated seconds (a day).
@@ -65,12 +69,24 @@ pub struct ScenarioError {
     pub problems: Vec<Problem>,
 }
 
+/// Serde's "unknown field `typo`, expected …" with the key's whole path after its name, so that
+/// the rendered line reads `s.toml:7: unknown field `typo` (event[0].surface.typo), expected …`.
+fn named_unknown(message: &str, path: &str) -> String {
+    match message.find("`, ") {
+        Some(i) if message.starts_with("unknown field `") => {
+            format!("{} ({path}){}", &message[..=i], &message[i + 1..])
+        }
+        _ => format!("{message} ({path})"),
+    }
+}
+
 fn render(file: &str, problems: &[Problem]) -> String {
     let lines: Vec<String> = problems
         .iter()
         .map(|p| {
             let at = p.line.map_or_else(|| file.to_string(), |l| format!("{file}:{l}"));
-            if p.field.is_empty() {
+            // A message that names its field's whole path (an unknown key's) is not prefixed with it.
+            if p.field.is_empty() || p.message.contains(&format!("({})", p.field)) {
                 format!("{at}: {}", p.message)
             } else {
                 format!("{at}: {}: {}", p.field, p.message)
@@ -737,15 +753,28 @@ impl Scenario {
     /// Parses scenario text; `dir` resolves relative paths (CSV cycles).
     pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Self, ScenarioError> {
         let lines = Lines::new(text);
-        let raw: RawScenario = toml::from_str(text).map_err(|e| ScenarioError {
-            file: file.to_string(),
-            problems: vec![Problem {
-                line: e.span().map(|s| lines.line_of_offset(s.start)),
-                field: String::new(),
-                message: e.message().trim().to_string(),
-            }],
-        })?;
-        Self::validate(raw, &lines, file, dir)
+        let (raw, unknown) = spans::deserialize_reporting_unknown::<RawScenario>(text, MAX_UNKNOWN_KEYS);
+        // Every misspelt key is a problem of its own, with the line of the key and its path.
+        let mut problems: Vec<Problem> = unknown
+            .into_iter()
+            .map(|u| Problem {
+                line: Some(lines.line_of_offset(u.offset)),
+                message: named_unknown(&u.message, &u.path),
+                field: u.path,
+            })
+            .collect();
+        match raw {
+            Ok(raw) => Self::validate(raw, &lines, file, dir, problems),
+            Err(e) => {
+                problems.push(Problem {
+                    line: e.span().map(|s| lines.line_of_offset(s.start)),
+                    field: String::new(),
+                    message: e.message().trim().to_string(),
+                });
+                problems.sort_by_key(|p| p.line.unwrap_or(0));
+                Err(ScenarioError { file: file.to_string(), problems })
+            }
+        }
     }
 
     /// Parses scenario text with values set at dotted paths (a sweep's grid point); lines refer
@@ -760,11 +789,18 @@ impl Scenario {
         let raw: RawScenario = toml::Value::Table(table)
             .try_into()
             .map_err(|e: toml::de::Error| whole(format!("with the --param values: {}", e.message().trim())))?;
-        Self::validate(raw, &lines, file, dir)
+        Self::validate(raw, &lines, file, dir, Vec::new())
     }
 
-    fn validate(raw: RawScenario, lines: &Lines<'_>, file: &str, dir: &Path) -> Result<Self, ScenarioError> {
-        let mut c = Check { lines, problems: Vec::new() };
+    /// Runs every semantic rule on `raw`; `problems` (unknown keys) are reported with its own.
+    fn validate(
+        raw: RawScenario,
+        lines: &Lines<'_>,
+        file: &str,
+        dir: &Path,
+        problems: Vec<Problem>,
+    ) -> Result<Self, ScenarioError> {
+        let mut c = Check { lines, problems };
 
         let stem = Path::new(file).file_stem().map_or_else(|| "scenario".into(), |s| s.to_string_lossy().into_owned());
         let name = raw.name.clone().unwrap_or(stem);

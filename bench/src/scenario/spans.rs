@@ -85,6 +85,149 @@ impl<'t> Lines<'t> {
     }
 }
 
+/// A key the target type does not know, found by [`deserialize_reporting_unknown`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct UnknownKey {
+    /// Dotted path of the key (`event[0].surface.typo`).
+    pub path: String,
+    /// Byte offset of the key in the text.
+    pub offset: usize,
+    /// Serde's message (`unknown field `typo`, expected …`).
+    pub message: String,
+}
+
+/// Deserialises `text`, carrying on past unknown keys: serde's `deny_unknown_fields` stops at the
+/// first one, so each is found from the error's span in a span-keeping parse, taken out of that
+/// parse, and the rest deserialised again, until the text deserialises or fails for another
+/// reason (returned as the error, with its span in `text`). At most `max` keys are collected
+/// (each round deserialises the whole document again); past them the next error is returned as
+/// it is.
+pub fn deserialize_reporting_unknown<T>(text: &str, max: usize) -> (Result<T, toml::de::Error>, Vec<UnknownKey>)
+where
+    T: for<'de> serde::Deserialize<'de>,
+{
+    let mut doc = match DeTable::parse(text) {
+        Ok(doc) => doc,
+        Err(e) => return (Err(e), Vec::new()),
+    };
+    let mut unknown = Vec::new();
+    loop {
+        let e = match T::deserialize(toml::de::Deserializer::from(doc.clone())) {
+            Ok(v) => return (Ok(v), unknown),
+            Err(e) => e,
+        };
+        let found = if unknown.len() < max { unknown_key(&e, &doc) } else { None };
+        let Some((path, offset)) = found else { return (Err(e), unknown) };
+        if !remove(doc.get_mut(), &path) {
+            return (Err(e), unknown);
+        }
+        unknown.push(UnknownKey { path: render_path(&path), offset, message: e.message().trim().to_string() });
+    }
+}
+
+/// The path and offset of the key an "unknown field" error is about: the key of that name whose
+/// own span holds the error (a struct's field), or else the one in the table whose span the
+/// error has (an internally tagged enum reads its table whole and reports no key span).
+fn unknown_key(e: &toml::de::Error, doc: &Spanned<DeTable<'_>>) -> Option<(Vec<Seg>, usize)> {
+    let span = e.span()?;
+    let name = e.message().strip_prefix("unknown field `")?.split('`').next()?;
+    let mut at_key = None;
+    let mut in_table = None;
+    let mut path = Vec::new();
+    find_key(doc.get_ref(), doc.span(), name, &span, &mut path, &mut at_key, &mut in_table);
+    at_key.or(in_table)
+}
+
+type Found = Option<(Vec<Seg>, usize)>;
+
+fn find_key(
+    table: &DeTable<'_>,
+    table_span: std::ops::Range<usize>,
+    name: &str,
+    err: &std::ops::Range<usize>,
+    path: &mut Vec<Seg>,
+    at_key: &mut Found,
+    in_table: &mut Found,
+) {
+    for (k, v) in table.iter() {
+        path.push(Seg::Key(k.get_ref().to_string()));
+        if k.get_ref() == name {
+            let ks = k.span();
+            if at_key.is_none() && ks.contains(&err.start) {
+                *at_key = Some((path.clone(), ks.start));
+            } else if in_table.is_none() && table_span == *err {
+                *in_table = Some((path.clone(), ks.start));
+            }
+        }
+        find_value(v, name, err, path, at_key, in_table);
+        path.pop();
+    }
+}
+
+fn find_value(
+    v: &Spanned<DeValue<'_>>,
+    name: &str,
+    err: &std::ops::Range<usize>,
+    path: &mut Vec<Seg>,
+    at_key: &mut Found,
+    in_table: &mut Found,
+) {
+    match v.get_ref() {
+        DeValue::Table(t) => find_key(t, v.span(), name, err, path, at_key, in_table),
+        DeValue::Array(a) => {
+            for (i, item) in a.iter().enumerate() {
+                path.push(Seg::Index(i));
+                find_value(item, name, err, path, at_key, in_table);
+                path.pop();
+            }
+        }
+        _ => {}
+    }
+}
+
+/// Takes the key at `path` out of `table`; whether it was there.
+fn remove(table: &mut DeTable<'_>, path: &[Seg]) -> bool {
+    let Some((Seg::Key(last), parents)) = path.split_last() else { return false };
+    let mut value: Option<&mut DeValue<'_>> = None;
+    let mut table = Some(table);
+    for seg in parents {
+        let next = match (seg, table, value) {
+            (Seg::Key(k), Some(t), _) => t.get_mut(k.as_str()).map(|n| n.get_mut()),
+            (Seg::Index(i), _, Some(DeValue::Array(a))) => a.get_mut(*i).map(|n| n.get_mut()),
+            _ => None,
+        };
+        let Some(n) = next else { return false };
+        match n {
+            DeValue::Table(t) => {
+                table = Some(t);
+                value = None;
+            }
+            other => {
+                table = None;
+                value = Some(other);
+            }
+        }
+    }
+    table.is_some_and(|t| t.remove(last.as_str()).is_some())
+}
+
+/// `a.b[2].c` from segments.
+pub fn render_path(path: &[Seg]) -> String {
+    let mut out = String::new();
+    for seg in path {
+        match seg {
+            Seg::Key(k) => {
+                if !out.is_empty() {
+                    out.push('.');
+                }
+                out.push_str(k);
+            }
+            Seg::Index(i) => out.push_str(&format!("[{i}]")),
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -174,7 +174,7 @@ fn oversized_files_and_lists_are_refused_before_parsing() {
     let e = Scenario::load(&big).unwrap_err().to_string();
     assert!(e.contains("larger than 1048576 bytes"), "{e}");
     let e = Scenario::load(Path::new("/dev/zero")).unwrap_err().to_string();
-    assert!(e.contains("larger than"), "{e}");
+    assert!(e.contains("not a regular file"), "{e}");
     let mut text = String::from(ECE);
     for i in 0..=MAX_EVENTS {
         let _ = writeln!(text, "[[event]]\nat_s = {}\nmu = 0.5", i % 100);
@@ -239,4 +239,40 @@ fn a_pedal_script_is_played_as_written_and_bad_steps_name_themselves() {
     assert_eq!(fields, ["driver.script.steps[1]", "driver.script.steps[2]"], "{p:?}");
     assert!(p[0].2.contains("accel_pct 120: expected 0 to 100 %") && p[1].2.contains("expected at least 5 s"), "{p:?}");
     rejected_at("[driver.script]\nsteps = []\n", "driver.script.steps");
+}
+
+#[test]
+fn every_unknown_key_is_a_problem_of_its_own_with_its_line() {
+    // Two misspelt keys in different tables: two problems, each at its own line (issue 38 item 6:
+    // the loader stopped at the first and reported "1 problem(s)").
+    let p = problems(&format!("{ECE}[initial]\nsocc = 0.5\n[run]\nrate = 100\n"));
+    let at: Vec<(Option<usize>, &str)> = p.iter().map(|(l, f, _)| (*l, f.as_str())).collect();
+    assert_eq!(at, [(Some(4), "initial.socc"), (Some(6), "run.rate")], "{p:?}");
+    assert!(p[0].2.starts_with("unknown field `socc` (initial.socc), expected"), "{p:?}");
+    // At every level: the top, a nested table, an inline table in an array of tables, a fault
+    // (an internally tagged enum, which reads its table whole), beside a semantic problem.
+    let text = format!(
+        "nmae = \"x\"\n{ECE}[run.timing]\nmax_latency = 100\n[[event]]\nat_s = 1\nsurface = {{ mu = 0.45, typo = 1 }}\n\
+         [[fault]]\nkind = \"duplicate\"\n\nburst = 3\n[initial]\nsoc = 1.9\n"
+    );
+    let p = problems(&text);
+    let at: Vec<(Option<usize>, &str)> = p.iter().map(|(l, f, _)| (*l, f.as_str())).collect();
+    assert_eq!(
+        at,
+        [
+            (Some(1), "nmae"),
+            (Some(5), "run.timing.max_latency"),
+            (Some(8), "event[0].surface.typo"),
+            (Some(12), "fault[0].burst"),
+            (Some(14), "initial.soc"),
+        ],
+        "{p:?}"
+    );
+    let e = parse(&text).unwrap_err().to_string();
+    assert!(e.contains("s.toml:12: unknown field `burst` (fault[0].burst), expected"), "{e}");
+    // Another kind of error (an unknown variant) still ends the parse, and is reported with the
+    // unknown keys deserialisation met before it.
+    let p = problems(&format!("{ECE}[[fault]]\nkind = \"melt\"\n"));
+    assert_eq!(p.len(), 1, "{p:?}");
+    assert!(p[0].0 == Some(4) && p[0].2.contains("unknown variant `melt`"), "{p:?}");
 }
