@@ -537,6 +537,9 @@ struct Runner<'s> {
     was: Was,
 }
 
+/// Missed-deadline warnings written one by one before they are summarised once a second.
+const OVERRUN_LINES: u32 = 10;
+
 /// The previous step's states, so the log says when each changes (not every step).
 #[derive(Default)]
 struct Was {
@@ -545,6 +548,10 @@ struct Was {
     /// The controller has reported a state other than its safe state (start-up is over).
     controller_started: bool,
     overruns: u64,
+    /// Deadline warnings written, the overrun total at the last one, and when the next may be.
+    overrun_lines: u32,
+    overruns_logged: u64,
+    next_overrun_line_us: u64,
     faults_open: Vec<bool>,
 }
 
@@ -788,17 +795,32 @@ impl<'s> Runner<'s> {
             self.was.controller_safe = ctl;
         }
         self.was.controller_started |= rec.controller.heard && !ctl;
+        // Missed deadlines: a line each for the first few, then at most one a second of run time
+        // with what it stands for (a loaded run once wrote 4,356 lines in 5.8 s); the summary
+        // has the totals.
         if let Some(p) = &self.pacer
             && p.overruns > self.was.overruns
         {
-            tracing::warn!(
-                step = k,
-                t_s = %format_args!("{t:.3}"),
-                late_us = p.last_late_us,
-                missed = p.overruns - self.was.overruns,
-                total = p.overruns,
-                "real-time deadline missed"
-            );
+            let now_us = (t * 1e6) as u64;
+            if self.was.overrun_lines < OVERRUN_LINES || now_us >= self.was.next_overrun_line_us {
+                let since = p.overruns - self.was.overruns_logged;
+                tracing::warn!(
+                    step = k,
+                    t_s = %format_args!("{t:.3}"),
+                    late_us = p.last_late_us,
+                    missed = since,
+                    total = p.overruns,
+                    "{}",
+                    if self.was.overrun_lines < OVERRUN_LINES {
+                        "real-time deadline missed"
+                    } else {
+                        "real-time deadlines missed since the last line (at most one line a second from here)"
+                    }
+                );
+                self.was.overrun_lines += 1;
+                self.was.overruns_logged = p.overruns;
+                self.was.next_overrun_line_us = now_us + 1_000_000;
+            }
             self.was.overruns = p.overruns;
         }
     }

@@ -70,6 +70,9 @@ fn a_braking_scenario_passes_and_leaves_all_its_evidence() {
     assert_eq!(s["versions"]["message_set"], "2.0");
     let verdicts = s["expectations"].as_array().unwrap();
     assert!(verdicts.iter().any(|o| o["source"] == "hardware_limit"), "default hardware limits are judged");
+    // report.html shows what the bus did, as summary.json does.
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("<h2>Bus health</h2>") && html.contains("worst_state"), "report.html without bus health");
     let junit = std::fs::read_to_string(out.join("junit.xml")).unwrap();
     let tests = verdicts.len() + 1;
     assert!(junit.contains(&format!("tests=\"{tests}\" failures=\"0\" errors=\"0\"")), "{junit}");

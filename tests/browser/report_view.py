@@ -14,7 +14,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 from cdp import Browser, Failure  # noqa: E402
 
 PLOTS = 8
-SECTIONS = ["Verdicts", "Metrics", "Link counters", "Timing", "Plots"]
+SECTIONS = ["Verdicts", "Metrics", "Link counters", "Bus health", "Session", "Timing", "Plots"]
 
 
 def check(hilbench, out, scenario, want_faults):

@@ -189,6 +189,17 @@ pub fn report_html(scn: &Scenario, summary: &Summary, r: &RunResult, plots: &[(&
     s.push_str("</table><h2>Link counters</h2><table>");
     let link = serde_json::to_value(&r.link).unwrap_or_default();
     flatten_rows(&mut s, "", &link);
+    // What the bus did and who was on it: the same objects as summary.json's.
+    s.push_str("</table><h2>Bus health</h2><table>");
+    match &summary.bus_health {
+        Some(b) => flatten_rows(&mut s, "", &serde_json::to_value(b).unwrap_or_default()),
+        None => s.push_str("<tr><td>not recorded (the run did not complete)</td></tr>"),
+    }
+    s.push_str("</table><h2>Session</h2><table>");
+    match &summary.session {
+        Some(x) => flatten_rows(&mut s, "", &serde_json::to_value(x).unwrap_or_default()),
+        None => s.push_str("<tr><td>none: the builtin controller runs in process, without the handshake</td></tr>"),
+    }
     s.push_str("</table><h2>Timing</h2><table>");
     let timing = serde_json::to_value(&r.timing).unwrap_or_default();
     flatten_rows(&mut s, "", &timing);
