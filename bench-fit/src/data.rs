@@ -415,11 +415,36 @@ impl Dataset {
 
     /// A CSV with a header row; `map` names the columns (absent columns are absent quantities).
     pub fn from_csv(text: &str, name: &str, map: &ColumnMap) -> Result<Self, FitError> {
-        let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
-        let Some((_, header)) = lines.next() else {
-            return Err(FitError::input(name, "empty file: expected a header row"));
+        Self::from_csv_reader(text.as_bytes(), name, map)
+    }
+
+    /// [`Dataset::from_csv`] read line by line: only the parsed columns are kept, so a file
+    /// costs its numbers (8 bytes a value and a flag), not its text as well.
+    pub fn from_csv_reader(mut reader: impl BufRead, name: &str, map: &ColumnMap) -> Result<Self, FitError> {
+        let mut buf = String::new();
+        let mut line_no = 0usize;
+        // The next line that is neither blank nor a comment, with its 1-based number.
+        let mut next = |buf: &mut String| -> Result<Option<usize>, FitError> {
+            loop {
+                buf.clear();
+                let n = reader
+                    .read_line(buf)
+                    .map_err(|e| FitError::input(name, format!("line {}: cannot read: {e}", line_no + 1)))?;
+                if n == 0 {
+                    return Ok(None);
+                }
+                line_no += 1;
+                let l = buf.trim_end_matches(['\n', '\r']);
+                if !l.trim().is_empty() && !l.starts_with('#') {
+                    return Ok(Some(line_no));
+                }
+            }
         };
-        let headers: Vec<&str> = header.split(',').map(str::trim).collect();
+        if next(&mut buf)?.is_none() {
+            return Err(FitError::input(name, "empty file: expected a header row"));
+        }
+        let headers: Vec<String> =
+            buf.trim_end_matches(['\n', '\r']).split(',').map(|h| h.trim().to_string()).collect();
         let find = |col: &str| headers.iter().position(|h| *h == col);
         let t_idx = find(&map.time_column).ok_or_else(|| {
             FitError::input(
@@ -433,12 +458,13 @@ impl Dataset {
         for (q, ..) in &picked {
             ds.columns.insert(*q, Column { values: Vec::new(), fresh: Vec::new() });
         }
-        for (i, line) in lines {
+        while let Some(i) = next(&mut buf)? {
+            let line = buf.trim_end_matches(['\n', '\r']);
             let cells: Vec<&str> = line.split(',').map(str::trim).collect();
             if cells.len() != headers.len() {
                 return Err(FitError::input(
                     name,
-                    format!("line {}: {} fields, expected {} as in the header", i + 1, cells.len(), headers.len()),
+                    format!("line {i}: {} fields, expected {} as in the header", cells.len(), headers.len()),
                 ));
             }
             let parse = |j: usize| -> Result<f64, FitError> {
@@ -447,12 +473,12 @@ impl Dataset {
                     return Ok(f64::NAN);
                 }
                 cell.parse::<f64>().map_err(|_| {
-                    FitError::input(name, format!("line {}, column {}: {cell:?} is not a number", i + 1, headers[j]))
+                    FitError::input(name, format!("line {i}, column {}: {cell:?} is not a number", headers[j]))
                 })
             };
             let t = parse(t_idx)?;
             if !t.is_finite() || ds.time_s.last().is_some_and(|p| t < *p) {
-                return Err(FitError::input(name, format!("line {}: time must be finite and non-decreasing", i + 1)));
+                return Err(FitError::input(name, format!("line {i}: time must be finite and non-decreasing")));
             }
             ds.time_s.push(t);
             for &(q, j, scale, offset) in &picked {
@@ -471,9 +497,8 @@ impl Dataset {
         let name = path.display().to_string();
         let is_csv = path.extension().is_some_and(|e| e.eq_ignore_ascii_case("csv"));
         if is_csv {
-            let text =
-                std::fs::read_to_string(path).map_err(|e| FitError::input(&name, format!("cannot read: {e}")))?;
-            Self::from_csv(&text, &name, map.unwrap_or(&ColumnMap::csv_default()))
+            let file = std::fs::File::open(path).map_err(|e| FitError::input(&name, format!("cannot read: {e}")))?;
+            Self::from_csv_reader(std::io::BufReader::new(file), &name, map.unwrap_or(&ColumnMap::csv_default()))
         } else {
             let file = std::fs::File::open(path).map_err(|e| FitError::input(&name, format!("cannot read: {e}")))?;
             Self::from_log(std::io::BufReader::new(file), &name, decoder, map.unwrap_or(&ColumnMap::regen()))
