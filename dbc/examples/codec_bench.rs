@@ -84,6 +84,13 @@ fn codec_workload(inputs: &[f64], frames: &mut [u8], decoded: &mut [f64]) -> Res
         let mut m = PlantStep::new();
         m.set_last_step(v[5] != 0.0).set_step(v[6])?;
         put(frames, &mut at, m.protect(counter).bytes());
+        let mut m = PlantSession::new();
+        m.set_command(variant(v[7], PlantSessionCommand::from_raw, "Command")?);
+        m.set_session_mode(variant(v[8], PlantSessionSessionMode::from_raw, "SessionMode")?);
+        m.set_session_id(v[9])?.set_step_length_us(v[10])?.set_protocol_major(v[11])?;
+        m.set_protocol_minor(v[12])?.set_msg_set_major(v[13])?.set_msg_set_minor(v[14])?;
+        put(frames, &mut at, m.protect(counter).bytes());
+        let v = &v[8..]; // the indices below are message set 1.x's, shifted past PlantSession's 8
         let mut m = PlantChassis::new();
         m.set_wheel_speed_front_radps(v[7])?.set_wheel_speed_rear_radps(v[8])?.set_long_accel_mps2(v[9])?;
         put(frames, &mut at, m.protect(counter).bytes());
@@ -115,7 +122,15 @@ fn codec_workload(inputs: &[f64], frames: &mut [u8], decoded: &mut [f64]) -> Res
         m.set_controller_state(variant(v[33], EcuStatusControllerState::from_raw, "ControllerState")?);
         m.set_fault_bits(v[34])?;
         m.set_strategy(variant(v[35], EcuStatusStrategy::from_raw, "Strategy")?);
-        m.set_fuzzy_ratio(v[36])?.set_regen_force_n(v[37])?.set_msg_set_major(v[38])?;
+        m.set_can_bus_state(variant(v[36], EcuStatusCanBusState::from_raw, "CanBusState")?);
+        m.set_fuzzy_ratio(v[37])?.set_regen_force_n(v[38])?.set_msg_set_major(v[39])?;
+        put(frames, &mut at, m.protect(counter).bytes());
+        let mut m = EcuInfo::new();
+        m.set_session_state(variant(v[40], EcuInfoSessionState::from_raw, "SessionState")?);
+        m.set_can_bus_state(variant(v[41], EcuInfoCanBusState::from_raw, "CanBusState")?);
+        m.set_session_echo(v[42])?.set_protocol_major(v[43])?.set_protocol_minor(v[44])?;
+        m.set_msg_set_major(v[45])?.set_msg_set_minor(v[46])?;
+        m.set_tx_error_count(v[47])?.set_rx_error_count(v[48])?;
         put(frames, &mut at, m.protect(counter).bytes());
         counter = next_counter(counter);
 
@@ -137,6 +152,16 @@ fn codec_workload(inputs: &[f64], frames: &mut [u8], decoded: &mut [f64]) -> Res
         e2e_ok(d.check_e2e(), "PlantStep")?;
         push(f64::from(u8::from(d.last_step())));
         push(d.step());
+        let d = PlantSession::from_bytes(take(PlantSession::DLC))?;
+        e2e_ok(d.check_e2e(), "PlantSession")?;
+        push(f64::from(d.command()? as u8));
+        push(f64::from(d.session_mode()? as u8));
+        push(d.session_id());
+        push(d.step_length_us());
+        push(d.protocol_major());
+        push(d.protocol_minor());
+        push(d.msg_set_major());
+        push(d.msg_set_minor());
         let d = PlantChassis::from_bytes(take(PlantChassis::DLC))?;
         e2e_ok(d.check_e2e(), "PlantChassis")?;
         push(d.wheel_speed_front_radps());
@@ -182,18 +207,30 @@ fn codec_workload(inputs: &[f64], frames: &mut [u8], decoded: &mut [f64]) -> Res
         push(f64::from(d.controller_state()? as u8));
         push(d.fault_bits());
         push(f64::from(d.strategy()? as u8));
+        push(f64::from(d.can_bus_state()? as u8));
         push(d.fuzzy_ratio());
         push(d.regen_force_n());
         push(d.msg_set_major());
+        let d = EcuInfo::from_bytes(take(EcuInfo::DLC))?;
+        e2e_ok(d.check_e2e(), "EcuInfo")?;
+        push(f64::from(d.session_state()? as u8));
+        push(f64::from(d.can_bus_state()? as u8));
+        push(d.session_echo());
+        push(d.protocol_major());
+        push(d.protocol_minor());
+        push(d.msg_set_major());
+        push(d.msg_set_minor());
+        push(d.tx_error_count());
+        push(d.rx_error_count());
     }
     Ok(())
 }
 
 fn run(input: &str, output: &str) -> Result<(), String> {
-    // Ten messages with the signals named above; a change to regen.dbc must change this file too.
-    if MESSAGES.len() != 10 || values_per_iteration() != 39 {
+    // Twelve messages with the signals named above; a change to regen.dbc must change this file too.
+    if MESSAGES.len() != 12 || values_per_iteration() != 57 {
         return Err(format!(
-            "regen.dbc has {} messages and {} data signals; codec_bench covers 10 and 39: update it",
+            "regen.dbc has {} messages and {} data signals; codec_bench covers 12 and 57: update it",
             MESSAGES.len(),
             values_per_iteration()
         ));
