@@ -184,7 +184,7 @@ pub type OnStart<'a> = Box<dyn FnOnce(&str, &[String]) + 'a>;
 pub struct Hooks<'a> {
     /// Sees every frame and step besides the evidence.
     pub observer: Option<&'a mut dyn Observer>,
-    /// Show progress on stderr (a terminal).
+    /// Show progress on stderr (redrawn on a terminal, a line now and then off one).
     pub progress: bool,
     /// Called once the port is open and the evidence folder ready, before step 0: the port's
     /// description and the previous run's files removed from the folder.

@@ -46,9 +46,14 @@ pub struct RunOptions {
     pub seed: u64,
     /// Loop rate.
     pub rate_hz: f64,
-    /// Show progress on stderr (a terminal).
+    /// Show progress on stderr: on a terminal a line redrawn in place, off one (a CI or batch
+    /// log) a line at each tenth of the run once 5 s of wall time have passed since the last,
+    /// so a short run prints none and a long one shows where it is.
     pub progress: bool,
 }
+
+/// Off a terminal: the least wall time between two progress lines, s.
+const PROGRESS_LINE_WALL_S: f64 = 5.0;
 
 /// Why a run ended.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -530,6 +535,9 @@ struct Runner<'s> {
     wall: std::time::Instant,
     compute_ns: u128,
     progress_next: f64,
+    /// stderr is a terminal (progress redrawn in place) or not (progress lines).
+    progress_tty: bool,
+    progress_line_wall_s: f64,
     steps_done: u64,
     link_errors_seen: u64,
     health: bool,
@@ -613,6 +621,8 @@ impl<'s> Runner<'s> {
             wall: std::time::Instant::now(),
             compute_ns: 0,
             progress_next: 0.0,
+            progress_tty: std::io::IsTerminal::is_terminal(&std::io::stderr()),
+            progress_line_wall_s: 0.0,
             steps_done: 0,
             link_errors_seen: 0,
             health: false,
@@ -752,8 +762,18 @@ impl<'s> Runner<'s> {
         }
         if self.opts.progress && t >= self.progress_next {
             let duration = self.steps as f64 * dt;
-            eprint!("\rhilbench: {t:5.1} / {duration:.1} s");
-            self.progress_next = t + duration / 50.0;
+            if self.progress_tty {
+                eprint!("\rhilbench: {t:5.1} / {duration:.1} s");
+                self.progress_next = t + duration / 50.0;
+            } else {
+                let wall_s = self.wall.elapsed().as_secs_f64();
+                if wall_s - self.progress_line_wall_s >= PROGRESS_LINE_WALL_S {
+                    let pct = if duration > 0.0 { 100.0 * t / duration } else { 100.0 };
+                    eprintln!("hilbench: {t:.1} of {duration:.1} s simulated ({pct:.0} %), {wall_s:.0} s wall");
+                    self.progress_line_wall_s = wall_s;
+                }
+                self.progress_next = t + duration / 10.0;
+            }
         }
         Ok(())
     }
@@ -828,7 +848,7 @@ impl<'s> Runner<'s> {
     /// The run's result: metrics, verdicts, counters, timing.
     fn finish(self, status: Status, port: &dyn EcuPort) -> RunResult {
         let dt = self.dt;
-        if self.opts.progress {
+        if self.opts.progress && self.progress_tty {
             eprintln!("\rhilbench: {:5.1} / {:.1} s", self.plant.state().time_s, self.steps as f64 * dt);
         }
         let wall_s = self.wall.elapsed().as_secs_f64();

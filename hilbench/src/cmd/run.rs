@@ -6,7 +6,6 @@
 //! be written, SIGTERM); 130 it was interrupted by SIGINT. A run that did not complete never
 //! leaves a summary that claims a verdict.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -243,7 +242,7 @@ fn execute_inner(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag, reco
     let out_for_start = out.clone();
     let hooks = Hooks {
         observer: live.as_mut().map(|(_, feed)| feed as &mut dyn bench::run::Observer),
-        progress: !quiet && std::io::stderr().is_terminal(),
+        progress: !quiet,
         on_start: (!quiet).then(|| {
             Box::new(move |port: &str, cleared: &[String]| {
                 eprintln!("hilbench: {port}");
