@@ -47,6 +47,9 @@ fn the_shipped_rig_run_is_fitted_back_and_the_fit_drives_a_run() {
     let fit_toml = dir.join("fit.toml");
     let o = hilbench(&["fit", log.to_str().unwrap(), "--out", fit_toml.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    // Only the resistances' sum is observable: the output prints it and says the split is the prior's.
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("motor.resistance_sum_ohm =") && out.contains("split in the prior's proportion"), "{out}");
     let fit: Value = serde_json::from_str(&std::fs::read_to_string(dir.join("fit.json")).unwrap()).unwrap();
     assert!(fit["skipped"].as_array().unwrap().is_empty(), "{}", fit["skipped"]);
 

@@ -72,8 +72,14 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
             "  {}: {} rows, residual RMS {:.4} {}, condition {:.1e}",
             m.model, m.rows, m.residual_rms, m.residual_unit, m.condition
         );
-        for e in m.estimates.iter().filter(|e| e.written && !e.name.contains(' ')) {
-            println!("    {} = {:.6} ± {:.2e} (prior {:.6})", e.name, e.value, e.ci95, e.prior);
+        for e in m.estimates.iter().filter(|e| !e.name.contains(' ')) {
+            // A combination the data observe (written: false) is printed as well: where only it is
+            // observable, the parameters written are its split, and the notes say how.
+            let tag = if e.written { "" } else { "  [observed; not a parameter]" };
+            println!("    {} = {:.6} ± {:.2e} (prior {:.6}){tag}", e.name, e.value, e.ci95, e.prior);
+        }
+        for n in &m.notes {
+            println!("    note: {n}");
         }
         let cells = m.estimates.iter().filter(|e| e.name.contains(' ')).count();
         if cells > 0 {
