@@ -37,6 +37,8 @@ pub mod exec;
 pub mod expect;
 pub mod faults;
 pub mod fuzzing;
+#[cfg(target_os = "linux")]
+pub mod iface;
 pub mod logs;
 pub mod metrics;
 pub mod monitor;

@@ -327,6 +327,15 @@ mod external {
             step_us: u64,
         ) -> Result<Self, BenchError> {
             use firmware_link::socketcan;
+            // A down interface binds but cannot send: refuse it with the command that brings it
+            // up; otherwise say what it is set to (crate::iface).
+            let info = crate::iface::InterfaceInfo::read(iface);
+            if let Some(i) = &info {
+                if !i.up {
+                    return Err(BenchError::Input(i.down_message()));
+                }
+                tracing::info!(iface, info = %i.summary(), "interface");
+            }
             let rt = runtime()?;
             let (tx, rx) =
                 rt.block_on(async { socketcan::open(iface, &[]) }).map_err(|e| BenchError::Input(e.to_string()))?;
@@ -341,7 +350,11 @@ mod external {
                 None => None,
             };
             tracing::info!(iface, builtin = builtin.is_some(), "SocketCAN interface open");
-            Ok(Self::with(rt, format!("SocketCAN {iface}"), tx, rx, builtin, step_us))
+            let name = match &info {
+                Some(i) => format!("SocketCAN {}", i.summary()),
+                None => format!("SocketCAN {iface}"),
+            };
+            Ok(Self::with(rt, name, tx, rx, builtin, step_us))
         }
     }
 
