@@ -28,15 +28,6 @@ pub enum Mode {
     Realtime,
 }
 
-impl Mode {
-    fn name(self) -> &'static str {
-        match self {
-            Mode::Lockstep => "lockstep",
-            Mode::Realtime => "realtime",
-        }
-    }
-}
-
 /// Where the controller runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Ecu {
@@ -195,21 +186,24 @@ impl Args {
 
 /// Runs with already-parsed arguments, writing evidence; `quiet` suppresses the report lines.
 pub fn execute(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag) -> Result<Done, BenchError> {
-    execute_inner(args, scn, quiet, stop, true)
-}
-
-/// As [`execute`] but nothing is written: no folder, no frames.log, signals.csv or report, only
-/// the summary and metrics in memory (a sweep's points, whose table is the product; a sweep re-runs
-/// with evidence the points it keeps).
-pub fn execute_unrecorded(args: &Args, scn: &Scenario, stop: &StopFlag) -> Result<Done, BenchError> {
-    execute_inner(args, scn, true, stop, false)
-}
-
-fn execute_inner(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag, record: bool) -> Result<Done, BenchError> {
-    let plan = RunPlan::new(scn.clone(), &args.request(record)).map_err(|e| BenchError::Input(e.to_string()))?;
     if args.live.is_some() && !(args.live_pace.is_finite() && args.live_pace >= 0.0) {
         return Err(BenchError::Input(format!("--live-pace {}: expected a factor ≥ 0", args.live_pace)));
     }
+    execute_request(&args.request(true), scn, args.live.map(|a| (a, args.live_pace)), quiet, stop)
+}
+
+/// Runs a request (what `hilbench run`'s options and a sweep's points both become) through the
+/// plan and the one executor; `live` is the live view's address and pace. With
+/// `request.record` unset nothing is written: no folder, no frames.log, signals.csv or report,
+/// only the summary and metrics in memory (a sweep's points, whose table is the product).
+pub fn execute_request(
+    request: &RunRequest,
+    scn: &Scenario,
+    live: Option<(std::net::SocketAddr, f64)>,
+    quiet: bool,
+    stop: &StopFlag,
+) -> Result<Done, BenchError> {
+    let plan = RunPlan::new(scn.clone(), request).map_err(|e| BenchError::Input(e.to_string()))?;
     let out = plan.out.clone().unwrap_or_else(|| PathBuf::from("out").join(&scn.name));
     if !quiet {
         eprintln!(
@@ -225,18 +219,18 @@ fn execute_inner(args: &Args, scn: &Scenario, quiet: bool, stop: &StopFlag, reco
             }
         );
     }
-    let mut live = match args.live {
+    let mut live = match live {
         None => None,
-        Some(addr) => {
+        Some((addr, live_pace)) => {
             if !addr.ip().is_loopback() {
                 eprintln!(
                     "hilbench: warning: the live view at {addr} is reachable from other machines and has no authentication: anyone who can reach it sees this run"
                 );
             }
             let h = bench::exec::header(&plan, "-");
-            let (server, feed) = LiveServer::start(addr, live_meta(scn, &h, args.mode))?;
+            let (server, feed) = LiveServer::start(addr, live_meta(scn, &h, plan.mode))?;
             eprintln!("hilbench: live view at {}", server.url());
-            Some((server, feed.pace(plan.mode.is_lockstep().then_some(args.live_pace))))
+            Some((server, feed.pace(plan.mode.is_lockstep().then_some(live_pace))))
         }
     };
     let out_for_start = out.clone();
@@ -364,7 +358,7 @@ fn print_report(done: &bench::exec::Done, out: &std::path::Path) {
     }
 }
 
-fn live_meta(scn: &Scenario, header: &RunHeader, mode: Mode) -> serde_json::Value {
+fn live_meta(scn: &Scenario, header: &RunHeader, mode: bench::plan::Mode) -> serde_json::Value {
     let windows: Vec<serde_json::Value> = bench::run::fault_windows(scn, scn.duration_s())
         .into_iter()
         .map(|(label, from_s, until_s)| serde_json::json!({"label": label, "from_s": from_s, "until_s": until_s}))

@@ -11,12 +11,12 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{Context, anyhow, bail};
+use bench::plan::{BusChoice, RunRequest};
 use bench::scenario::{MAX_FILE_BYTES, Scenario, shipped};
 
 use super::grid::{Grid, Param, Shard};
 use super::manifest::GridDef;
 use super::{Args, KeepPoints};
-use crate::cmd::run as run_cmd;
 
 /// A sweep, validated.
 pub struct Plan {
@@ -50,7 +50,7 @@ pub struct Plan {
     pub progress_every: Option<Duration>,
     /// How each point runs: `hilbench run`'s arguments for the virtual bus in lockstep with the
     /// builtin controller (the same for every point but its folder).
-    run_args: run_cmd::Args,
+    request: RunRequest,
 }
 
 impl Plan {
@@ -94,22 +94,21 @@ impl Plan {
         if !(args.progress_every.is_finite() && args.progress_every >= 0.0) {
             bail!("--progress-every {}: expected seconds ≥ 0 (0: no progress lines)", args.progress_every);
         }
-        let run_args = run_cmd::Args {
-            scenario: file.clone(),
-            bus: run_cmd::Bus::Virtual,
-            mode: run_cmd::Mode::Lockstep,
-            ecu: run_cmd::Ecu::Builtin,
+        // Every point is a lockstep run of the builtin controller on the virtual bus, as
+        // `hilbench run` would make it (the plan validates it per point: RunPlan::new).
+        let request = RunRequest {
+            mode: Some(bench::plan::Mode::Lockstep),
+            bus: Some(BusChoice::Virtual),
+            external: false,
             strategy: args.strategy,
-            plant: None, // merged into each point's scenario, as `hilbench run --plant` does
-            rate: None,
+            rate_hz: None,
             seed: None,
             out: None,
+            record: true,
             no_frames: args.no_frames,
-            bitrate: bench::port::DEFAULT_BITRATE_BPS,
-            step_timeout: bench::port::STEP_TIMEOUT.as_secs_f64(),
-            log_epoch: None,
-            live: None,
-            live_pace: 0.0,
+            bitrate_bps: Some(bench::plan::DEFAULT_BITRATE_BPS),
+            step_timeout_s: Some(bench::plan::DEFAULT_STEP_TIMEOUT.as_secs_f64()),
+            log_epoch_s: None,
         };
         let plan = Plan {
             shown: file.display().to_string(),
@@ -127,7 +126,7 @@ impl Plan {
             plant: args.plant.clone(),
             def,
             progress_every: (args.progress_every > 0.0).then(|| Duration::from_secs_f64(args.progress_every)),
-            run_args,
+            request,
         };
         // Every shard validates the same corners, so shards agree on whether the grid is valid.
         for index in plan.grid.corners() {
@@ -149,9 +148,9 @@ impl Plan {
         Ok((values, scn))
     }
 
-    /// `hilbench run`'s arguments for point `index`.
-    pub fn run_args(&self, index: u64) -> run_cmd::Args {
-        run_cmd::Args { out: Some(self.out.join(super::point_dir(index))), ..self.run_args.clone() }
+    /// Point `index`'s run request; `record`: with its evidence folder.
+    pub fn request(&self, index: u64, record: bool) -> RunRequest {
+        RunRequest { out: Some(self.out.join(super::point_dir(index))), record, ..self.request.clone() }
     }
 }
 

@@ -18,6 +18,7 @@ use std::sync::{Condvar, Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
+use bench::plan::RunRequest;
 use bench::run::StopFlag;
 use bench::scenario::Scenario;
 
@@ -237,12 +238,11 @@ fn run_point(plan: &Plan, index: u64, stop: &StopFlag) -> Option<Rendered> {
         Ok((_, scn)) => scn,
         Err(e) => return Some(failed_to_run(plan, index, "invalid", &e)),
     };
-    let args = plan.run_args(index);
     let outcome = match plan.keep {
-        KeepPoints::All => run_cmd::execute(&args, &scn, true, stop),
-        keep => run_cmd::execute_unrecorded(&args, &scn, stop).and_then(|d| {
+        KeepPoints::All => run_cmd::execute_request(&plan.request(index, true), &scn, None, true, stop),
+        keep => run_cmd::execute_request(&plan.request(index, false), &scn, None, true, stop).and_then(|d| {
             if keep == KeepPoints::Failed && !d.passed() && stop.requested().is_none() {
-                keep_evidence(&args, &scn, stop, &d)
+                keep_evidence(&plan.request(index, true), &scn, stop, &d)
             } else {
                 Ok(d)
             }
@@ -306,12 +306,12 @@ fn failed_to_run(plan: &Plan, index: u64, status: &str, why: &str) -> Rendered {
 /// Re-runs a point that failed, this time recording its evidence; lockstep runs are deterministic,
 /// so the recorded run must reach the same outcome (if it does not, that is a bench bug, said so).
 fn keep_evidence(
-    run_args: &run_cmd::Args,
+    request: &RunRequest,
     scn: &Scenario,
     stop: &StopFlag,
     first: &run_cmd::Done,
 ) -> Result<run_cmd::Done, bench::BenchError> {
-    let d = run_cmd::execute(run_args, scn, true, stop)?;
+    let d = run_cmd::execute_request(request, scn, None, true, stop)?;
     // Metrics compare as their JSON (an unmeasured NaN-free `None` is `null` either way).
     let same = |a: &run_cmd::Done| serde_json::to_string(&a.summary.metrics).unwrap_or_default();
     if stop.requested().is_none() && (d.code != first.code || same(&d) != same(first)) {
