@@ -19,8 +19,13 @@ pub fn plots(table: &SignalTable) -> Vec<(&'static str, String)> {
     let moving: Vec<bool> = col(Column::SpeedKph).iter().map(|v| *v > 0.1).collect();
     let while_moving =
         |c: Column| -> Vec<f64> { col(c).iter().zip(&moving).map(|(v, m)| if *m { *v } else { f64::NAN }).collect() };
-    let fault_cols = [Column::FaultActive, Column::PlantSafeState, Column::ControllerSafeState];
-    let any_fault = fault_cols.iter().any(|c| col(*c).iter().any(|v| *v != 0.0));
+    // A safe state at start-up (the plant before the first valid commands, the controller before
+    // its inputs arrive) is no fault: as in the metrics, only what follows the first row out of it
+    // counts.
+    let after_start_up = |c: Column| col(c).iter().skip_while(|v| **v != 0.0).any(|v| *v != 0.0);
+    let any_fault = col(Column::FaultActive).iter().any(|v| *v != 0.0)
+        || after_start_up(Column::PlantSafeState)
+        || after_start_up(Column::ControllerSafeState);
     vec![
         (
             "speed",
