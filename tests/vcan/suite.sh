@@ -78,12 +78,12 @@ if command -v taskset > /dev/null && [ "$(nproc)" -ge 2 ]; then PIN_PLANT=(tasks
 if $B/examples/link_conformance --iface vcan0 > "$O/conformance.log" 2>&1; then pass "transport conformance over vcan0"; else fail "transport conformance over vcan0" "$O/conformance.log"; fi
 
 # 2. hilbench and regen-ecu as two processes: ECE-15 in lockstep, the same metrics as on the
-#    virtual bus. The bench waits for regen-ecu's heartbeat before step 0 (the lockstep start-up
-#    handshake), so no start-up sleep is needed. (With --long candump captures it meanwhile, for
+#    virtual bus. The bench joins regen-ecu's session before step 0 (it waits for its EcuInfo
+#    heartbeat), so no start-up sleep is needed. (With --long candump captures it meanwhile, for
 #    step 3; a third process waking on every frame halves the speed of the two on 2 vCPUs.)
-$B/hilbench run scenarios/ece15.toml --no-frames --out "$O/ece15_virtual" > "$O/ece15_virtual.log" 2>&1
+$B/hilbench run scenarios/ece15.toml --no-frames --bitrate 0 --out "$O/ece15_virtual" > "$O/ece15_virtual.log" 2>&1
 [ $LONG = 1 ] && capture vcan0 "$T/candump.log"
-"${PIN_ECU[@]}" $B/regen-ecu --iface vcan0 --lockstep > "$O/ecu_lockstep.log" 2>&1 & ecu=$!
+"${PIN_ECU[@]}" $B/regen-ecu --iface vcan0 > "$O/ecu_lockstep.log" 2>&1 & ecu=$!
 if "${PIN_PLANT[@]}" $B/hilbench run scenarios/ece15.toml --bus socketcan:vcan0 --ecu external --out "$O/ece15_vcan" > "$O/ece15_vcan.log" 2>&1; then rc=0; else rc=$?; fi
 stop $ecu
 if [ $rc = 0 ] && python3 - "$O/ece15_virtual/summary.json" "$O/ece15_vcan/summary.json" > "$O/compare.log" 2>&1 <<'PY'
@@ -104,22 +104,24 @@ then pass "ECE-15 lockstep, hilbench + regen-ecu over vcan0: metrics identical t
 #    an SMP guest (each frame is delivered on its sender's CPU), so the capture is compared as a
 #    multiset: no captured frame absent from frames.log, and nothing missing but the frames candump
 #    itself reports dropped (-d: the kernel's overflow counter for its socket). Every frame carries
-#    its own alive counter and CRC, so equal multisets mean the same traffic. The bench logs the
-#    heartbeats it received before step 0 too, so the handshake is in both.
+#    its own alive counter and CRC, so equal multisets mean the same traffic. The session's
+#    handshake (PlantSession 0x082, EcuInfo 0x121) is in handshake.log, not frames.log: the
+#    capture's handshake frames are compared with handshake.log (those regen-ecu sent before the
+#    bench's socket existed reach candump but not the bench, and are set aside).
 if [ $LONG = 1 ]; then
     captured=$O/ece15_vcan
 else
     captured=$O/capture_run
     capture vcan0 "$T/candump.log"
-    $B/regen-ecu --iface vcan0 --lockstep > "$O/ecu_capture.log" 2>&1 & ecu=$!
+    $B/regen-ecu --iface vcan0 > "$O/ecu_capture.log" 2>&1 & ecu=$!
     $B/hilbench run scenarios/brake_60kph_z05.toml --bus socketcan:vcan0 --ecu external --out "$captured" > "$O/capture_run.log" 2>&1
     stop $ecu
 fi
 logged=$(grep -c '#' "$captured/frames.log" 2>/dev/null || echo 0)
 watch "$T/candump.log" "candump to capture the ${logged} frames of frames.log" 120 -v want="$logged" "$CAUGHT_UP"
 kill $dump 2>/dev/null; wait $dump 2>/dev/null
-if python3 - "$T/candump.log" "$captured/frames.log" > "$O/capture.log" 2>&1 <<'PY'
-import re, sys
+if python3 - "$T/candump.log" "$captured/frames.log" "$captured/handshake.log" > "$O/capture.log" 2>&1 <<'PY'
+import os, re, sys
 from collections import Counter
 cap, drops = [], 0
 for line in open(sys.argv[1]):
@@ -129,21 +131,24 @@ for line in open(sys.argv[1]):
     elif line.strip() and " 7FE#5E" not in line:
         cap.append(line.split()[2])
 log = [l.split()[2] for l in open(sys.argv[2]) if l.strip()]
-# regen-ecu's handshake heartbeats (EcuStatus 0x120 in its Init state, sent until step 0) that went
-# out before the bench's socket existed reach candump but not the bench: those are set aside. They
-# are told by content, not position: on an SMP guest a third socket has no global order between
-# two senders.
+shake = [l.split()[2] for l in open(sys.argv[3]) if l.strip()] if os.path.exists(sys.argv[3]) else []
+# The session's handshake goes to handshake.log; told by id (PlantSession 082, EcuInfo 121), not
+# by position: on an SMP guest a third socket has no global order between two senders.
 def handshake(f):
-    return f.startswith("120#") and int(f[6:8], 16) >> 4 == 0
-extra = Counter(cap) - Counter(log)
-early = sum(n for f, n in extra.items() if handshake(f))
-extra = Counter({f: n for f, n in extra.items() if not handshake(f)})
-missing = sum((Counter(log) - Counter(cap)).values())
-moved = sum(a != b for a, b in zip(cap, log))
-print(f"{len(cap) - early} captured + {drops} dropped by candump = {len(cap) - early + drops} of {len(log)} logged; {moved} positions differ in order; {early} handshake heartbeats sent before the bench listened set aside")
+    return f.startswith("082#") or f.startswith("121#")
+cap_run = [f for f in cap if not handshake(f)]
+cap_shake = Counter(f for f in cap if handshake(f))
+assert not any(handshake(f) for f in log), "a handshake frame in frames.log"
+extra = Counter(cap_run) - Counter(log)
+missing = sum((Counter(log) - Counter(cap_run)).values())
+moved = sum(a != b for a, b in zip(cap_run, log))
+# Every handshake frame the bench logged was on the bus; the capture may hold more (regen-ecu's
+# EcuInfo before the bench listened, or after it left).
+unseen = sum((Counter(shake) - cap_shake).values())
+print(f"{len(cap_run)} captured + {drops} dropped by candump = {len(cap_run) + drops} of {len(log)} logged; {moved} positions differ in order; handshake: {len(shake)} in handshake.log, {sum(cap_shake.values())} captured")
 if extra:
     print("captured but never logged:", list(extra)[:5])
-sys.exit(0 if not extra and missing == drops else 1)
+sys.exit(0 if not extra and missing <= drops and unseen <= drops else 1)
 PY
 then
     grep -v -e DROPCOUNT -e ' 7FE#5E' "$T/candump.log" > "$T/candump_frames.log"
@@ -190,17 +195,29 @@ sys.exit(0 if ok else 1)
 PY
 then pass "log2asc converts frames.log: $(cat "$O/log2asc.log")"; else fail "log2asc converts frames.log" "$O/log2asc.log" "$O/log2asc.err"; fi
 
-# 5. A short real-time run with regen-ecu free-running completes and reports its timing (the bench
-#    waits for regen-ecu's heartbeat before it starts; the scenario's budget is the emulator's).
+# 5. A short real-time run with regen-ecu completes and the real-time path works under emulation:
+#    frames flowed both ways, the controller was heard (its commands were valid), and the verdict
+#    and the exit code agree. No timing figure is asserted: the emulator's timing is not the
+#    controller's (issue 36); the timing verdict is still computed and reported.
 $B/regen-ecu --iface vcan0 > "$O/ecu_rt.log" 2>&1 & ecu=$!
-if $B/hilbench run tests/vcan/realtime_emulated.toml --mode realtime --bus socketcan:vcan0 --ecu external --out "$O/rt" > "$O/rt.log" 2>&1 \
-    && python3 -c "import json,sys; t=json.load(open('$O/rt/summary.json'))['timing']; print('p50', t['latency_p50_us'], 'us, p99', t['latency_p99_us'], 'us, max', t['latency_max_us'], 'us, overruns', t['overruns'], ', late commands', t['late_commands']); sys.exit(0 if t['latency_p99_us'] is not None else 1)" > "$O/rt_timing.log" 2>&1
-then pass "real-time run over vcan0 with regen-ecu: $(cat "$O/rt_timing.log")"; else fail "real-time run over vcan0" "$O/rt.log" "$O/rt_timing.log"; fi
+$B/hilbench run tests/vcan/realtime_emulated.toml --mode realtime --bus socketcan:vcan0 --ecu external --out "$O/rt" > "$O/rt.log" 2>&1; rc=$?
+if python3 - "$O/rt/summary.json" $rc > "$O/rt_check.log" 2>&1 <<'PY'
+import json, sys
+s, rc = json.load(open(sys.argv[1])), int(sys.argv[2])
+m, t, l = s["metrics"], s["timing"], s["link"]
+want_rc = {"pass": 0, "fail": 1}.get(s["verdict"], 2)
+print(f"{l['plant_tx']['frames']} frames sent, {l['plant_rx']['ok']} received OK; commands valid {m['commands_valid_s']:.2f} s of {s['sim_time_s']:.2f} s; "
+      f"verdict {s['verdict']}, exit {rc}; timing (not judged here): p99 {t['latency_p99_us']} us, {t['overruns']} of {t['steps']} deadlines missed")
+ok = (s["status"] == "completed" and l["plant_tx"]["frames"] > 1000 and l["plant_rx"]["ok"] > 1000
+      and m["commands_valid_s"] > 0.5 * s["sim_time_s"] and rc == want_rc)
+sys.exit(0 if ok else 1)
+PY
+then pass "real-time run over vcan0 with regen-ecu: $(cat "$O/rt_check.log")"; else fail "real-time run over vcan0 (exit $rc)" "$O/rt.log" "$O/rt_check.log"; fi
 stop $ecu
 
 # 6a. regen-ecu killed mid-run in lockstep: the run ends with exit 2 and says why. The kill comes
 #     once the run is under way (its frames.log has reached the disk).
-$B/regen-ecu --iface vcan0 --lockstep > "$O/ecu_kill.log" 2>&1 & ecu=$!
+$B/regen-ecu --iface vcan0 > "$O/ecu_kill.log" 2>&1 & ecu=$!
 $B/hilbench run scenarios/ece15.toml --bus socketcan:vcan0 --ecu external --out "$O/killed" --step-timeout 5 > "$O/killed.log" 2>&1 & bench=$!
 watch "$O/killed/frames.log" "the lockstep run to be under way" 120 "$ANY_LINE"
 kill -9 $ecu; wait $ecu 2>/dev/null
@@ -258,7 +275,8 @@ if [ -f "$O/firmware-uart" ]; then
         --out "$O/fw_slcan" > "$O/fw_slcan.log" 2>&1 && python3 - "$O/fw_virtual/summary.json" "$O/fw_slcan/summary.json" > "$O/fw_compare.log" 2>&1 <<'PY'
 import json, sys
 a, b = (json.load(open(p))["metrics"] for p in sys.argv[1:3])
-keys = [k for k in a if not k.startswith("controller_link.")]
+# bus.*: the virtual bus has no error frames to watch (None), a SocketCAN interface does (0 here).
+keys = [k for k in a if not k.startswith(("controller_link.", "bus."))]
 bad = [k for k in keys if a[k] != b.get(k)]
 print(f"{len(keys) - len(bad)} of {len(keys)} metrics identical", *(f"{k}: {a[k]} / {b.get(k)}" for k in bad))
 sys.exit(1 if bad else 0)
@@ -278,7 +296,7 @@ c_scenarios=(brake_60kph_z05)
 [ $LONG = 1 ] && c_scenarios+=(ece15)
 for s in "${c_scenarios[@]}"; do
     if [ ! -x $C ]; then fail "C template: $C not built (make -C firmware-c host)"; break; fi
-    "${PIN_ECU[@]}" $C --iface vcan0 --lockstep > "$O/c_$s.ecu.log" 2>&1 & ecu=$!
+    "${PIN_ECU[@]}" $C --iface vcan0 --sessions 1 > "$O/c_$s.ecu.log" 2>&1 & ecu=$!
     if "${PIN_PLANT[@]}" $B/hilbench run "scenarios/$s.toml" --bus socketcan:vcan0 --ecu external --out "$O/c_$s" > "$O/c_$s.log" 2>&1; then rc=0; else rc=$?; fi
     stop $ecu
     if [ $rc = 0 ] && python3 - "$O/c_$s/summary.json" "$O/c_$s.ecu.log" > "$O/c_$s.check.log" 2>&1 <<'PY'
@@ -286,7 +304,7 @@ import json, re, sys
 s = json.load(open(sys.argv[1]))
 m = s["metrics"]
 ecu = open(sys.argv[2]).read()
-rx = re.search(r"received ok (\d+), lost (\d+), repeated (\d+), wrong sequence (\d+), wrong CRC (\d+), wrong length (\d+), unknown id (\d+), timeouts (\d+); (\d+) commands saturated", ecu)
+rx = re.search(r"all sessions: \d+ steps; received ok (\d+), lost (\d+), repeated (\d+), wrong sequence (\d+), wrong CRC (\d+), wrong length (\d+), unknown id (\d+), timeouts (\d+); (\d+) commands saturated", ecu)
 ok = int(rx.group(1)) if rx else 0
 bad = sum(int(x) for x in rx.groups()[1:]) if rx else -1
 print(f"{s['verdict']}: {sum(e['pass'] for e in s['expectations'])} of {len(s['expectations'])} verdicts held; "
@@ -297,6 +315,69 @@ PY
     then pass "C template in lockstep over vcan0, $s: $(cat "$O/c_$s.check.log") ($(grep -o '[0-9.]*× real time' "$O/c_$s.log"))"
     else fail "C template in lockstep over vcan0, $s (exit $rc)" "$O/c_$s.log" "$O/c_$s.check.log" "$O/c_$s.ecu.log"; fi
 done
+
+# 10. Sessions: one controller process serves run after run (issue 29). Three different scenarios
+#     back to back against one regen-ecu and then one C shim, and the first again: each run's
+#     signals.csv and frames.log are byte-identical to the same scenario run against a fresh
+#     process, and the repeated run's frames.log to its first (the handshake is in
+#     handshake.log, every alive counter restarts at the session's start).
+sess_scenarios=(tests/vcan/firmware_stop.toml scenarios/brake_30kph_z05.toml scenarios/masquerade_chassis.toml)
+sessions() { # sessions NAME CONTROLLER ARGS...: the check above for one controller
+    local name=$1; shift
+    local dir=$O/sessions_$name i=0 s ecu bad=0 rc
+    mkdir -p "$dir"
+    "${PIN_ECU[@]}" "$@" > "$dir/reused.ecu.log" 2>&1 & ecu=$!
+    for s in "${sess_scenarios[@]}" "${sess_scenarios[0]}"; do
+        # A failed verdict (exit 1) is compared with the fresh run's below; a run that could not
+        # complete (exit 2) fails the check.
+        rc=0; "${PIN_PLANT[@]}" $B/hilbench run "$s" --bus socketcan:vcan0 --ecu external --out "$dir/reused_$i" > "$dir/reused_$i.log" 2>&1 || rc=$?
+        [ $rc -le 1 ] || bad=1
+        i=$((i + 1))
+    done
+    stop $ecu
+    i=0
+    for s in "${sess_scenarios[@]}"; do
+        "${PIN_ECU[@]}" "$@" > "$dir/fresh_$i.ecu.log" 2>&1 & ecu=$!
+        rc=0; "${PIN_PLANT[@]}" $B/hilbench run "$s" --bus socketcan:vcan0 --ecu external --out "$dir/fresh_$i" > "$dir/fresh_$i.log" 2>&1 || rc=$?
+        [ $rc -le 1 ] || bad=1
+        stop $ecu
+        i=$((i + 1))
+    done
+    python3 - "$dir" "${#sess_scenarios[@]}" $bad > "$dir/check.log" 2>&1 <<'PY'
+import filecmp, json, sys
+d, n, bad = sys.argv[1], int(sys.argv[2]), int(sys.argv[3])
+same = lambda a, b: filecmp.cmp(a, b, shallow=False)
+rows, ok = [], not bad
+for i in range(n):
+    a, b = f"{d}/reused_{i}", f"{d}/fresh_{i}"
+    s, f = json.load(open(f"{a}/summary.json")), json.load(open(f"{b}/summary.json"))
+    sig, frm = same(f"{a}/signals.csv", f"{b}/signals.csv"), same(f"{a}/frames.log", f"{b}/frames.log")
+    # The same verdict as a fresh process's (the C template's own law fails masquerade_chassis,
+    # which the reference controller's correction passes: the point here is the reset, not the law).
+    ok &= sig and frm and s["verdict"] == f["verdict"] and s["status"] == "completed" and s["session"]["id"] == i + 1
+    rows.append(f"{s['scenario']['name']} (session {s['session']['id']}, {s['verdict']}): signals {'=' if sig else '!='}, frames {'=' if frm else '!='} fresh")
+again = same(f"{d}/reused_0/frames.log", f"{d}/reused_{n}/frames.log")
+ok &= again
+print("; ".join(rows) + f"; the first again: frames {'=' if again else '!='} its first run")
+sys.exit(0 if ok else 1)
+PY
+    if [ $? = 0 ]; then pass "sessions against one $name process: $(cat "$dir/check.log")"; else fail "sessions against one $name process" "$dir/check.log" "$dir/reused.ecu.log" "$dir"/reused_*.log; fi
+}
+sessions regen-ecu $B/regen-ecu --iface vcan0
+if [ -x $C ]; then sessions regen-ecu-c $C --iface vcan0 --sessions 4; fi
+
+# 11. A down interface is refused at once with the command that brings it up (a CAN socket binds
+#     to a down interface and fails only at its first send); an up one is named with its state on
+#     the start line (issue 38).
+ip link add dev vcandown type vcan 2> /dev/null || true
+ip link set vcandown down
+$B/hilbench run scenarios/brake_30kph_z03.toml --bus socketcan:vcandown --ecu builtin --out "$O/down" > "$O/down.log" 2>&1; rc=$?
+$B/hilbench run scenarios/brake_30kph_z03.toml --bus socketcan:vcan0 --ecu builtin --no-frames --out "$O/up" > "$O/up.log" 2>&1; rc_up=$?
+if [ $rc = 2 ] && grep -q "vcandown is down" "$O/down.log" && grep -q "ip link set vcandown up" "$O/down.log" \
+    && [ $rc_up = 0 ] && grep -q "SocketCAN vcan0: up" "$O/up.log"
+then pass "a down interface is refused (exit 2, with the command), an up one named with its state: $(grep -o 'SocketCAN vcan0: [^;]*' "$O/up.log" | head -1)"
+else fail "down interface refused / up interface described (exit $rc, $rc_up)" "$O/down.log" "$O/up.log"; fi
+ip link del dev vcandown 2> /dev/null || true
 
 echo "$failures SocketCAN check(s) failed"
 [ $failures = 0 ]
