@@ -3,6 +3,8 @@
 
 #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -538,21 +540,13 @@ fn a_fifo_or_directory_as_the_scenario_is_refused_at_once() {
     let made = Command::new("mkfifo").arg(&fifo).status().unwrap();
     assert!(made.success());
     for path in [dir.to_str().unwrap(), fifo.to_str().unwrap()] {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_hilbench"))
+        let child = Command::new(env!("CARGO_BIN_EXE_hilbench"))
             .args(["run", path, "--out", dir.join("out").to_str().unwrap()])
             .stderr(std::process::Stdio::piped())
             .spawn()
             .unwrap();
         // A loader that opened the FIFO would wait for ever: give it a minute, then fail.
-        let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
-        while child.try_wait().unwrap().is_none() {
-            if std::time::Instant::now() > deadline {
-                let _ = child.kill();
-                panic!("{path}: hilbench still waiting after 60 s");
-            }
-            std::thread::sleep(std::time::Duration::from_millis(20));
-        }
-        let o = child.wait_with_output().unwrap();
+        let o = common::exits_within(child, std::time::Duration::from_secs(60), path);
         assert_eq!(o.status.code(), Some(2), "{path}: {}", stderr(&o));
         assert!(stderr(&o).contains("not a regular file"), "{path}: {}", stderr(&o));
     }

@@ -29,14 +29,10 @@ slurm_install() {
         "${missing[@]}" >/dev/null
 }
 
-# Waits up to $1 s for a command to succeed (polled every 0.2 s: the event is another process's).
-slurm_until() {
-    local deadline=$((SECONDS + $1))
-    shift
-    until "$@" >/dev/null 2>&1; do
-        [ $SECONDS -lt $deadline ] || return 1
-        sleep 0.2
-    done
+# Waits up to $3 s for a line matching $2 in file $1, as it is written (tail -F; an event, not a
+# poll of our own).
+slurm_wait_line() {
+    grep -q -m1 -E "$2" < <(timeout "$3" tail -n +1 -F "$1" 2>/dev/null)
 }
 
 slurm_start() {
@@ -55,9 +51,11 @@ slurm_start() {
     head -c 1024 /dev/urandom > "$SLURM_MUNGE/munge.key"
     chmod 400 "$SLURM_MUNGE/munge.key"
     chown -R munge:munge "$SLURM_MUNGE"
-    runuser -u munge -- munged --socket="$SLURM_MUNGE/munge.sock" --key-file="$SLURM_MUNGE/munge.key" \
-        --pid-file="$SLURM_MUNGE/munged.pid" --seed-file="$SLURM_MUNGE/seed" --log-file="$SLURM_MUNGE/munged.log"
-    if ! slurm_until 10 test -S "$SLURM_MUNGE/munge.sock"; then
+    # munged returns once its daemon has created the socket (it daemonizes after initialising),
+    # so the socket is there or munged failed.
+    if ! runuser -u munge -- munged --socket="$SLURM_MUNGE/munge.sock" --key-file="$SLURM_MUNGE/munge.key" \
+        --pid-file="$SLURM_MUNGE/munged.pid" --seed-file="$SLURM_MUNGE/seed" --log-file="$SLURM_MUNGE/munged.log" \
+        || [ ! -S "$SLURM_MUNGE/munge.sock" ]; then
         echo "slurm: munged did not start:" >&2
         cat "$SLURM_MUNGE/munged.log" >&2
         return 1
@@ -101,8 +99,10 @@ CONF
     SLURM_CTLD_PID=$!
     slurmd -D >"$SLURM_DIR/log/slurmd.out" 2>&1 &
     SLURMD_PID=$!
-    if ! slurm_until 60 sh -c '[ "$(sinfo -h -o %T)" = idle ]'; then
-        echo "slurm: the node did not come up idle:" >&2
+    # The node is up when a job runs on it: srun blocks until slurmctld grants its allocation (a
+    # message to srun, once slurmd has registered), so this waits on Slurm's own event.
+    if ! timeout 60 srun --quiet --nodes=1 --time=1 true; then
+        echo "slurm: no job ran on the node within 60 s:" >&2
         sinfo >&2 || true
         tail -n 20 "$SLURM_DIR"/log/*.log "$SLURM_DIR"/log/*.out >&2 || true
         return 1
@@ -119,9 +119,9 @@ slurm_stop() {
     if [ -n "${SLURM_MUNGE:-}" ]; then
         if [ -f "$SLURM_MUNGE/munged.pid" ]; then
             pid=$(cat "$SLURM_MUNGE/munged.pid")
-            # munged is a daemon, not our child: wait for it to go (it writes its seed file as it
-            # does), that is until it is gone or a zombie no one reaps.
-            kill "$pid" 2>/dev/null && slurm_until 10 sh -c 's=$(ps -o stat= -p "$1"); [ -z "$s" ] || [ "${s#Z}" != "$s" ]' _ "$pid" || true
+            # munged is a daemon, not our child (where no init reaps it, it stays a zombie): wait
+            # for its last log line, written after its seed file, before the folder goes.
+            kill "$pid" 2>/dev/null && slurm_wait_line "$SLURM_MUNGE/munged.log" 'Stopping munge' 10 || true
         fi
         rm -rf "$SLURM_MUNGE" || true
     fi
