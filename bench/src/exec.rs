@@ -208,8 +208,10 @@ pub fn execute(plan: &RunPlan, hooks: Hooks<'_>, stop: &StopFlag) -> Result<Done
     // Real time: lock memory and take the scheduler before the board joins, not after. From its
     // Ready a real-time board gives the bench 1 s to send its first measurement, and mlockall of
     // a whole process took about that long under emulation (tests/vcan: the board left the
-    // session at step 0). The run loop's own setup then finds it done and reports it.
-    let _early_rt = (!plan.mode.is_lockstep()).then(crate::rt::setup);
+    // session at step 0). The run loop's own call then finds the process-wide part done.
+    if !plan.mode.is_lockstep() {
+        crate::rt::setup();
+    }
     let (mut port, iface) = match open_port(plan) {
         Ok(p) => p,
         Err(e) => {

@@ -50,21 +50,40 @@ fn dma_request() -> (Option<DmaLatency>, Option<String>) {
     }
 }
 
-/// Asks for SCHED_FIFO (priority 50), locked memory and a 0 µs DMA latency; reports what was
-/// granted. Keep the returned [`DmaLatency`] for as long as the loop runs.
-pub fn setup() -> (RtSetup, Option<DmaLatency>) {
-    let mut s = RtSetup::default();
-    let (dma, note) = dma_request();
-    s.notes.extend(note);
-    s.cpu_dma_latency_zero = dma.is_some();
+/// What the process as a whole was granted, asked once: locked memory (mlockall, which also
+/// locks every later allocation) and the 0 µs DMA latency request, held for the process's life.
+struct ProcessRt {
+    memory_locked: bool,
+    dma: Option<DmaLatency>,
+    dma_note: Option<String>,
+}
+
+static PROCESS_RT: std::sync::OnceLock<ProcessRt> = std::sync::OnceLock::new();
+
+/// Asks for SCHED_FIFO (priority 50) for the calling thread, and once per process for locked
+/// memory and a 0 µs DMA latency; reports what was granted. Calling it again is cheap: the
+/// process-wide part is done the first time (the bench does it before a real-time board joins
+/// its session, the run loop again when it starts), the scheduler call is per thread.
+pub fn setup() -> RtSetup {
+    let p = PROCESS_RT.get_or_init(|| {
+        let (dma, dma_note) = dma_request();
+        #[cfg(target_os = "linux")]
+        // SAFETY: a plain syscall on the calling process with valid flags.
+        #[allow(unsafe_code)]
+        let memory_locked = unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) == 0 };
+        #[cfg(not(target_os = "linux"))]
+        let memory_locked = false;
+        ProcessRt { memory_locked, dma, dma_note }
+    });
+    let mut s = RtSetup { memory_locked: p.memory_locked, cpu_dma_latency_zero: p.dma.is_some(), ..RtSetup::default() };
+    s.notes.extend(p.dma_note.clone());
     #[cfg(target_os = "linux")]
     {
-        // SAFETY: plain syscalls on the calling process with valid arguments.
+        // SAFETY: a plain syscall on the calling thread with a valid parameter.
         #[allow(unsafe_code)]
         unsafe {
             let param = libc::sched_param { sched_priority: 50 };
             s.sched_fifo = libc::sched_setscheduler(0, libc::SCHED_FIFO, &param) == 0;
-            s.memory_locked = libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) == 0;
         }
     }
     if !s.sched_fifo {
@@ -73,7 +92,7 @@ pub fn setup() -> (RtSetup, Option<DmaLatency>) {
     if !s.memory_locked {
         s.notes.push("mlockall not permitted: memory may page".into());
     }
-    (s, dma)
+    s
 }
 
 /// Wake-up lateness, µs: a histogram with 1 µs bins up to 100 ms and the exact maximum, so its

@@ -184,39 +184,20 @@ pub struct LinkCounters {
     pub controller_encode_errors: Option<u64>,
 }
 
-/// Receive-supervision counts, AUTOSAR E2E Profile 1 classes.
+/// Receive-supervision counts, AUTOSAR E2E Profile 1 classes (the supervisor's own), with their
+/// total.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
-#[allow(missing_docs)]
 pub struct RxCounters {
-    pub ok: u64,
-    pub ok_some_lost: u64,
-    pub lost_frames: u64,
-    pub repeated: u64,
-    pub wrong_sequence: u64,
-    pub wrong_crc: u64,
-    pub invalid_counter: u64,
-    pub wrong_length: u64,
-    pub unknown_id: u64,
-    pub timeouts: u64,
+    /// The supervisor's counts by class.
+    #[serde(flatten)]
+    pub counts: ErrorCounters,
     /// Every frame that was not OK, plus timeouts.
     pub errors: u64,
 }
 
 impl From<ErrorCounters> for RxCounters {
     fn from(c: ErrorCounters) -> Self {
-        Self {
-            ok: c.ok,
-            ok_some_lost: c.ok_some_lost,
-            lost_frames: c.lost_frames,
-            repeated: c.repeated,
-            wrong_sequence: c.wrong_sequence,
-            wrong_crc: c.wrong_crc,
-            invalid_counter: c.invalid_counter,
-            wrong_length: c.wrong_length,
-            unknown_id: c.unknown_id,
-            timeouts: c.timeouts,
-            errors: c.errors(),
-        }
+        Self { counts: c, errors: c.errors() }
     }
 }
 
@@ -529,8 +510,6 @@ struct Runner<'s> {
     buf: Buffers,
     soc_start: f64,
     rt_setup: Option<rt::RtSetup>,
-    /// The 0 µs PM QoS request, held for as long as the loop lives.
-    _dma_latency: Option<rt::DmaLatency>,
     pacer: Option<Pacer>,
     wall: std::time::Instant,
     compute_ns: u128,
@@ -588,10 +567,7 @@ impl<'s> Runner<'s> {
             .chain(scn.events.iter().filter(|e| e.sensor.is_some()).filter_map(|e| e.at_s).map(|t| (t * 1e6) as u64))
             .min();
         let realtime = !opts.lockstep;
-        let (rt_setup, dma_latency) = match realtime.then(rt::setup) {
-            Some((s, d)) => (Some(s), d),
-            None => (None, None),
-        };
+        let rt_setup = realtime.then(rt::setup);
         if let Some(s) = &rt_setup {
             for n in &s.notes {
                 eprintln!("hilbench: {n}");
@@ -616,7 +592,6 @@ impl<'s> Runner<'s> {
             tracker: Tracker::new(scn, first_fault_us),
             buf: Buffers { out: cap(), bus: cap(), received: Vec::with_capacity(64), ecu: cap(), adapter: cap() },
             rt_setup,
-            _dma_latency: dma_latency,
             pacer: realtime.then(|| Pacer::new(Duration::from_micros(dt_us))),
             wall: std::time::Instant::now(),
             compute_ns: 0,
