@@ -35,13 +35,13 @@ const CLASSES: &[(&str, &str)] = &[
 fn classes_of(c: &RxCounters) -> Vec<&'static str> {
     let mut v = Vec::new();
     for (n, name) in [
-        (c.repeated, "REPEATED"),
-        (c.lost_frames, "OKSOMELOST"),
-        (c.wrong_sequence, "WRONGSEQUENCE"),
-        (c.wrong_crc, "WRONGCRC"),
-        (c.wrong_length, "wrong length"),
-        (c.timeouts, "timeout"),
-        (c.unknown_id, "unknown id"),
+        (c.counts.repeated, "REPEATED"),
+        (c.counts.lost_frames, "OKSOMELOST"),
+        (c.counts.wrong_sequence, "WRONGSEQUENCE"),
+        (c.counts.wrong_crc, "WRONGCRC"),
+        (c.counts.wrong_length, "wrong length"),
+        (c.counts.timeouts, "timeout"),
+        (c.counts.unknown_id, "unknown id"),
     ] {
         if n > 0 {
             v.push(name);

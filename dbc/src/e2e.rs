@@ -15,14 +15,15 @@
 /// Largest alive-counter value; the counter wraps from here to 0.
 pub const COUNTER_MAX: u8 = 14;
 
-const fn crc8_table() -> [u8; 256] {
+/// The table of a CRC-8 with polynomial `poly` (MSB first), built at compile time.
+const fn crc8_table(poly: u8) -> [u8; 256] {
     let mut table = [0u8; 256];
     let mut i = 0;
     while i < 256 {
         let mut crc = i as u8;
         let mut bit = 0;
         while bit < 8 {
-            crc = if crc & 0x80 != 0 { (crc << 1) ^ 0x1D } else { crc << 1 };
+            crc = if crc & 0x80 != 0 { (crc << 1) ^ poly } else { crc << 1 };
             bit += 1;
         }
         table[i] = crc;
@@ -31,25 +32,11 @@ const fn crc8_table() -> [u8; 256] {
     table
 }
 
-static CRC8_TABLE: [u8; 256] = crc8_table();
+/// SAE J1850's polynomial (0x1D): Profile 1 and the contract.
+static CRC8_TABLE: [u8; 256] = crc8_table(0x1D);
 
-const fn crc8h2f_table() -> [u8; 256] {
-    let mut table = [0u8; 256];
-    let mut i = 0;
-    while i < 256 {
-        let mut crc = i as u8;
-        let mut bit = 0;
-        while bit < 8 {
-            crc = if crc & 0x80 != 0 { (crc << 1) ^ 0x2F } else { crc << 1 };
-            bit += 1;
-        }
-        table[i] = crc;
-        i += 1;
-    }
-    table
-}
-
-static CRC8H2F_TABLE: [u8; 256] = crc8h2f_table();
+/// CRC-8H2F's polynomial (0x2F): Profile 2.
+static CRC8H2F_TABLE: [u8; 256] = crc8_table(0x2F);
 
 const fn crc16_table() -> [u16; 256] {
     let mut table = [0u16; 256];

@@ -76,6 +76,7 @@ pub enum Validity {
 
 /// Counts by class over the supervisor's life.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct ErrorCounters {
     /// Frames OK.
     pub ok: u64,

@@ -131,6 +131,7 @@ impl BusHealthStats {
 
 /// Error frames by class.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct ErrorClasses {
     /// TX timeout (`CAN_ERR_TX_TIMEOUT`).
     pub tx_timeout: u64,

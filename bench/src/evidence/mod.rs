@@ -172,19 +172,13 @@ pub struct BusSummary {
     pub controller_worst_state: Option<&'static str>,
 }
 
-/// Error frames by class.
+/// Error frames by class (the transport's own counts), with their total.
 #[derive(Clone, Copy, Debug, serde::Serialize)]
-#[allow(missing_docs)]
 pub struct BusClasses {
-    pub tx_timeout: u64,
-    pub lost_arbitration: u64,
-    pub controller: u64,
-    pub protocol: u64,
-    pub transceiver: u64,
-    pub no_ack: u64,
-    pub bus_off: u64,
-    pub bus_error: u64,
-    pub restarted: u64,
+    /// By class.
+    #[serde(flatten)]
+    pub classes: firmware_link::ErrorClasses,
+    /// All of them.
     pub total: u64,
 }
 
@@ -209,18 +203,7 @@ impl BusSummary {
         };
         Self {
             error_frames_observed: h.observed,
-            error_frames: BusClasses {
-                tx_timeout: c.tx_timeout,
-                lost_arbitration: c.lost_arbitration,
-                controller: c.controller,
-                protocol: c.protocol,
-                transceiver: c.transceiver,
-                no_ack: c.no_ack,
-                bus_off: c.bus_off,
-                bus_error: c.bus_error,
-                restarted: c.restarted,
-                total: c.total(),
-            },
+            error_frames: BusClasses { classes: c, total: c.total() },
             transitions: h
                 .transitions
                 .iter()

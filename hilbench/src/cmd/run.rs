@@ -37,44 +37,9 @@ pub enum Ecu {
     External,
 }
 
-/// The bus: `virtual`, `socketcan:IFACE` or `slcan:tcp:HOST:PORT`.
-#[derive(Clone, Debug, PartialEq, Eq)]
-pub enum Bus {
-    /// The in-process virtual bus.
-    Virtual,
-    /// A SocketCAN interface.
-    SocketCan(String),
-    /// An slcan adapter over TCP (`host:port`): the emulated firmware's UART, or ser2net.
-    Slcan(String),
-}
-
-impl std::str::FromStr for Bus {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "virtual" => Ok(Bus::Virtual),
-            _ => match (s.strip_prefix("socketcan:"), s.strip_prefix("slcan:tcp:")) {
-                (Some(i), _) if !i.is_empty() => Ok(Bus::SocketCan(i.to_string())),
-                (_, Some(peer))
-                    if peer.rsplit_once(':').is_some_and(|(h, p)| !h.is_empty() && p.parse::<u16>().is_ok()) =>
-                {
-                    Ok(Bus::Slcan(peer.to_string()))
-                }
-                _ => Err(format!("{s:?}: expected virtual, socketcan:IFACE or slcan:tcp:HOST:PORT")),
-            },
-        }
-    }
-}
-
-impl std::fmt::Display for Bus {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Bus::Virtual => f.write_str("virtual"),
-            Bus::SocketCan(i) => write!(f, "socketcan:{i}"),
-            Bus::Slcan(p) => write!(f, "slcan:tcp:{p}"),
-        }
-    }
-}
+/// The bus: `virtual`, `socketcan:IFACE` or `slcan:tcp:HOST:PORT` (the plan's type; clap parses
+/// it with its `FromStr`).
+pub use bench::plan::BusChoice as Bus;
 
 /// Arguments.
 #[derive(clap::Args, Clone)]
@@ -163,11 +128,7 @@ impl Args {
                 Mode::Lockstep => bench::plan::Mode::Lockstep,
                 Mode::Realtime => bench::plan::Mode::Realtime,
             }),
-            bus: Some(match &self.bus {
-                Bus::Virtual => BusChoice::Virtual,
-                Bus::SocketCan(i) => BusChoice::SocketCan(i.clone()),
-                Bus::Slcan(p) => BusChoice::Slcan(p.clone()),
-            }),
+            bus: Some(self.bus.clone()),
             external: self.ecu == Ecu::External,
             strategy: self.strategy,
             rate_hz: self.rate,
