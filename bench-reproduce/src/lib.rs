@@ -29,7 +29,7 @@ use bench::metrics::{Metric, Metrics};
 use bench::plot::{Series, chart};
 use bench::port::{BuiltinVirtual, DEFAULT_BITRATE_BPS, calibration};
 use bench::record::{Column, SignalTable};
-use bench::run::{RunOptions, Status, StopFlag, run};
+use bench::run::{RunOptions, StopFlag, run};
 use bench::scenario::{RunSpec, Scenario, StrategyName};
 
 mod braking;
@@ -341,7 +341,7 @@ fn simulate_with(
     let opts = RunOptions { lockstep: true, seed: scn.seed, rate_hz: scn.run.rate_hz, progress: false };
     let mut rec = TableRecorder::new(10);
     let r = run(&scn, &opts, &mut port, &mut rec, &StopFlag::default())?;
-    if let Some(a) = r.status.reason().filter(|_| r.status != Status::Completed) {
+    if let Some(a) = r.status.reason().filter(|_| !r.status.is_completed()) {
         return Err(BenchError::Controller(format!("reproduce: {}: {a}", scn.name)));
     }
     let broken = r.outcomes.iter().filter(|o| !o.pass).map(|o| format!("{}: {}", o.name, o.detail)).collect();

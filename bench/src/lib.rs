@@ -26,7 +26,7 @@
 //! let mut port = BuiltinVirtual::new(calibration(&scn.plant), scn.run.strategy.strategy(), None);
 //! let opts = RunOptions { lockstep: true, seed: 1, rate_hz: 1000.0, progress: false };
 //! let r = run(&scn, &opts, &mut port, &mut Discard, &StopFlag::default()).unwrap();
-//! assert_eq!(r.status, Status::Completed);
+//! assert!(r.status.is_completed());
 //! assert!(r.passed(), "{:?}", r.outcomes);
 //! ```
 
@@ -79,6 +79,16 @@ pub enum BenchError {
     /// The controller did not show itself or broke the protocol (exit 2).
     #[error("{0}")]
     Controller(String),
+    /// The controller reports another message set's major version (EcuStatus.MsgSetMajor).
+    #[error(
+        "the controller speaks message set {board_major}.x (EcuStatus.MsgSetMajor), the bench {}.{}: refusing to judge a board built for another regen.dbc",
+        dbc::messages::MESSAGE_SET_VERSION.0,
+        dbc::messages::MESSAGE_SET_VERSION.1
+    )]
+    MessageSet {
+        /// The board's major version.
+        board_major: u8,
+    },
     /// Results could not be written (exit 2).
     #[error("{}: {what}: {source}", path.display())]
     Output {

@@ -56,16 +56,16 @@ pub struct RunOptions {
 const PROGRESS_LINE_WALL_S: f64 = 5.0;
 
 /// Why a run ended.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug)]
 pub enum Status {
     /// It ran to the end.
     Completed,
-    /// The link failed or the controller did not answer.
-    Aborted(String),
+    /// The link failed, the controller did not answer or spoke another message set.
+    Aborted(RunError),
     /// A stop was requested (the signal's number).
     Interrupted(i32),
     /// The evidence could not be written.
-    OutputFailed(String),
+    OutputFailed(RunError),
 }
 
 impl Status {
@@ -79,13 +79,47 @@ impl Status {
         }
     }
 
+    /// Whether the run reached its end.
+    pub fn is_completed(&self) -> bool {
+        matches!(self, Status::Completed)
+    }
+
     /// Why it did not complete.
     pub fn reason(&self) -> Option<String> {
         match self {
             Status::Completed => None,
-            Status::Aborted(r) | Status::OutputFailed(r) => Some(r.clone()),
+            Status::Aborted(e) | Status::OutputFailed(e) => Some(e.to_string()),
             Status::Interrupted(sig) => Some(format!("interrupted by signal {sig}")),
         }
+    }
+
+    /// The error that ended the run early, typed (a link's, the controller's, the evidence's).
+    pub fn error(&self) -> Option<&BenchError> {
+        match self {
+            Status::Aborted(e) | Status::OutputFailed(e) => Some(&e.source),
+            Status::Completed | Status::Interrupted(_) => None,
+        }
+    }
+}
+
+/// What ended a run early: the bench's own error, kept typed, with the step it happened at.
+#[derive(Clone, Debug, thiserror::Error)]
+#[error("{}{source}", .at.map(|(k, t)| format!("step {k} (t = {t:.3} s): ")).unwrap_or_default())]
+pub struct RunError {
+    /// The step and its time, s, when the error belongs to one.
+    pub at: Option<(u64, f64)>,
+    /// The error (shared: a status is cloned into the evidence and the caller's result).
+    #[source]
+    pub source: Arc<BenchError>,
+}
+
+impl RunError {
+    fn at_step(k: u64, t_s: f64, e: BenchError) -> Self {
+        Self { at: Some((k, t_s)), source: Arc::new(e) }
+    }
+
+    fn output(e: BenchError) -> Self {
+        Self { at: None, source: Arc::new(e) }
     }
 }
 
@@ -243,7 +277,7 @@ pub struct RunResult {
 impl RunResult {
     /// The run completed and every verdict held.
     pub fn passed(&self) -> bool {
-        self.status == Status::Completed && self.outcomes.iter().all(|o| o.pass)
+        self.status.is_completed() && self.outcomes.iter().all(|o| o.pass)
     }
 }
 
@@ -485,7 +519,7 @@ pub fn run(
     }
     // The board goes back to Idle: End after a completed run, Abort otherwise (best effort: the
     // run's verdict stands either way; a failure is logged).
-    if let Err(e) = port.end_session(status == Status::Completed) {
+    if let Err(e) = port.end_session(status.is_completed()) {
         tracing::warn!(error = %e, "could not end the session on the bus");
     }
     Ok(r.finish(status, port))
@@ -652,18 +686,18 @@ impl<'s> Runner<'s> {
         let plant_off_bus = self.injector.bus_off(now_us);
         // One batch: over SocketCAN the controller then wakes once for the step. A frame is
         // recorded once the link has taken it.
-        port.send_all(&b.bus).map_err(|e| Status::Aborted(format!("step {k} (t = {t:.3} s): {e}")))?;
+        port.send_all(&b.bus).map_err(|e| Status::Aborted(RunError::at_step(k, t, e)))?;
         for f in &b.bus {
-            obs.on_frame(now_us, f).map_err(|e| Status::OutputFailed(e.to_string()))?;
+            obs.on_frame(now_us, f).map_err(|e| Status::OutputFailed(RunError::output(e)))?;
         }
         // The controller acts; what it sent comes back.
         b.received.clear();
         port.exchange(k as u32, now_us, self.opts.lockstep, &mut b.received)
-            .map_err(|e| Status::Aborted(format!("step {k} (t = {t:.3} s): {e}")))?;
+            .map_err(|e| Status::Aborted(RunError::at_step(k, t, e)))?;
         b.ecu.clear();
         let mut got_fast = false;
         for env in &b.received {
-            obs.on_frame(now_us, &env.frame).map_err(|e| Status::OutputFailed(e.to_string()))?;
+            obs.on_frame(now_us, &env.frame).map_err(|e| Status::OutputFailed(RunError::output(e)))?;
             got_fast |= env.frame.id() == EcuFast::ID;
             b.ecu.push(env.frame);
         }
@@ -680,12 +714,8 @@ impl<'s> Runner<'s> {
         if let Some(t0) = t0 {
             self.compute_ns += t0.elapsed().as_nanos();
         }
-        if let Err(major) = self.adapter.message_set() {
-            return Err(Status::Aborted(format!(
-                "the controller speaks message set {major}.x (EcuStatus.MsgSetMajor), the bench {}.{}: refusing to judge a board built for another regen.dbc",
-                dbc::messages::MESSAGE_SET_VERSION.0,
-                dbc::messages::MESSAGE_SET_VERSION.1
-            )));
+        if let Err(board_major) = self.adapter.message_set() {
+            return Err(Status::Aborted(RunError::at_step(k, t, BenchError::MessageSet { board_major })));
         }
 
         // The step's record, to the run's own observer and the caller's.
@@ -723,7 +753,7 @@ impl<'s> Runner<'s> {
         self.log_changes(k, t, &rec);
         self.tracker.command(now_us, got_fast, self.adapter.last_command_us(), fault_active);
         self.steps_done = k + 1;
-        obs.on_step(&rec).map_err(|e| Status::OutputFailed(e.to_string()))?;
+        obs.on_step(&rec).map_err(|e| Status::OutputFailed(RunError::output(e)))?;
         if self.health {
             let h = Health {
                 latency_us: self.pacer.as_ref().map(|p| p.last_late_us),
@@ -733,7 +763,7 @@ impl<'s> Runner<'s> {
                 controller_rx: port.controller_rx(),
                 injected: self.injector.counts(),
             };
-            obs.on_health(&h).map_err(|e| Status::OutputFailed(e.to_string()))?;
+            obs.on_health(&h).map_err(|e| Status::OutputFailed(RunError::output(e)))?;
         }
         if self.opts.progress && t >= self.progress_next {
             let duration = self.steps as f64 * dt;

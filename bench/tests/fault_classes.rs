@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use bench::metrics::Metric;
 use bench::port::{BuiltinVirtual, calibration};
-use bench::run::{Discard, RunOptions, RxCounters, Status, StopFlag, run};
+use bench::run::{Discard, RunOptions, RxCounters, StopFlag, run};
 use bench::scenario::Scenario;
 
 /// (class, fault as written in a scenario).
@@ -85,7 +85,7 @@ fn measure(class: &str, fault: &str) -> Measured {
     let (mut stopped, mut worst_extra_m) = (0, 0.0f64);
     for seed in 2..=SEEDS {
         let r = run_once(&scn, seed);
-        assert_eq!(r.status, Status::Completed, "{class}, seed {seed}");
+        assert!(r.status.is_completed(), "{class}, seed {seed}: {:?}", r.status);
         if r.metrics.get(Metric::SpeedEndKph).is_some_and(|v| v < 0.5) {
             stopped += 1;
         }
@@ -93,7 +93,7 @@ fn measure(class: &str, fault: &str) -> Measured {
         worst_extra_m = worst_extra_m.max(d - clean);
     }
     let r = run_once(&scn, 1);
-    assert_eq!(r.status, Status::Completed, "{class}");
+    assert!(r.status.is_completed(), "{class}: {:?}", r.status);
     let mut by = Vec::new();
     for (side, c) in [("controller", r.link.controller_rx.unwrap_or_default()), ("plant", r.link.plant_rx)] {
         let k = classes_of(&c);

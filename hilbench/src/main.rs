@@ -110,9 +110,9 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     init_logging(cli.verbose, cli.quiet);
     let result = match cli.command {
-        Command::Dbc { command: DbcCommand::Check(args) } => cmd::dbc_check::run(&args),
+        Command::Dbc { command: DbcCommand::Check(args) } => cmd::dbc_check::main(&args),
         Command::Convert(args) => cmd::convert::main(&args),
-        Command::Decode(args) => cmd::decode::run(&args),
+        Command::Decode(args) => cmd::decode::main(&args),
         Command::Fit(args) => cmd::fit::main(&args),
         Command::Run(args) => cmd::run::main(&args),
         Command::List(args) => cmd::list::main(&args),
@@ -120,13 +120,7 @@ fn main() -> ExitCode {
         Command::Reproduce(args) => cmd::reproduce::main(&args),
         Command::Completions { shell } => cmd::completions(Cli::command(), shell),
         Command::Man { out } => cmd::man(Cli::command(), out.as_deref()),
-        Command::Sweep(args) => match cmd::sweep::main(&args) {
-            Ok(code) => Ok(code),
-            Err(e) => {
-                eprintln!("hilbench: {e:#}");
-                return ExitCode::from(2);
-            }
-        },
+        Command::Sweep(args) => cmd::sweep::main(&args),
     };
     match result {
         Ok(code) => code,

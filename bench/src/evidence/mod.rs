@@ -621,7 +621,7 @@ pub fn junit_unfinished(scn: &Scenario, h: &RunHeader) -> String {
 pub fn junit(scn: &Scenario, h: &RunHeader, summary: &Summary, r: &RunResult) -> String {
     let mut s = String::from("<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n");
     // A run that did not complete is one error; its verdicts were never judged: skipped.
-    let completed = r.status == Status::Completed;
+    let completed = r.status.is_completed();
     let failures = if completed { r.outcomes.iter().filter(|o| !o.pass).count() } else { 0 };
     let errors = usize::from(!completed);
     let skipped = if completed { 0 } else { r.outcomes.len() };

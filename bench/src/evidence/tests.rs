@@ -40,7 +40,11 @@ fn a_full_disk_ends_the_run_as_output_failed_not_as_a_verdict() {
     let opts = RunOptions { lockstep: true, seed: 1, rate_hz: 1000.0, progress: false };
     let r = run(&scn, &opts, &mut port, &mut ev, &StopFlag::default()).unwrap();
     match &r.status {
-        Status::OutputFailed(why) => assert!(why.contains("frames.log") && why.contains("no space"), "{why}"),
+        Status::OutputFailed(e) => {
+            let why = e.to_string();
+            assert!(matches!(*e.source, BenchError::Output { .. }), "{e:?}");
+            assert!(why.contains("frames.log") && why.contains("no space"), "{why}");
+        }
         other => panic!("{other:?}"),
     }
     assert!(!r.passed());

@@ -32,7 +32,7 @@ pub struct Args {
 
 /// Runs the check: exit 0 valid, 1 problems found, 2 unreadable input (a missing file, or one
 /// that is not a DBC at all: no check can run on it).
-pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
     if args.bitrate == 0 {
         anyhow::bail!("--bitrate: expected a positive number of bit/s");
     }

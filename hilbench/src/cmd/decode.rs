@@ -82,7 +82,7 @@ impl From<serde_json::Error> for Stop {
 /// Decodes the log; exit 0 (malformed lines are reported, not fatal, and a closed standard output
 /// — `hilbench decode LOG | head` — ends the decoding quietly, as other Unix tools do), 2 if the
 /// DBC or the log cannot be read or standard output fails otherwise.
-pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
+pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
     let decoder = match super::load_dbc(args.dbc.as_deref()) {
         Ok(d) => d,
         Err(e) => {

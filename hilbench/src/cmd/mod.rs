@@ -1,4 +1,8 @@
-//! One module per subcommand.
+//! One module per subcommand, each with its clap `Args` and one entry point,
+//! `main(&Args) -> anyhow::Result<ExitCode>`. An `Err` is the command's fatal error: the binary
+//! prints it once, as `hilbench: error: …` with its causes, and exits 2 (input it cannot use, a run
+//! that could not complete). Every other status, a failed verdict's 1 among them, is the command's
+//! own `ExitCode`.
 
 pub mod convert;
 pub mod dbc_check;

@@ -245,7 +245,7 @@ pub fn execute_request(
 /// the energy figures, the timing, and the verdict.
 fn print_report(done: &bench::exec::Done, out: &std::path::Path) {
     let result = &done.result;
-    let completed = result.status == Status::Completed;
+    let completed = result.status.is_completed();
     for o in &result.outcomes {
         let mark = if !completed {
             "not judged"

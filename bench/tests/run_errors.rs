@@ -1,0 +1,76 @@
+//! A run that cannot complete keeps its error typed (issue 32): the status holds the bench's own
+//! error and the step it happened at, so a front end can tell a link failure from a board built
+//! for another message set without parsing a sentence.
+
+#![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
+
+use std::path::Path;
+
+use bench::BenchError;
+use bench::port::EcuPort;
+use bench::run::{Discard, RunOptions, Status, StopFlag, run};
+use bench::scenario::Scenario;
+use dbc::messages::{EcuStatus, MESSAGE_SET_VERSION};
+use firmware_link::frame::{Envelope, Frame};
+use firmware_link::transport::LinkStats;
+
+/// A controller that answers every step with a heartbeat of message set `major`, and whose link
+/// fails at step `fail_at`.
+struct Board {
+    major: u8,
+    fail_at: Option<u32>,
+    counter: u8,
+}
+
+impl EcuPort for Board {
+    fn send(&mut self, _frame: &Frame) -> Result<(), BenchError> {
+        Ok(())
+    }
+
+    fn exchange(&mut self, k: u32, now_us: u64, _lockstep: bool, out: &mut Vec<Envelope>) -> Result<(), BenchError> {
+        if Some(k) == self.fail_at {
+            return Err(BenchError::Controller(format!("the board did not answer step {k}")));
+        }
+        let mut m = EcuStatus::new();
+        m.set_msg_set_major_raw(self.major).unwrap();
+        m.protect(self.counter);
+        self.counter = dbc::e2e::next_counter(self.counter);
+        out.push(Envelope::at(Frame::from_message(&m), now_us));
+        Ok(())
+    }
+
+    fn stats(&self) -> LinkStats {
+        LinkStats::default()
+    }
+
+    fn describe(&self) -> String {
+        "a test board".into()
+    }
+}
+
+fn go(board: &mut Board) -> Status {
+    let text = "[driver]\nbraking = { initial_speed_kph = 30, z = 0.3, cruise_s = 0.1 }\n[run]\nduration_s = 0.05\n";
+    let scn = Scenario::parse(text, "s.toml", Path::new(".")).unwrap();
+    let opts = RunOptions { lockstep: true, seed: 1, rate_hz: 1000.0, progress: false };
+    run(&scn, &opts, board, &mut Discard, &StopFlag::default()).unwrap().status
+}
+
+#[test]
+fn a_link_failure_is_kept_as_the_link_error_at_its_step() {
+    let status = go(&mut Board { major: MESSAGE_SET_VERSION.0, fail_at: Some(7), counter: 0 });
+    let Status::Aborted(e) = &status else { panic!("{status:?}") };
+    assert_eq!(e.at.map(|(k, _)| k), Some(7), "{e:?}");
+    assert!(matches!(*e.source, BenchError::Controller(_)), "{e:?}");
+    assert_eq!(status.reason().unwrap(), "step 7 (t = 0.007 s): the board did not answer step 7");
+}
+
+#[test]
+fn a_board_of_another_message_set_aborts_the_run_with_its_major_version() {
+    let status = go(&mut Board { major: MESSAGE_SET_VERSION.0 + 1, fail_at: None, counter: 0 });
+    assert!(
+        matches!(status.error(), Some(BenchError::MessageSet { board_major }) if *board_major == MESSAGE_SET_VERSION.0 + 1),
+        "{status:?}"
+    );
+    // The board of our own message set completes the run.
+    assert!(go(&mut Board { major: MESSAGE_SET_VERSION.0, fail_at: None, counter: 0 }).is_completed());
+}
