@@ -183,18 +183,9 @@ impl PlantAdapter {
 
     /// PLANT → ECU frames due at `now_us`, appended to `out` in id order.
     pub fn outbound(&mut self, now_us: u64, s: &Sensors, pedals: &Pedals, run: RunState, out: &mut Vec<Frame>) {
-        // Each on its cycle's grid, not from the step that sent it (firmware_link::publish).
-        // Evaluated before any frame is built, in id order.
-        let p = &mut self.publish;
-        let due = [
-            p.fast.due(now_us),
-            p.chassis.due(now_us),
-            p.driver.due(now_us),
-            p.battery.due(now_us),
-            p.bms.due(now_us),
-            p.status.due(now_us),
-        ];
-        if due[0] {
+        // Each on its cycle's grid, not from the step that sent it (firmware_link::publish), in
+        // id order.
+        if self.publish.fast.due(now_us) {
             let mut m = PlantFast::new();
             let _ = m.set_hall_sector_raw(s.hall_sector.clamp(1, 6));
             let r = [
@@ -206,7 +197,7 @@ impl PlantAdapter {
             r.into_iter().for_each(|r| self.saturate(r));
             out.push(self.publish.fast.frame(m));
         }
-        if due[1] {
+        if self.publish.chassis.due(now_us) {
             let mut m = PlantChassis::new();
             let r = [
                 m.set_wheel_speed_front_radps_saturating(s.wheel_speed_front_radps).map(|_| ()),
@@ -216,7 +207,7 @@ impl PlantAdapter {
             r.into_iter().for_each(|r| self.saturate(r));
             out.push(self.publish.chassis.frame(m));
         }
-        if due[2] {
+        if self.publish.driver.due(now_us) {
             let mut m = PlantDriver::new();
             let r = [
                 m.set_brake_pedal_pct_saturating(pedals.brake_pct).map(|_| ()),
@@ -225,7 +216,7 @@ impl PlantAdapter {
             r.into_iter().for_each(|r| self.saturate(r));
             out.push(self.publish.driver.frame(m));
         }
-        if due[3] {
+        if self.publish.battery.due(now_us) {
             let mut m = PlantBattery::new();
             let r = [
                 m.set_soc_saturating(s.soc).map(|_| ()),
@@ -235,7 +226,7 @@ impl PlantAdapter {
             r.into_iter().for_each(|r| self.saturate(r));
             out.push(self.publish.battery.frame(m));
         }
-        if due[4] {
+        if self.publish.bms.due(now_us) {
             let mut m = PlantBms::new();
             let r = [
                 m.set_max_charge_current_a_saturating(s.max_charge_current_a).map(|_| ()),
@@ -245,7 +236,7 @@ impl PlantAdapter {
             r.into_iter().for_each(|r| self.saturate(r));
             out.push(self.publish.bms.frame(m));
         }
-        if due[5] {
+        if self.publish.status.due(now_us) {
             let mut m = PlantStatus::new();
             m.set_plant_mode(if self.lockstep {
                 PlantStatusPlantMode::Lockstep
