@@ -137,6 +137,58 @@ pub struct Database {
     pub comment: Option<String>,
     /// What loading found that the model does not keep (VAL_ tables of no signal).
     pub load_problems: Vec<Problem>,
+    /// How the file's bytes were read as text.
+    pub encoding: TextEncoding,
+}
+
+/// How a DBC file's bytes became text.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TextEncoding {
+    /// UTF-8 (or plain ASCII), a byte-order mark skipped.
+    #[default]
+    Utf8,
+    /// Windows-1252, the code page CANdb++ and other Windows tools write (`°C`, `Kühlmittel`).
+    Windows1252,
+}
+
+impl TextEncoding {
+    /// The name users know it by.
+    pub fn name(self) -> &'static str {
+        match self {
+            TextEncoding::Utf8 => "UTF-8",
+            TextEncoding::Windows1252 => "Windows-1252",
+        }
+    }
+}
+
+/// Windows-1252's 0x80..=0x9F; the five bytes it leaves undefined map to the C1 control of the same
+/// number, as the WHATWG Encoding Standard (and so every browser) decodes them.
+const CP1252_80_9F: [char; 32] = [
+    '\u{20AC}', '\u{0081}', '\u{201A}', '\u{0192}', '\u{201E}', '\u{2026}', '\u{2020}', '\u{2021}', '\u{02C6}',
+    '\u{2030}', '\u{0160}', '\u{2039}', '\u{0152}', '\u{008D}', '\u{017D}', '\u{008F}', '\u{0090}', '\u{2018}',
+    '\u{2019}', '\u{201C}', '\u{201D}', '\u{2022}', '\u{2013}', '\u{2014}', '\u{02DC}', '\u{2122}', '\u{0161}',
+    '\u{203A}', '\u{0153}', '\u{009D}', '\u{017E}', '\u{0178}',
+];
+
+/// A DBC file's bytes as text, read as the tools that write DBC files do: UTF-8 when the bytes are
+/// UTF-8 (a byte-order mark skipped), otherwise Windows-1252, in which every byte is a character.
+/// `Err` for a file that is not text at all (a NUL byte: no DBC writer emits one).
+pub fn dbc_text(bytes: &[u8]) -> Result<(std::borrow::Cow<'_, str>, TextEncoding), &'static str> {
+    if bytes.contains(&0) {
+        return Err("binary data (NUL bytes), not text");
+    }
+    let body = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
+    if let Ok(text) = std::str::from_utf8(body) {
+        return Ok((std::borrow::Cow::Borrowed(text), TextEncoding::Utf8));
+    }
+    let text = bytes
+        .iter()
+        .map(|&b| match b {
+            0x80..=0x9F => CP1252_80_9F[usize::from(b - 0x80)],
+            _ => char::from(b),
+        })
+        .collect();
+    Ok((std::borrow::Cow::Owned(text), TextEncoding::Windows1252))
 }
 
 /// How bad a [`Problem`] is.
@@ -425,6 +477,7 @@ impl Database {
             messages,
             comment,
             load_problems,
+            encoding: TextEncoding::Utf8,
         })
     }
 
@@ -727,6 +780,17 @@ fn bit_list(mask: u64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn dbc_text_reads_utf8_and_falls_back_to_windows_1252_but_refuses_binary() {
+        let (t, e) = dbc_text("\u{FEFF}VERSION \"\u{B0}C\"".as_bytes()).unwrap();
+        assert_eq!((t.as_ref(), e), ("VERSION \"\u{B0}C\"", TextEncoding::Utf8));
+        // Windows-1252: 0xB0 is the degree sign, 0xFC ü, 0x80 the euro sign, 0x96 an en dash;
+        // 0x81 (undefined) decodes to U+0081 as WHATWG's decoder does.
+        let (t, e) = dbc_text(b"\xB0C K\xFChl \x80 \x96 \x81").unwrap();
+        assert_eq!((t.as_ref(), e), ("\u{B0}C K\u{FC}hl \u{20AC} \u{2013} \u{81}", TextEncoding::Windows1252));
+        assert!(dbc_text(b"\x7FELF\x00\x01").is_err());
+    }
 
     fn broken() -> Database {
         let text = include_str!("../../tests/fixtures/broken.dbc");

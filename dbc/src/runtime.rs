@@ -100,15 +100,15 @@ impl Decoder {
         }
     }
 
-    /// Reads and parses a DBC file.
+    /// Reads and parses a DBC file, UTF-8 or Windows-1252 ([`crate::model::dbc_text`]).
     pub fn from_file(path: &Path) -> Result<Self, LoadError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|e| LoadError {
-            file: name.clone(),
-            line: None,
-            detail: format!("cannot read: {e}"),
-        })?;
-        Database::parse(&text, &name).map(Self::new)
+        let error = |detail: String| LoadError { file: name.clone(), line: None, detail };
+        let bytes = std::fs::read(path).map_err(|e| error(format!("cannot read: {e}")))?;
+        let (text, encoding) = crate::model::dbc_text(&bytes).map_err(|why| error(format!("not a DBC file: {why}")))?;
+        let mut db = Database::parse(&text, &name)?;
+        db.encoding = encoding;
+        Ok(Self::new(db))
     }
 
     /// The database.

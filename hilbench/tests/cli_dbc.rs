@@ -167,7 +167,7 @@ fn a_file_that_is_not_a_dbc_is_unreadable_input_and_the_message_says_what_it_is(
     assert!(stderr(&o).contains("notes.txt:1: not a DBC file: nothing in it is DBC syntax"), "{}", stderr(&o));
     let o = hilbench(&["dbc", "check", "--dbc", binary.to_str().expect("path")]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("image.dbc: not a DBC file: not UTF-8 text"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("image.dbc: not a DBC file: binary data (NUL bytes), not text"), "{}", stderr(&o));
     let o = hilbench(&["dbc", "check", "--dbc", broken.to_str().expect("path")]);
     assert_eq!(o.status.code(), Some(2));
     let err = stderr(&o);
@@ -190,6 +190,39 @@ fn a_file_that_is_not_a_dbc_is_unreadable_input_and_the_message_says_what_it_is(
     assert!(out.contains("error: ") && out.contains("empty.dbc:1: no messages (BO_)"), "{out}");
     assert!(!out.contains("empty.dbc: no messages"), "the file named twice: {out}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_dbc_in_the_windows_code_page_loads_as_candb_writes_it() {
+    // CANdb++ saves a DBC in Windows-1252: "°C" is 0xB0 0x43, "Kühlmittel" has 0xFC. Such a file
+    // is not UTF-8, and it must load (issue 33).
+    let dir = temp_dir("cp1252");
+    let regen =
+        std::fs::read_to_string(PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../dbc/regen.dbc")).expect("dbc");
+    let edited = regen.replacen("[-40|160] \"degC\"", "[-40|160] \"\u{B0}C\"", 1).replacen(
+        "CM_ SG_ 128 HallSector \"Hall",
+        "CM_ SG_ 128 HallSector \"K\u{FC}hlmittel \u{2013} Hall",
+        1,
+    );
+    assert_ne!(edited, regen);
+    // To Windows-1252: U+0000..U+00FF are its own bytes, the en dash is 0x96.
+    let bytes: Vec<u8> =
+        edited.chars().map(|c| if c == '\u{2013}' { 0x96 } else { u8::try_from(c).expect("Latin-1") }).collect();
+    assert!(std::str::from_utf8(&bytes).is_err());
+    let path = dir.join("cp1252.dbc");
+    std::fs::write(&path, &bytes).expect("write");
+
+    let o = hilbench(&["dbc", "check", "--dbc", path.to_str().expect("path")]);
+    let out = stdout(&o);
+    assert!(out.contains("read as Windows-1252 (the file is not UTF-8)"), "{out}");
+    assert!(!out.contains("error: "), "{out}");
+
+    // The unit comes out as the author wrote it.
+    let log = dir.join("bms.log");
+    std::fs::write(&log, "(1.000000) vbus0 093#00000000000000\n").expect("write");
+    let o = hilbench(&["decode", "--dbc", path.to_str().expect("path"), log.to_str().expect("path")]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout(&o).contains("\u{B0}C"), "{}", stdout(&o));
 }
 
 #[test]

@@ -55,6 +55,11 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
         db.version,
         db.nodes.join(" ")
     )?;
+    if db.encoding != dbc::model::TextEncoding::Utf8 {
+        // Not a problem: CANdb++ writes the Windows code page. Said, so a unit that reads oddly
+        // can be traced to the file's encoding.
+        writeln!(out, "read as {} (the file is not UTF-8)", db.encoding.name())?;
+    }
     writeln!(out)?;
     writeln!(out, "bus load at {} bit/s, worst-case bit stuffing:", args.bitrate)?;
     writeln!(out, "{:<14} {:>6} {:>4} {:>9} {:>10} {:>8}", "message", "id", "dlc", "cycle ms", "bits/frame", "load %")?;

@@ -76,7 +76,7 @@ const DBC_KEYWORDS: [(&str, &str); 22] = [
 
 /// The loader's error in the words of a DBC's author: the parser reports the grammar rules it
 /// expected (`expected EOI, env_var, version, …`, or `expected file` for text with no DBC in it
-/// at all) and a binary file as invalid UTF-8.
+/// at all).
 fn explain_load_error(mut e: dbc::model::LoadError) -> dbc::model::LoadError {
     if let Some(expected) = e.detail.strip_prefix("not valid DBC syntax: expected ") {
         if expected.trim() == "file" {
@@ -112,10 +112,6 @@ fn explain_load_error(mut e: dbc::model::LoadError) -> dbc::model::LoadError {
         e.detail = format!(
             "not valid DBC syntax: this line starts no DBC statement, or breaks the syntax of one; expected {list}"
         );
-    } else if e.detail.contains("did not contain valid UTF-8") {
-        e.detail =
-            "not a DBC file: not UTF-8 text (a DBC saved as Windows-1252 needs `iconv -f cp1252 -t utf-8` first)"
-                .into();
     }
     e
 }
