@@ -31,6 +31,7 @@
 //! ```
 
 pub mod adapter;
+pub mod busmap;
 pub mod convert;
 pub mod evidence;
 pub mod exec;

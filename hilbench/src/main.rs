@@ -83,6 +83,11 @@ enum Command {
     Monitor(cmd::monitor::Args),
     /// List the shipped scenarios.
     List(cmd::list::Args),
+    /// Bus maps: a controller's own CAN matrix (its DBC) and the plant's quantities in it.
+    Map {
+        #[command(subcommand)]
+        command: MapCommand,
+    },
     /// Run a scenario over a grid of parameters (or `sweep merge` shard tables).
     Sweep(cmd::sweep::Args),
     /// Regenerate the paper's and the report's results beside the published values.
@@ -101,6 +106,12 @@ enum Command {
 }
 
 #[derive(Subcommand)]
+enum MapCommand {
+    /// Check a bus map against its DBC: what the bench would send and take, every problem.
+    Check(cmd::map_check::Args),
+}
+
+#[derive(Subcommand)]
 enum DbcCommand {
     /// Validate a DBC and print its bus load.
     Check(cmd::dbc_check::Args),
@@ -111,6 +122,7 @@ fn main() -> ExitCode {
     init_logging(cli.verbose, cli.quiet);
     let result = match cli.command {
         Command::Dbc { command: DbcCommand::Check(args) } => cmd::dbc_check::main(&args),
+        Command::Map { command: MapCommand::Check(args) } => cmd::map_check::main(&args),
         Command::Convert(args) => cmd::convert::main(&args),
         Command::Decode(args) => cmd::decode::main(&args),
         Command::Fit(args) => cmd::fit::main(&args),

@@ -14,7 +14,7 @@ fn root() -> PathBuf {
 }
 
 /// Subcommand paths that take their own options (`sweep merge` is `sweep`'s).
-const NESTED: [(&str, &str); 2] = [("dbc", "check"), ("sweep", "merge")];
+const NESTED: [(&str, &str); 3] = [("dbc", "check"), ("map", "check"), ("sweep", "merge")];
 
 /// Every `hilbench …` command line of a Markdown text: (line number, words after `hilbench`).
 /// A command ends at a closing backtick, a comment, a pipe or the end of its line.

@@ -9,6 +9,7 @@ pub mod dbc_check;
 pub mod decode;
 pub mod fit;
 pub mod list;
+pub mod map_check;
 pub mod monitor;
 pub mod reproduce;
 pub mod run;
