@@ -1,18 +1,20 @@
 //! The plant's adapter: the one place that knows both plant quantities and CAN signals.
 //!
 //! Outbound, it turns the plant's sensors, the driver's pedals and the run state into the DBC's
-//! PLANT → ECU frames, each on its cycle time with its own alive counter and CRC. Inbound, it runs
+//! PLANT → ECU frames, each on its cycle time with its own alive counter and CRC. What goes where
+//! is a bus map's (crate::busmap): regen.dbc's own, `dbc/regen.map.toml`, by default. The map is
+//! resolved once into a table of messages and signals, each signal with its layout, its range and
+//! its conversion from the sensor's unit (×1 where the units agree, as everywhere in regen.dbc),
+//! so a step's encoding is a loop over the due messages' rows. Inbound, it runs
 //! the ECU → PLANT frames through a receive supervisor and maps the last valid commands onto an
 //! [`Actuation`]. When the controller's commands are stale or invalid (the controller is silent,
 //! killed, or its frames are corrupt), the plant falls back to its safe state: inverter off and the
 //! friction brakes following the pedal on the ideal split, as a hydraulic backup would.
 
-use dbc::codec::CodecError;
-use dbc::messages::{
-    self, EcuBrake, EcuFast, EcuFastMode, EcuStatus, PlantBattery, PlantBms, PlantChassis, PlantDriver, PlantFast,
-    PlantStatus, PlantStatusPlantMode, PlantStatusRunState,
-};
-use firmware_link::frame::Frame;
+use dbc::e2e::Profile;
+use dbc::messages::{self, EcuBrake, EcuFast, EcuFastMode, EcuStatus};
+use dbc::spec::Layout;
+use firmware_link::frame::{Frame, Id};
 use firmware_link::publish::Publisher;
 use firmware_link::supervision::{ErrorCounters, SlotId, Supervisor, SupervisorConfig, Validity};
 use plant::cycles::ideal_split_n;
@@ -105,7 +107,9 @@ impl ControllerReport {
 /// The plant-side adapter.
 #[derive(Debug)]
 pub struct PlantAdapter {
-    publish: Publishers,
+    /// The messages the plant sends, in id order, each with its rows of `tx_signals`.
+    tx: Vec<TxMessage>,
+    tx_signals: Vec<TxSignal>,
     tick_counter: u8,
     supervisor: Supervisor,
     /// EcuFast, EcuBrake and EcuStatus in the supervisor (their validity decides every step's
@@ -124,38 +128,144 @@ pub struct PlantAdapter {
     peer_major: u8,
 }
 
-/// The plant's cyclic messages, each with its counter and its schedule from the DBC.
+/// One message the adapter sends: its schedule and counter, its protection, its rows.
 #[derive(Debug)]
-struct Publishers {
-    fast: Publisher,
-    chassis: Publisher,
-    driver: Publisher,
-    battery: Publisher,
-    bms: Publisher,
-    status: Publisher,
+struct TxMessage {
+    id: Id,
+    dlc: usize,
+    publisher: Publisher,
+    profile: Profile,
+    rows: std::ops::Range<usize>,
 }
 
-impl Publishers {
-    const fn new() -> Self {
-        Self {
-            fast: Publisher::of(&PlantFast::SPEC),
-            chassis: Publisher::of(&PlantChassis::SPEC),
-            driver: Publisher::of(&PlantDriver::SPEC),
-            battery: Publisher::of(&PlantBattery::SPEC),
-            bms: Publisher::of(&PlantBms::SPEC),
-            status: Publisher::of(&PlantStatus::SPEC),
+/// One signal the adapter writes, resolved from the map: physical = source × `k` + `c`, clamped
+/// into the DBC's range and rounded into the signal's bits as the generated codec does.
+#[derive(Clone, Copy, Debug)]
+struct TxSignal {
+    layout: Layout,
+    min: f64,
+    max: f64,
+    raw_min: i64,
+    raw_max: i64,
+    k: f64,
+    c: f64,
+    source: Source,
+}
+
+/// Where a row's value comes from.
+#[derive(Clone, Copy, Debug)]
+enum Source {
+    /// A sensor or pedal reading, in its own unit.
+    Plant(fn(&Sensors, &Pedals) -> f64),
+    /// Simulated time, s.
+    Time,
+    /// A fixed value (the bench's message-set version).
+    Fixed(f64),
+    /// A state of the bench's, written as the raw value the map gives it: `[when false, when true]`.
+    State(StateOf, [i64; 2]),
+}
+
+/// The bench's states a map can put on the bus.
+#[derive(Clone, Copy, Debug)]
+enum StateOf {
+    /// The plant ignores the controller (true: "safe").
+    SafeState,
+    /// The last step (true: "finished").
+    Finished,
+    /// Lockstep (true: "lockstep").
+    Lockstep,
+}
+
+/// The adapter's table for the messages a map sends, `Err` naming a quantity the adapter cannot
+/// produce.
+fn tx_table(map: &crate::busmap::BusMap) -> Result<(Vec<TxMessage>, Vec<TxSignal>), String> {
+    use crate::busmap::Bridge;
+    let mut messages = Vec::new();
+    let mut rows = Vec::new();
+    let mut names: Vec<&str> = map.send.iter().map(|r| r.message.as_str()).collect();
+    names.dedup();
+    for name in names {
+        let Some(m) = map.dbc.message_by_name(name) else { continue };
+        let (Some(id), true) = (m.can_id(), m.size <= 8) else {
+            return Err(format!("{name}: not a classical CAN frame"));
+        };
+        let first = rows.len();
+        for r in map.send.iter().filter(|r| r.message == name) {
+            let Some(sig) = m.signal(&r.signal) else { continue };
+            let state = |on: &str, off: &str| -> [i64; 2] {
+                let raw = |n: &str| r.states.iter().find(|(s, _)| s == n).map_or(0, |(_, v)| *v);
+                [raw(off), raw(on)]
+            };
+            let (source, k, c) = match r.quantity.name {
+                "plant_safe_state" => (Source::State(StateOf::SafeState, state("safe", "obeying")), 1.0, 0.0),
+                "run_state" => (Source::State(StateOf::Finished, state("finished", "running")), 1.0, 0.0),
+                "plant_mode" => (Source::State(StateOf::Lockstep, state("lockstep", "realtime")), 1.0, 0.0),
+                "message_set_major" => (Source::Fixed(f64::from(messages::MESSAGE_SET_VERSION.0)), 1.0, 0.0),
+                "message_set_minor" => (Source::Fixed(f64::from(messages::MESSAGE_SET_VERSION.1)), 1.0, 0.0),
+                "sim_time" => {
+                    let (k, c) = linear(1.0, 0.0, r);
+                    (Source::Time, k, c)
+                }
+                q => {
+                    let Some((unit, get)) = crate::busmap::quantity::native(q) else {
+                        return Err(format!("{}.{}: the adapter has no source for {q}", r.message, r.signal));
+                    };
+                    let bridged = match r.bridge {
+                        Bridge::None => 1.0,
+                        Bridge::WheelRadius(m) => m,
+                        Bridge::TorquePerBar(_) => return Err(format!("{q}: a pressure is a command, not a reading")),
+                    };
+                    let (k, c) = linear(unit.scale * bridged, unit.offset * bridged, r);
+                    (Source::Plant(get), k, c)
+                }
+            };
+            let l = sig.layout;
+            rows.push(TxSignal {
+                layout: l,
+                min: sig.min,
+                max: sig.max,
+                raw_min: l.raw_min().max(i128::from(i64::MIN)) as i64,
+                raw_max: l.raw_max().min(i128::from(i64::MAX)) as i64,
+                k,
+                c,
+                source,
+            });
         }
+        let cycle = map.cycle_ms.get(name).copied().unwrap_or(0);
+        let cyclic = matches!(m.send_type, dbc::spec::SendType::Cyclic);
+        messages.push(TxMessage {
+            id,
+            dlc: m.size,
+            publisher: Publisher::cyclic(if cyclic { cycle } else { 0 }, m.start_delay_ms),
+            profile: map.protection.get(name).copied().unwrap_or(Profile::None),
+            rows: first..rows.len(),
+        });
     }
+    messages.sort_by_key(|m| m.id);
+    Ok((messages, rows))
+}
+
+/// `(k, c)` of physical = reading × k + c for a reading in a unit of `scale` and `offset` (plant
+/// = reading × scale + offset), the rule's signal unit and its sign. Where the units agree this is
+/// exactly (1, 0).
+fn linear(scale: f64, offset: f64, r: &crate::busmap::Rule) -> (f64, f64) {
+    (r.sign * (scale / r.unit.scale), r.sign * ((offset - r.unit.offset) / r.unit.scale))
 }
 
 impl PlantAdapter {
-    /// A new adapter; `lockstep` goes into PlantStatus.
+    /// A new adapter for regen.dbc; `lockstep` goes into PlantStatus.
     pub fn new(lockstep: bool) -> Self {
+        let (tx, tx_signals) = match tx_table(crate::busmap::regen()) {
+            Ok(t) => t,
+            // bench/tests/busmap.rs builds this table and compares its frames with regen.dbc's.
+            Err(e) => unreachable!("regen.dbc's map has a source for every quantity: {e}"),
+        };
         let ecu: Vec<&'static dbc::spec::MessageSpec> =
             messages::MESSAGES.iter().copied().filter(|m| m.sender == "ECU").collect();
         let supervisor = Supervisor::new(&ecu, SupervisorConfig::default());
         Self {
-            publish: Publishers::new(),
+            tx,
+            tx_signals,
             tick_counter: 0,
             command_slots: [EcuFast::ID, EcuBrake::ID, EcuStatus::ID].map(|id| supervisor.slot_id(id)),
             supervisor,
@@ -175,86 +285,44 @@ impl PlantAdapter {
         }
     }
 
-    fn saturate(&mut self, r: Result<(), CodecError>) {
-        if r.is_err() {
-            self.encode_saturated += 1;
-        }
-    }
-
     /// PLANT → ECU frames due at `now_us`, appended to `out` in id order.
     pub fn outbound(&mut self, now_us: u64, s: &Sensors, pedals: &Pedals, run: RunState, out: &mut Vec<Frame>) {
-        // Each on its cycle's grid, not from the step that sent it (firmware_link::publish), in
-        // id order.
-        if self.publish.fast.due(now_us) {
-            let mut m = PlantFast::new();
-            let _ = m.set_hall_sector_raw(s.hall_sector.clamp(1, 6));
-            let r = [
-                m.set_motor_speed_rpm_saturating(s.motor_speed_rpm).map(|_| ()),
-                m.set_armature_current_a_saturating(s.armature_current_a).map(|_| ()),
-                m.set_dc_link_voltage_v_saturating(s.dc_link_voltage_v).map(|_| ()),
-                m.set_back_emf_v_saturating(s.back_emf_v).map(|_| ()),
-            ];
-            r.into_iter().for_each(|r| self.saturate(r));
-            out.push(self.publish.fast.frame(m));
-        }
-        if self.publish.chassis.due(now_us) {
-            let mut m = PlantChassis::new();
-            let r = [
-                m.set_wheel_speed_front_radps_saturating(s.wheel_speed_front_radps).map(|_| ()),
-                m.set_wheel_speed_rear_radps_saturating(s.wheel_speed_rear_radps).map(|_| ()),
-                m.set_long_accel_mps2_saturating(s.long_accel_mps2).map(|_| ()),
-            ];
-            r.into_iter().for_each(|r| self.saturate(r));
-            out.push(self.publish.chassis.frame(m));
-        }
-        if self.publish.driver.due(now_us) {
-            let mut m = PlantDriver::new();
-            let r = [
-                m.set_brake_pedal_pct_saturating(pedals.brake_pct).map(|_| ()),
-                m.set_accel_pedal_pct_saturating(pedals.accel_pct).map(|_| ()),
-            ];
-            r.into_iter().for_each(|r| self.saturate(r));
-            out.push(self.publish.driver.frame(m));
-        }
-        if self.publish.battery.due(now_us) {
-            let mut m = PlantBattery::new();
-            let r = [
-                m.set_soc_saturating(s.soc).map(|_| ()),
-                m.set_pack_voltage_v_saturating(s.pack_voltage_v).map(|_| ()),
-                m.set_pack_current_a_saturating(s.pack_current_a).map(|_| ()),
-            ];
-            r.into_iter().for_each(|r| self.saturate(r));
-            out.push(self.publish.battery.frame(m));
-        }
-        if self.publish.bms.due(now_us) {
-            let mut m = PlantBms::new();
-            let r = [
-                m.set_max_charge_current_a_saturating(s.max_charge_current_a).map(|_| ()),
-                m.set_max_discharge_current_a_saturating(s.max_discharge_current_a).map(|_| ()),
-                m.set_pack_temperature_degc_saturating(s.pack_temperature_degc).map(|_| ()),
-            ];
-            r.into_iter().for_each(|r| self.saturate(r));
-            out.push(self.publish.bms.frame(m));
-        }
-        if self.publish.status.due(now_us) {
-            let mut m = PlantStatus::new();
-            m.set_plant_mode(if self.lockstep {
-                PlantStatusPlantMode::Lockstep
-            } else {
-                PlantStatusPlantMode::Realtime
-            });
-            m.set_run_state(match run {
-                RunState::Running => PlantStatusRunState::Running,
-                RunState::Finished => PlantStatusRunState::Finished,
-            });
-            // The plant's own fallback is visible to the controller: while it is set the plant
-            // ignores EcuFast and EcuBrake and brakes on friction alone.
-            m.set_plant_safe_state(self.safe);
-            let _ = m.set_msg_set_major_raw(messages::MESSAGE_SET_VERSION.0);
-            let _ = m.set_msg_set_minor_raw(messages::MESSAGE_SET_VERSION.1);
-            let r = m.set_sim_time_s_saturating(now_us as f64 * 1e-6).map(|_| ());
-            self.saturate(r);
-            out.push(self.publish.status.frame(m));
+        // Each on its cycle's grid, not from the step that sent it (firmware_link::publish).
+        let states = [self.safe, run == RunState::Finished, self.lockstep];
+        let time_s = now_us as f64 * 1e-6;
+        for m in &mut self.tx {
+            if !m.publisher.due(now_us) {
+                continue;
+            }
+            let mut buf = [0u8; 8];
+            for row in &self.tx_signals[m.rows.clone()] {
+                let v = match row.source {
+                    Source::Plant(get) => get(s, pedals),
+                    Source::Time => time_s,
+                    Source::Fixed(v) => v,
+                    Source::State(which, raws) => {
+                        let on = states[which as usize];
+                        dbc::bits::insert(&mut buf, &row.layout, raws[usize::from(on)]);
+                        continue;
+                    }
+                };
+                // As the generated saturating setters encode: NaN is refused (and counted), the
+                // rest clamped into the DBC's range (counted when it had to be) and rounded.
+                if v.is_nan() {
+                    self.encode_saturated += 1;
+                    continue;
+                }
+                let phys = v * row.k + row.c;
+                if phys < row.min || phys > row.max {
+                    self.encode_saturated += 1;
+                }
+                let raw =
+                    dbc::codec::round(row.layout.raw_of(phys.clamp(row.min, row.max))).clamp(row.raw_min, row.raw_max);
+                dbc::bits::insert(&mut buf, &row.layout, raw);
+            }
+            if let Some(f) = m.publisher.frame_of(m.id, &mut buf[..m.dlc], &m.profile) {
+                out.push(f);
+            }
         }
     }
 
@@ -378,7 +446,7 @@ impl PlantAdapter {
         if self.version_ok { Ok(()) } else { Err(self.peer_major) }
     }
 
-    /// Plant values outside the DBC ranges that were saturated on the way out.
+    /// Plant values the way out refused (NaN) or had to clamp into their signal's DBC range.
     pub fn encode_saturated(&self) -> u64 {
         self.encode_saturated
     }
@@ -389,6 +457,7 @@ mod tests {
     #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
     use super::*;
+    use dbc::messages::PlantStatus;
 
     /// The PlantSafeState flag of the PlantStatus frame published at `now_us`.
     fn published_safe_flag(a: &mut PlantAdapter, now_us: u64) -> bool {

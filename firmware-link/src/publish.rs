@@ -30,6 +30,21 @@ impl Publisher {
         Self { cycle_us, next_due_us: spec.start_delay_ms as u64 * 1000, counter: 0 }
     }
 
+    /// For a message known at run time (a bus map's): cyclic every `cycle_ms` from its phase
+    /// `start_delay_ms`, or never due when `cycle_ms` is 0.
+    pub const fn cyclic(cycle_ms: u32, start_delay_ms: u32) -> Self {
+        Self { cycle_us: cycle_ms as u64 * 1000, next_due_us: start_delay_ms as u64 * 1000, counter: 0 }
+    }
+
+    /// The frame of a payload built at run time, protected by `profile` with this message's next
+    /// alive counter (the counter runs as the profile counts). `None` past 8 bytes.
+    #[inline]
+    pub fn frame_of(&mut self, id: crate::frame::Id, payload: &mut [u8], profile: &dbc::e2e::Profile) -> Option<Frame> {
+        profile.protect(payload, self.counter);
+        self.counter = profile.next_counter(self.counter);
+        Frame::new(id, payload)
+    }
+
     /// Whether the message is due at `now_us`; if so, the next time moves one cycle on the grid
     /// (after a gap the grid restarts from now rather than bursting to catch up).
     #[inline]

@@ -122,6 +122,23 @@ impl Check<'_> {
 /// [`super::check`] on a map's text; `dir` resolves its `dbc` path.
 pub(super) fn check_text(text: &str, file: &str, dir: &Path, opts: &CheckOptions) -> Result<Report, MapError> {
     let lines = Lines::new(text);
+    let (raw, _) = spans::deserialize_reporting_unknown::<RawMap>(text, 100);
+    let raw = raw.map_err(|e| MapError {
+        file: file.to_string(),
+        line: e.span().map(|s| lines.line_of_offset(s.start)),
+        message: e.message().trim().to_string(),
+    })?;
+    let dbc_path = dir.join(&raw.dbc);
+    let db = dbc::runtime::Decoder::from_file(&dbc_path)
+        .map_err(|e| MapError { file: file.to_string(), line: lines.line("dbc"), message: format!("dbc: {e}") })?
+        .database()
+        .clone();
+    check_db(text, file, db, opts)
+}
+
+/// The check of a map's text against a DBC already loaded (its `dbc` path is not read).
+pub(super) fn check_db(text: &str, file: &str, db: Database, opts: &CheckOptions) -> Result<Report, MapError> {
+    let lines = Lines::new(text);
     let (raw, unknown) = spans::deserialize_reporting_unknown::<RawMap>(text, 100);
     let raw = raw.map_err(|e| MapError {
         file: file.to_string(),
@@ -137,12 +154,7 @@ pub(super) fn check_text(text: &str, file: &str, dir: &Path, opts: &CheckOptions
             severity: Severity::Error,
         });
     }
-    let dbc_path = dir.join(&raw.dbc);
-    let dbc = dbc::runtime::Decoder::from_file(&dbc_path)
-        .map_err(|e| MapError { file: file.to_string(), line: lines.line("dbc"), message: format!("dbc: {e}") })?
-        .database()
-        .clone();
-    Ok(resolve(raw, dbc, &mut c, file, opts))
+    Ok(resolve(raw, db, &mut c, file, opts))
 }
 
 fn resolve(raw: RawMap, db: Database, c: &mut Check<'_>, file: &str, opts: &CheckOptions) -> Report {

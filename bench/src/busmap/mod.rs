@@ -31,6 +31,22 @@ use dbc::model::Database;
 use quantity::Quantity;
 use units::Unit;
 
+/// regen.dbc as a bus map (`dbc/regen.map.toml`), embedded: the adapter's default.
+pub const REGEN_MAP: &str = include_str!("../../../dbc/regen.map.toml");
+
+/// [`REGEN_MAP`] checked against the embedded regen.dbc, once per process.
+pub fn regen() -> &'static BusMap {
+    static MAP: std::sync::OnceLock<BusMap> = std::sync::OnceLock::new();
+    MAP.get_or_init(|| {
+        let db = dbc::runtime::Decoder::regen().database().clone();
+        match check::check_db(REGEN_MAP, "dbc/regen.map.toml", db, &CheckOptions::default()).map(|r| r.map) {
+            Ok(Some(m)) => m,
+            // bench/tests/busmap.rs checks this exact text against this exact DBC.
+            Ok(None) | Err(_) => unreachable!("dbc/regen.map.toml checks clean against regen.dbc"),
+        }
+    })
+}
+
 /// Largest map file read.
 pub const MAX_FILE_BYTES: u64 = 1 << 20;
 

@@ -7,7 +7,7 @@
 //! 79 km/h, 0.3 m wheels, gear 5.28: docs/plant.md): a plant with other parameters may go beyond
 //! them. Counts and states are raw numbers whose range is the DBC's, and are not range-checked.
 
-use super::units::Dimension;
+use super::units::{self, Dimension, Unit};
 
 /// Which way a quantity travels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -129,29 +129,43 @@ pub const REQUIRED_COMMANDS: [&str; 2] = ["friction_torque_front", "friction_tor
 /// The states of `motor_mode`, in the order the plant knows them.
 pub const MOTOR_MODES: [&str; 3] = ["off", "drive", "regen"];
 
-/// The plant's value of a quantity it sends, in the plant's unit of its dimension, from its
-/// sensors, the driver's pedals and the body's speed. `None` for what the bench itself decides
-/// (the safe state, the run's state and mode, the message-set versions, the time) and for
-/// commands.
-pub fn plant_value(name: &str, s: &plant::Sensors, pedals: &plant::driver::Pedals, speed_mps: f64) -> Option<f64> {
-    Some(match name {
-        "vehicle_speed" => speed_mps,
-        "wheel_speed_front" => s.wheel_speed_front_radps,
-        "wheel_speed_rear" => s.wheel_speed_rear_radps,
-        "long_accel" => s.long_accel_mps2,
-        "motor_speed" => s.motor_speed_rpm * RPM,
-        "armature_current" => s.armature_current_a,
-        "dc_link_voltage" => s.dc_link_voltage_v,
-        "back_emf" => s.back_emf_v,
-        "hall_sector" => f64::from(s.hall_sector),
-        "soc" => s.soc,
-        "pack_voltage" => s.pack_voltage_v,
-        "pack_current" => s.pack_current_a,
-        "max_charge_current" => s.max_charge_current_a,
-        "max_discharge_current" => s.max_discharge_current_a,
-        "pack_temperature" => s.pack_temperature_degc,
-        "brake_pedal" => pedals.brake_pct / 100.0,
-        "accel_pedal" => pedals.accel_pct / 100.0,
+/// A sensor's or pedal's reading, in its own unit.
+pub type Reading = fn(&plant::Sensors, &plant::driver::Pedals) -> f64;
+
+/// How the plant reports a quantity it sends: the unit its sensors give it in (rpm, %, °C…) and
+/// the reading. The adapter converts from this, so where a signal's unit is the sensor's own the
+/// conversion is exactly ×1 and the bytes are those of a hand-written encoder. `None` for what
+/// the bench itself decides (the safe state, the run's state and mode, the versions, the time),
+/// for the body's speed (not a sensor of [`plant::Sensors`]) and for commands.
+pub fn native(name: &str) -> Option<(Unit, Reading)> {
+    let (unit, get): (&str, Reading) = match name {
+        "wheel_speed_front" => ("rad/s", |s, _| s.wheel_speed_front_radps),
+        "wheel_speed_rear" => ("rad/s", |s, _| s.wheel_speed_rear_radps),
+        "long_accel" => ("m/s²", |s, _| s.long_accel_mps2),
+        "motor_speed" => ("rpm", |s, _| s.motor_speed_rpm),
+        "armature_current" => ("A", |s, _| s.armature_current_a),
+        "dc_link_voltage" => ("V", |s, _| s.dc_link_voltage_v),
+        "back_emf" => ("V", |s, _| s.back_emf_v),
+        "hall_sector" => ("", |s, _| f64::from(s.hall_sector)),
+        "soc" => ("", |s, _| s.soc),
+        "pack_voltage" => ("V", |s, _| s.pack_voltage_v),
+        "pack_current" => ("A", |s, _| s.pack_current_a),
+        "max_charge_current" => ("A", |s, _| s.max_charge_current_a),
+        "max_discharge_current" => ("A", |s, _| s.max_discharge_current_a),
+        "pack_temperature" => ("°C", |s, _| s.pack_temperature_degc),
+        "brake_pedal" => ("%", |_, p| p.brake_pct),
+        "accel_pedal" => ("%", |_, p| p.accel_pct),
         _ => return None,
-    })
+    };
+    units::parse(unit).map(|u| (u, get))
+}
+
+/// The plant's value of a quantity it sends, in the plant's unit of its dimension (rad/s, not
+/// rpm; a ratio, not %), from its sensors, the driver's pedals and the body's speed; `None` as
+/// for [`native`].
+pub fn plant_value(name: &str, s: &plant::Sensors, pedals: &plant::driver::Pedals, speed_mps: f64) -> Option<f64> {
+    if name == "vehicle_speed" {
+        return Some(speed_mps);
+    }
+    native(name).map(|(u, get)| get(s, pedals) * u.scale + u.offset)
 }
