@@ -150,6 +150,11 @@ struct TxSignal {
     k: f64,
     c: f64,
     source: Source,
+    /// Where the raw value goes in the frame as a 64-bit word: its mask and shift, in the
+    /// little-endian word (Intel) or the big-endian one (Motorola), as `dbc::bits` computes them.
+    mask: u64,
+    shift: u32,
+    big_endian: bool,
 }
 
 /// Where a row's value comes from.
@@ -159,6 +164,8 @@ enum Source {
     Plant(fn(&Sensors, &Pedals) -> f64),
     /// Simulated time, s.
     Time,
+    /// The body's speed, m/s.
+    Speed,
     /// A fixed value (the bench's message-set version).
     Fixed(f64),
     /// A state of the bench's, written as the raw value the map gives it: `[when false, when true]`.
@@ -206,6 +213,10 @@ fn tx_table(map: &crate::busmap::BusMap) -> Result<(Vec<TxMessage>, Vec<TxSignal
                     let (k, c) = linear(1.0, 0.0, r);
                     (Source::Time, k, c)
                 }
+                "vehicle_speed" => {
+                    let (k, c) = linear(1.0, 0.0, r);
+                    (Source::Speed, k, c)
+                }
                 q => {
                     let Some((unit, get)) = crate::busmap::quantity::native(q) else {
                         return Err(format!("{}.{}: the adapter has no source for {q}", r.message, r.signal));
@@ -220,7 +231,13 @@ fn tx_table(map: &crate::busmap::BusMap) -> Result<(Vec<TxMessage>, Vec<TxSignal
                 }
             };
             let l = sig.layout;
+            let Some(shift) = l.word_shift() else {
+                return Err(format!("{}.{}: leaves the frame", r.message, r.signal));
+            };
             rows.push(TxSignal {
+                mask: if l.len >= 64 { u64::MAX } else { (1u64 << l.len) - 1 },
+                shift,
+                big_endian: l.byte_order == dbc::spec::ByteOrder::BigEndian,
                 layout: l,
                 min: sig.min,
                 max: sig.max,
@@ -255,15 +272,21 @@ fn linear(scale: f64, offset: f64, r: &crate::busmap::Rule) -> (f64, f64) {
 impl PlantAdapter {
     /// A new adapter for regen.dbc; `lockstep` goes into PlantStatus.
     pub fn new(lockstep: bool) -> Self {
-        let (tx, tx_signals) = match tx_table(crate::busmap::regen()) {
-            Ok(t) => t,
+        match Self::with_map(crate::busmap::regen(), lockstep) {
+            Ok(a) => a,
             // bench/tests/busmap.rs builds this table and compares its frames with regen.dbc's.
             Err(e) => unreachable!("regen.dbc's map has a source for every quantity: {e}"),
-        };
+        }
+    }
+
+    /// An adapter that sends what `map` maps (its commands are still regen.dbc's: the inbound
+    /// side is not table driven yet); `Err` names a quantity it has no source for.
+    pub fn with_map(map: &crate::busmap::BusMap, lockstep: bool) -> Result<Self, String> {
+        let (tx, tx_signals) = tx_table(map)?;
         let ecu: Vec<&'static dbc::spec::MessageSpec> =
             messages::MESSAGES.iter().copied().filter(|m| m.sender == "ECU").collect();
         let supervisor = Supervisor::new(&ecu, SupervisorConfig::default());
-        Self {
+        Ok(Self {
             tx,
             tx_signals,
             tick_counter: 0,
@@ -282,11 +305,20 @@ impl PlantAdapter {
             last_fast_us: None,
             version_ok: true,
             peer_major: messages::MESSAGE_SET_VERSION.0,
-        }
+        })
     }
 
-    /// PLANT → ECU frames due at `now_us`, appended to `out` in id order.
-    pub fn outbound(&mut self, now_us: u64, s: &Sensors, pedals: &Pedals, run: RunState, out: &mut Vec<Frame>) {
+    /// PLANT → ECU frames due at `now_us`, appended to `out` in id order; `speed_mps` is the
+    /// body's speed (a map may send it, as an ESC does).
+    pub fn outbound(
+        &mut self,
+        now_us: u64,
+        s: &Sensors,
+        pedals: &Pedals,
+        speed_mps: f64,
+        run: RunState,
+        out: &mut Vec<Frame>,
+    ) {
         // Each on its cycle's grid, not from the step that sent it (firmware_link::publish).
         let states = [self.safe, run == RunState::Finished, self.lockstep];
         let time_s = now_us as f64 * 1e-6;
@@ -294,31 +326,45 @@ impl PlantAdapter {
             if !m.publisher.due(now_us) {
                 continue;
             }
-            let mut buf = [0u8; 8];
+            // The frame as two 64-bit words, Intel signals in the little-endian one and Motorola
+            // in the big-endian one (a signal's bits are its own: DBCs are checked for overlap).
+            let (mut le, mut be) = (0u64, 0u64);
             for row in &self.tx_signals[m.rows.clone()] {
-                let v = match row.source {
-                    Source::Plant(get) => get(s, pedals),
-                    Source::Time => time_s,
-                    Source::Fixed(v) => v,
-                    Source::State(which, raws) => {
-                        let on = states[which as usize];
-                        dbc::bits::insert(&mut buf, &row.layout, raws[usize::from(on)]);
-                        continue;
+                let raw = match row.source {
+                    Source::State(which, raws) => raws[usize::from(states[which as usize])],
+                    source => {
+                        let v = match source {
+                            Source::Plant(get) => get(s, pedals),
+                            Source::Time => time_s,
+                            Source::Speed => speed_mps,
+                            Source::Fixed(v) => v,
+                            Source::State(..) => 0.0,
+                        };
+                        // As the generated saturating setters encode: NaN is refused (and
+                        // counted), the rest clamped into the DBC's range (counted when it had to
+                        // be) and rounded.
+                        if v.is_nan() {
+                            self.encode_saturated += 1;
+                            continue;
+                        }
+                        let phys = v * row.k + row.c;
+                        if phys < row.min || phys > row.max {
+                            self.encode_saturated += 1;
+                        }
+                        dbc::codec::round(row.layout.raw_of(phys.clamp(row.min, row.max)))
+                            .clamp(row.raw_min, row.raw_max)
                     }
                 };
-                // As the generated saturating setters encode: NaN is refused (and counted), the
-                // rest clamped into the DBC's range (counted when it had to be) and rounded.
-                if v.is_nan() {
-                    self.encode_saturated += 1;
-                    continue;
+                let bits = (raw as u64 & row.mask) << row.shift;
+                if row.big_endian {
+                    be |= bits;
+                } else {
+                    le |= bits;
                 }
-                let phys = v * row.k + row.c;
-                if phys < row.min || phys > row.max {
-                    self.encode_saturated += 1;
-                }
-                let raw =
-                    dbc::codec::round(row.layout.raw_of(phys.clamp(row.min, row.max))).clamp(row.raw_min, row.raw_max);
-                dbc::bits::insert(&mut buf, &row.layout, raw);
+            }
+            let mut buf = le.to_le_bytes();
+            for (b, x) in buf.iter_mut().zip(be.to_be_bytes()) {
+                *b |= x;
             }
             if let Some(f) = m.publisher.frame_of(m.id, &mut buf[..m.dlc], &m.profile) {
                 out.push(f);
@@ -462,7 +508,7 @@ mod tests {
     /// The PlantSafeState flag of the PlantStatus frame published at `now_us`.
     fn published_safe_flag(a: &mut PlantAdapter, now_us: u64) -> bool {
         let mut out = Vec::new();
-        a.outbound(now_us, &Sensors::default(), &Pedals::default(), RunState::Running, &mut out);
+        a.outbound(now_us, &Sensors::default(), &Pedals::default(), 0.0, RunState::Running, &mut out);
         let f = out.iter().find(|f| f.id() == PlantStatus::ID).unwrap();
         PlantStatus::from_bytes(f.data()).unwrap().plant_safe_state()
     }

@@ -675,7 +675,8 @@ impl<'s> Runner<'s> {
         b.out.clear();
         let last = k + 1 == self.steps;
         let run_state = if last { RunState::Finished } else { RunState::Running };
-        self.adapter.outbound(now_us, &s, &pedals, run_state, &mut b.out);
+        let speed_mps = self.plant.state().speed_mps;
+        self.adapter.outbound(now_us, &s, &pedals, speed_mps, run_state, &mut b.out);
         b.bus.clear();
         self.injector.outbound(now_us, &b.out, &mut b.bus);
         // The tick goes last, after whatever third nodes sent this step: every controller takes

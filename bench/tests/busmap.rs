@@ -58,7 +58,7 @@ fn regen_dbcs_map_checks_clean_and_describes_what_the_adapter_sends() {
     let mut a = PlantAdapter::new(true);
     let mut frames = Vec::new();
     for ms in 0..100 {
-        a.outbound(ms * 1000, &s, &pedals, RunState::Running, &mut frames);
+        a.outbound(ms * 1000, &s, &pedals, 0.0, RunState::Running, &mut frames);
     }
     let decoder = Decoder::regen();
     let mut checked = 0;
@@ -253,4 +253,72 @@ fn a_signal_that_cannot_carry_the_plants_range_is_a_warning() {
         p.message
     );
     assert_eq!(p.line, line_of(&vehicle_map(), "WhlSpd_FL"));
+}
+
+#[test]
+fn the_adapter_speaks_a_foreign_matrix_as_its_map_says() {
+    // The adapter built from the foreign map: Motorola wheel speeds in km/h on an extended id
+    // under Profile 1, a counter alone, a J1850 CRC, Profile 5, offsets and 0.1 A steps. Its
+    // frames over 100 ms, decoded with vehicle.dbc by the run-time decoder (another code path):
+    // every mapped signal carries the map's conversion, every protected frame checks.
+    let report = check(&vehicle_map());
+    let map = report.map.unwrap();
+    let mut a = PlantAdapter::with_map(&map, false).unwrap();
+    let s = Sensors {
+        motor_speed_rpm: 2_345.0,
+        armature_current_a: -87.5,
+        dc_link_voltage_v: 74.3,
+        wheel_speed_front_radps: 41.7,
+        wheel_speed_rear_radps: 42.1,
+        long_accel_mps2: -3.9,
+        soc: 0.8123,
+        pack_voltage_v: 75.1,
+        pack_current_a: -43.25,
+        max_charge_current_a: 70.0,
+        max_discharge_current_a: 210.0,
+        pack_temperature_degc: 24.6,
+        ..Sensors::default()
+    };
+    let pedals = Pedals { accel_pct: 12.5, brake_pct: 37.1 };
+    let speed_mps = 12.34;
+    let mut frames = Vec::new();
+    for ms in 0..100 {
+        a.outbound(ms * 1000, &s, &pedals, speed_mps, RunState::Running, &mut frames);
+    }
+    // 10 ms messages ten times, 20 ms five times, 100 ms once.
+    let count = |name: &str| {
+        frames.iter().filter(|f| map.dbc.messages.iter().any(|m| m.name == name && m.can_id() == Some(f.id()))).count()
+    };
+    assert_eq!(
+        [count("ESC_WheelSpeeds"), count("ESC_Vehicle"), count("VCU_Pedals"), count("BMS_State"), count("INV_Status")],
+        [10, 5, 10, 1, 10]
+    );
+    let decoder = Decoder::new(map.dbc.clone());
+    let mut compared = 0;
+    for r in &map.send {
+        let Some(v) = busmap::quantity::plant_value(r.quantity.name, &s, &pedals, speed_mps) else { continue };
+        let f = frames.iter().find(|f| decoder.message(f.id()).is_some_and(|m| m.name == r.message)).unwrap();
+        let d = decoder.decode(f.id(), f.data()).unwrap();
+        let sig = d.signals.iter().find(|x| x.name == r.signal).unwrap();
+        let factor = d.message.signal(&r.signal).unwrap().layout.factor;
+        let want = r.to_signal(v);
+        assert!(
+            (sig.value - want).abs() <= factor * 0.5 + 1e-9,
+            "{}.{}: sent {}, the map says {want}",
+            r.message,
+            r.signal,
+            sig.value
+        );
+        compared += 1;
+    }
+    assert_eq!(compared, 17);
+    for f in &frames {
+        let name = &decoder.message(f.id()).unwrap().name;
+        let Some(profile) = map.protection.get(name.as_str()) else { continue };
+        assert!(
+            matches!(profile.check(f.data()), dbc::e2e::E2eCheck::Ok { .. }),
+            "{name}: {:?}",
+            profile.check(f.data())
+        );
+    }
 }

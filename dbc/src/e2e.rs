@@ -323,6 +323,11 @@ impl Profile {
                 let crc = crc8_continue(0xFF, &data_id.to_le_bytes());
                 payload[usize::from(crc_byte)] = crc8_skipping(crc, payload, usize::from(crc_byte), 1, false) ^ 0xFF;
             }
+            // regen.dbc's layout (variant 1A, CRC in byte 0, counter in bits 8..11): the contract's
+            // own routine, the same bits with a table walk over the whole payload.
+            Profile::P1 { data_id, mode: DataIdMode::Both, crc_offset: 0, counter_offset: 8, .. } => {
+                protect(data_id, payload, counter);
+            }
             Profile::P1 { data_id, mode, crc_offset, counter_offset, nibble_offset } => {
                 let crc_at = usize::from(crc_offset / 8);
                 if crc_at >= len {

@@ -100,6 +100,12 @@ impl Decoder {
         }
     }
 
+    /// The embedded `regen.dbc`, parsed once per process and shared.
+    pub fn regen_shared() -> &'static Self {
+        static REGEN: std::sync::OnceLock<Decoder> = std::sync::OnceLock::new();
+        REGEN.get_or_init(Self::regen)
+    }
+
     /// Reads and parses a DBC file, UTF-8 or Windows-1252 ([`crate::model::dbc_text`]).
     pub fn from_file(path: &Path) -> Result<Self, LoadError> {
         let name = path.display().to_string();

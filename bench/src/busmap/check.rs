@@ -818,7 +818,7 @@ fn is_contract(raw: &RawMap, name: &str) -> bool {
 
 /// regen.dbc's message of this name.
 fn regen_message(name: &str) -> Option<Message> {
-    dbc::runtime::Decoder::regen().database().message_by_name(name).cloned()
+    dbc::runtime::Decoder::regen_shared().database().message_by_name(name).cloned()
 }
 
 /// Checks that `name` is a DBC message laid out as regen.dbc's message of the contract (every

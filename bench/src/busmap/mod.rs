@@ -38,7 +38,7 @@ pub const REGEN_MAP: &str = include_str!("../../../dbc/regen.map.toml");
 pub fn regen() -> &'static BusMap {
     static MAP: std::sync::OnceLock<BusMap> = std::sync::OnceLock::new();
     MAP.get_or_init(|| {
-        let db = dbc::runtime::Decoder::regen().database().clone();
+        let db = dbc::runtime::Decoder::regen_shared().database().clone();
         match check::check_db(REGEN_MAP, "dbc/regen.map.toml", db, &CheckOptions::default()).map(|r| r.map) {
             Ok(Some(m)) => m,
             // bench/tests/busmap.rs checks this exact text against this exact DBC.
