@@ -283,9 +283,7 @@ impl PlantAdapter {
     /// side is not table driven yet); `Err` names a quantity it has no source for.
     pub fn with_map(map: &crate::busmap::BusMap, lockstep: bool) -> Result<Self, String> {
         let (tx, tx_signals) = tx_table(map)?;
-        let ecu: Vec<&'static dbc::spec::MessageSpec> =
-            messages::MESSAGES.iter().copied().filter(|m| m.sender == "ECU").collect();
-        let supervisor = Supervisor::new(&ecu, SupervisorConfig::default());
+        let supervisor = Supervisor::new(messages::Node::Ecu.transmits(), SupervisorConfig::default());
         Ok(Self {
             tx,
             tx_signals,

@@ -16,7 +16,7 @@
 //! Probabilities of 1 draw nothing from the stream, so adding a certain fault does not shift the
 //! random choices of the others.
 
-use dbc::messages::{MESSAGES, PlantStep};
+use dbc::messages::{Node, PlantStep};
 use firmware_link::frame::{Frame, Id};
 
 use crate::scenario::{DropMode, Fault, FaultKind};
@@ -121,7 +121,7 @@ pub struct Injector {
 }
 
 fn is_plant(id: Id) -> bool {
-    MESSAGES.iter().any(|m| m.id == id && m.sender == "PLANT")
+    Node::Plant.transmits().iter().any(|m| m.id == id)
 }
 
 impl Injector {
@@ -332,7 +332,7 @@ impl Injector {
         for i in 0..self.faults.len() {
             let a = &self.faults[i];
             let Some(spec) = a.fault.message else { continue };
-            if !a.open(now_us) || (spec.sender == "ECU") != inbound {
+            if !a.open(now_us) || (Node::of(spec) == Some(Node::Ecu)) != inbound {
                 continue;
             }
             let dlc = usize::from(spec.dlc);
@@ -387,6 +387,7 @@ fn release(held: &mut Vec<(u64, Frame)>, now_us: u64, out: &mut Vec<Frame>) {
 mod tests {
     use super::*;
     use dbc::e2e::E2eCheck;
+    use dbc::messages::MESSAGES;
     use dbc::messages::{EcuBrake, EcuFast, PlantChassis, PlantFast};
 
     fn spec(kind: FaultKind, message: &str) -> Fault {

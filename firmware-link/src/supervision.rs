@@ -159,10 +159,9 @@ struct Slot {
 ///
 /// ```
 /// use firmware_link::supervision::{Supervisor, SupervisorConfig, Validity, Verdict};
-/// use dbc::messages::{MESSAGES, PlantFast};
+/// use dbc::messages::{Node, PlantFast};
 ///
-/// let plant: Vec<_> = MESSAGES.iter().copied().filter(|m| m.sender == "PLANT").collect();
-/// let mut sup = Supervisor::new(&plant, SupervisorConfig::default());
+/// let mut sup = Supervisor::new(Node::Plant.transmits(), SupervisorConfig::default());
 /// let frame = |counter| {
 ///     let mut m = PlantFast::new();
 ///     m.set_hall_sector_raw(1).unwrap();
@@ -397,11 +396,11 @@ impl<const N: usize> Supervisor<N> {
 mod tests {
     use super::*;
     use dbc::e2e;
-    use dbc::messages::{EcuFast, MESSAGES, PlantFast};
+    use dbc::messages::{EcuFast, PlantFast};
     use proptest::prelude::*;
 
     fn plant_specs() -> Vec<&'static MessageSpec> {
-        MESSAGES.iter().copied().filter(|m| m.sender == "PLANT").collect()
+        dbc::messages::Node::Plant.transmits().to_vec()
     }
 
     fn fast(counter: u8) -> [u8; 8] {

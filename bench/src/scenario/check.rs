@@ -4,7 +4,7 @@
 
 use std::path::Path;
 
-use dbc::messages::{MESSAGES, PlantStep};
+use dbc::messages::{MESSAGES, Node, PlantStep};
 use dbc::spec::MessageSpec;
 use plant::cycles::Cycle;
 use plant::driver::Profile;
@@ -443,7 +443,7 @@ fn check_fault(c: &mut Check<'_>, i: usize, f: &FaultSpec, duration: f64) -> Opt
         }
         FaultSpec::Silence { .. } => {
             match msg {
-                Some(m) if m.sender != "ECU" => {
+                Some(m) if Node::of(m) != Some(Node::Ecu) => {
                     c.bad(
                     at("message"),
                     format!("silence acts on the controller's frames: {} is the plant's (use drop with probability = 1)", m.name),
