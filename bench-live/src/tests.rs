@@ -52,7 +52,7 @@ fn a_run_streams_its_steps_and_then_its_verdict() {
     }
     assert!(first.contains("\"reset\":true"), "{first}");
     let mut port = BuiltinVirtual::new(calibration(&scn.plant), scn.run.strategy.strategy(), None);
-    let opts = RunOptions { lockstep: true, seed: 1, rate_hz: 1000.0, progress: false };
+    let opts = RunOptions { mode: bench::plan::Mode::Lockstep, seed: 1, rate_hz: 1000.0, progress: false };
     let r = run(&scn, &opts, &mut port, &mut feed, &StopFlag::default()).expect("run");
     // Keep reading the page's stream on a thread, as a browser would, until the verdict comes.
     let reader = std::thread::spawn(move || {
@@ -85,7 +85,7 @@ fn a_full_queue_drops_steps_and_counts_them_rather_than_wait() {
     let (tx, _rx) = rtrb::RingBuffer::new(16);
     let mut feed = LiveFeed { tx, dropped: 0, pending: None, last_dropped: None, pace: None, start: None };
     let mut port = BuiltinVirtual::new(calibration(&scn.plant), scn.run.strategy.strategy(), None);
-    let opts = RunOptions { lockstep: true, seed: 1, rate_hz: 1000.0, progress: false };
+    let opts = RunOptions { mode: bench::plan::Mode::Lockstep, seed: 1, rate_hz: 1000.0, progress: false };
     let r = run(&scn, &opts, &mut port, &mut feed, &StopFlag::default()).expect("run");
     assert_eq!(feed.dropped(), r.timing.steps - 16);
 }

@@ -338,7 +338,8 @@ fn simulate_with(
     // As `hilbench run` runs a scenario by default: lockstep, the builtin controller on the
     // virtual bus at the contract's bitrate, the scenario's seed and rate.
     let mut port = BuiltinVirtual::new(cal, strategy, Some(DEFAULT_BITRATE_BPS));
-    let opts = RunOptions { lockstep: true, seed: scn.seed, rate_hz: scn.run.rate_hz, progress: false };
+    let opts =
+        RunOptions { mode: bench::plan::Mode::Lockstep, seed: scn.seed, rate_hz: scn.run.rate_hz, progress: false };
     let mut rec = TableRecorder::new(10);
     let r = run(&scn, &opts, &mut port, &mut rec, &StopFlag::default())?;
     if let Some(a) = r.status.reason().filter(|_| !r.status.is_completed()) {

@@ -11,6 +11,7 @@
 //! killed, or its frames are corrupt), the plant falls back to its safe state: inverter off and the
 //! friction brakes following the pedal on the ideal split, as a hydraulic backup would.
 
+use crate::plan::Mode;
 use dbc::e2e::Profile;
 use dbc::messages::{self, EcuBrake, EcuFast, EcuFastMode, EcuStatus};
 use dbc::spec::Layout;
@@ -121,7 +122,7 @@ pub struct PlantAdapter {
     safe: bool,
     safe_since_us: Option<u64>,
     encode_saturated: u64,
-    lockstep: bool,
+    mode: Mode,
     controlled: bool,
     last_fast_us: Option<u64>,
     version_ok: bool,
@@ -270,9 +271,9 @@ fn linear(scale: f64, offset: f64, r: &crate::busmap::Rule) -> (f64, f64) {
 }
 
 impl PlantAdapter {
-    /// A new adapter for regen.dbc; `lockstep` goes into PlantStatus.
-    pub fn new(lockstep: bool) -> Self {
-        match Self::with_map(crate::busmap::regen(), lockstep) {
+    /// A new adapter for regen.dbc; the mode goes into PlantStatus.
+    pub fn new(mode: Mode) -> Self {
+        match Self::with_map(crate::busmap::regen(), mode) {
             Ok(a) => a,
             // bench/tests/busmap.rs builds this table and compares its frames with regen.dbc's.
             Err(e) => unreachable!("regen.dbc's map has a source for every quantity: {e}"),
@@ -281,7 +282,7 @@ impl PlantAdapter {
 
     /// An adapter that sends what `map` maps (its commands are still regen.dbc's: the inbound
     /// side is not table driven yet); `Err` names a quantity it has no source for.
-    pub fn with_map(map: &crate::busmap::BusMap, lockstep: bool) -> Result<Self, String> {
+    pub fn with_map(map: &crate::busmap::BusMap, mode: Mode) -> Result<Self, String> {
         let (tx, tx_signals) = tx_table(map)?;
         let supervisor = Supervisor::new(messages::Node::Ecu.transmits(), SupervisorConfig::default());
         Ok(Self {
@@ -298,7 +299,7 @@ impl PlantAdapter {
             safe: true,
             safe_since_us: None,
             encode_saturated: 0,
-            lockstep,
+            mode,
             controlled: false,
             last_fast_us: None,
             version_ok: true,
@@ -318,7 +319,7 @@ impl PlantAdapter {
         out: &mut Vec<Frame>,
     ) {
         // Each on its cycle's grid, not from the step that sent it (firmware_link::publish).
-        let states = [self.safe, run == RunState::Finished, self.lockstep];
+        let states = [self.safe, run == RunState::Finished, self.mode.is_lockstep()];
         let time_s = now_us as f64 * 1e-6;
         for m in &mut self.tx {
             if !m.publisher.due(now_us) {
@@ -528,7 +529,7 @@ mod tests {
         // Regression (issue 29): the adapter publishes step 0's PlantStatus before the first
         // actuation, and it said 0 there, against the contract ("1 until the first valid
         // commands").
-        let mut a = PlantAdapter::new(true);
+        let mut a = PlantAdapter::new(Mode::Lockstep);
         // PlantStatus's phase is 8 ms into its 100 ms cycle (GenMsgStartDelayTime).
         assert!(published_safe_flag(&mut a, 8_000));
         assert!(a.safe_state());
@@ -537,7 +538,7 @@ mod tests {
     #[test]
     fn plant_status_tells_the_controller_when_the_plant_ignores_its_commands() {
         let p = PlantParams::default();
-        let mut a = PlantAdapter::new(true);
+        let mut a = PlantAdapter::new(Mode::Lockstep);
         // Start-up: nothing heard, the plant brakes on its own.
         a.actuation(0, &Pedals::default(), &p);
         assert!(published_safe_flag(&mut a, 8_000));

@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 use crate::BenchError;
 use crate::evidence::{Evidence, RunHeader, Summary, write_atomic};
 use crate::metrics::Metrics;
-use crate::plan::{BusChoice, ControllerChoice, RunPlan};
+use crate::plan::{BusChoice, ControllerChoice, Mode, RunPlan};
 use crate::port::{BuiltinVirtual, EcuPort, HEARTBEAT_TIMEOUT, calibration};
 use crate::run::{Discard, Observer, RunOptions, RunResult, Status, StopFlag, Tee, run};
 
@@ -109,17 +109,16 @@ impl OutputLock {
 /// The port a plan asks for, with an external controller already joined in its session.
 pub fn open_port(plan: &RunPlan) -> Result<(Box<dyn EcuPort>, String), BenchError> {
     let cal = calibration(&plan.scenario.plant);
-    let lockstep = plan.mode.is_lockstep();
     match (&plan.bus, plan.controller) {
         (BusChoice::Virtual, ControllerChoice::Builtin(s)) => {
             Ok((Box::new(BuiltinVirtual::with_step(cal, s.strategy(), plan.bitrate_bps, plan.step_us)), "vbus0".into()))
         }
-        (BusChoice::SocketCan(iface), c) => open_socketcan(plan, iface, c, cal, lockstep).map(|p| (p, iface.clone())),
+        (BusChoice::SocketCan(iface), c) => open_socketcan(plan, iface, c, cal, plan.mode).map(|p| (p, iface.clone())),
         #[cfg(unix)]
         (BusChoice::Slcan(peer), ControllerChoice::External) => {
             let mut p = crate::port::SlcanPort::connect(peer, plan.step_us)?;
             p.set_step_timeout(plan.step_timeout);
-            p.join_session(lockstep, HEARTBEAT_TIMEOUT)?;
+            p.join_session(plan.mode, HEARTBEAT_TIMEOUT)?;
             Ok((Box::new(p) as Box<dyn EcuPort>, "slcan0".into()))
         }
         // RunPlan::new refuses these; a plan built by hand that asks for them is told so.
@@ -133,7 +132,7 @@ fn open_socketcan(
     iface: &str,
     c: ControllerChoice,
     cal: controller::Params,
-    lockstep: bool,
+    mode: Mode,
 ) -> Result<Box<dyn EcuPort>, BenchError> {
     let builtin = match c {
         ControllerChoice::Builtin(s) => Some((cal, s.strategy())),
@@ -144,7 +143,7 @@ fn open_socketcan(
     p.set_step_timeout(plan.step_timeout);
     if external {
         // Both modes: every run is a session the board joins (docs/board-contract.md).
-        p.join_session(lockstep, HEARTBEAT_TIMEOUT)?;
+        p.join_session(mode, HEARTBEAT_TIMEOUT)?;
     }
     Ok(Box::new(p))
 }
@@ -232,12 +231,7 @@ pub fn execute(plan: &RunPlan, hooks: Hooks<'_>, stop: &StopFlag) -> Result<Done
         f(&port.describe(), &cleared);
     }
     tracing::info!(scenario = %scn.name, seed = plan.seed, mode = plan.mode.name(), rate_hz = plan.rate_hz, port = %port.describe(), "run starts");
-    let opts = RunOptions {
-        lockstep: plan.mode.is_lockstep(),
-        seed: plan.seed,
-        rate_hz: plan.rate_hz,
-        progress: hooks.progress,
-    };
+    let opts = RunOptions { mode: plan.mode, seed: plan.seed, rate_hz: plan.rate_hz, progress: hooks.progress };
     let mut discard = Discard;
     let recorder: &mut dyn Observer = match evidence.as_mut() {
         Some(e) => e,

@@ -39,7 +39,8 @@ pub fn scenario_case(data: &[u8], run_it: bool) -> Case {
     let step_us = (1e6 / scn.run.rate_hz).round() as u64;
     let mut port =
         BuiltinVirtual::with_step(calibration(&scn.plant), scn.run.strategy.strategy(), Some(1_000_000), step_us);
-    let opts = RunOptions { lockstep: true, seed: scn.seed, rate_hz: scn.run.rate_hz, progress: false };
+    let opts =
+        RunOptions { mode: crate::plan::Mode::Lockstep, seed: scn.seed, rate_hz: scn.run.rate_hz, progress: false };
     // Errors are results too (a plant the validator let through but `Plant::new` refused would be
     // a validator gap, not a crash); only a panic fails the case.
     let _ = run(&scn, &opts, &mut port, &mut Discard, &StopFlag::default());

@@ -24,7 +24,7 @@
 //! "#;
 //! let scn = Scenario::parse(text, "doc.toml", std::path::Path::new(".")).unwrap();
 //! let mut port = BuiltinVirtual::new(calibration(&scn.plant), scn.run.strategy.strategy(), None);
-//! let opts = RunOptions { lockstep: true, seed: 1, rate_hz: 1000.0, progress: false };
+//! let opts = RunOptions { mode: bench::plan::Mode::Lockstep, seed: 1, rate_hz: 1000.0, progress: false };
 //! let r = run(&scn, &opts, &mut port, &mut Discard, &StopFlag::default()).unwrap();
 //! assert!(r.status.is_completed());
 //! assert!(r.passed(), "{:?}", r.outcomes);

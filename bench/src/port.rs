@@ -19,6 +19,7 @@ use firmware_link::vbus::{LocalBus, LocalRx, LocalTx};
 use plant::PlantParams;
 
 use crate::BenchError;
+use crate::plan::Mode;
 
 /// The bench's side of the link.
 pub trait EcuPort {
@@ -31,7 +32,7 @@ pub trait EcuPort {
     }
     /// Lets the controller act for step `k` and collects what the plant received since the last
     /// call. In lockstep it returns once the answer to `k` is in (or fails on timeout).
-    fn exchange(&mut self, k: u32, now_us: u64, lockstep: bool, out: &mut Vec<Envelope>) -> Result<(), BenchError>;
+    fn exchange(&mut self, k: u32, now_us: u64, mode: Mode, out: &mut Vec<Envelope>) -> Result<(), BenchError>;
     /// Transmit and receive counters of the plant's node.
     fn stats(&self) -> LinkStats;
     /// The builtin controller's receive-supervision counters (`None` for an external one, whose
@@ -223,7 +224,8 @@ impl EcuPort for BuiltinVirtual {
         self.plant_tx.send_now(frame).map_err(|e| BenchError::link("plant send", e))
     }
 
-    fn exchange(&mut self, k: u32, now_us: u64, lockstep: bool, out: &mut Vec<Envelope>) -> Result<(), BenchError> {
+    fn exchange(&mut self, k: u32, now_us: u64, mode: Mode, out: &mut Vec<Envelope>) -> Result<(), BenchError> {
+        let lockstep = mode.is_lockstep();
         if !self.joined {
             self.joined = true;
             self.node.start_session(ecu::SessionStart::new(1, lockstep, self.step_us as u32));
@@ -495,7 +497,8 @@ mod external {
         /// The session handshake with an external controller (docs/board-contract.md,
         /// "Sessions"): hear its EcuInfo, check its versions, send PlantSession Start every 20 ms
         /// until it answers Ready. Every frame of it goes to the session's log, none to the run.
-        pub fn join_session(&mut self, lockstep: bool, timeout: Duration) -> Result<(), BenchError> {
+        pub fn join_session(&mut self, mode: Mode, timeout: Duration) -> Result<(), BenchError> {
+            let lockstep = mode.is_lockstep();
             let name = self.name.clone();
             let t0 = Instant::now();
             let deadline = t0 + timeout;
@@ -654,7 +657,8 @@ mod external {
             r.map_err(|e| self.link(e))
         }
 
-        fn exchange(&mut self, k: u32, now_us: u64, lockstep: bool, out: &mut Vec<Envelope>) -> Result<(), BenchError> {
+        fn exchange(&mut self, k: u32, now_us: u64, mode: Mode, out: &mut Vec<Envelope>) -> Result<(), BenchError> {
+            let lockstep = mode.is_lockstep();
             let name = self.name.clone();
             let link = |e| BenchError::link(&name, e);
             let step_us = self.step_us;

@@ -31,6 +31,7 @@ use crate::adapter::{PlantAdapter, RunState};
 use crate::expect::{self, Outcome, SignalWatch};
 use crate::faults::{FaultCounts, Injector, Rng};
 use crate::metrics::{Metric, Metrics};
+use crate::plan::Mode;
 use crate::port::EcuPort;
 use crate::record::StepRecord;
 use crate::rt::{self, Pacer};
@@ -41,7 +42,7 @@ use crate::timing::{self, ResolvedBudget, Timing};
 #[derive(Clone, Debug)]
 pub struct RunOptions {
     /// Lockstep (plant waits for the controller each step) or real time.
-    pub lockstep: bool,
+    pub mode: Mode,
     /// Seed of every random choice.
     pub seed: u64,
     /// Loop rate.
@@ -600,7 +601,7 @@ impl<'s> Runner<'s> {
             .into_iter()
             .chain(scn.events.iter().filter(|e| e.sensor.is_some()).filter_map(|e| e.at_s).map(|t| (t * 1e6) as u64))
             .min();
-        let realtime = !opts.lockstep;
+        let realtime = !opts.mode.is_lockstep();
         let rt_setup = realtime.then(rt::setup);
         if let Some(s) = &rt_setup {
             for n in &s.notes {
@@ -618,7 +619,7 @@ impl<'s> Runner<'s> {
             soc_start: plant.battery().soc,
             plant,
             driver: Driver::new(scn.profile.clone(), DriverParams::for_plant(&scn.plant), &scn.plant),
-            adapter: PlantAdapter::new(opts.lockstep),
+            adapter: PlantAdapter::new(opts.mode),
             injector,
             rng: Rng::new(opts.seed),
             events: Events::new(&scn.events),
@@ -681,7 +682,7 @@ impl<'s> Runner<'s> {
         self.injector.outbound(now_us, &b.out, &mut b.bus);
         // The tick goes last, after whatever third nodes sent this step: every controller takes
         // the frames before a tick as that step's inputs.
-        if self.opts.lockstep {
+        if self.opts.mode.is_lockstep() {
             b.bus.push(self.adapter.tick(k as u32, last));
         }
         let plant_off_bus = self.injector.bus_off(now_us);
@@ -693,7 +694,7 @@ impl<'s> Runner<'s> {
         }
         // The controller acts; what it sent comes back.
         b.received.clear();
-        port.exchange(k as u32, now_us, self.opts.lockstep, &mut b.received)
+        port.exchange(k as u32, now_us, self.opts.mode, &mut b.received)
             .map_err(|e| Status::Aborted(RunError::at_step(k, t, e)))?;
         b.ecu.clear();
         let mut got_fast = false;
@@ -922,7 +923,7 @@ impl<'s> Runner<'s> {
             controller_encode_errors: port.controller_encode_errors(),
         };
 
-        let realtime = !self.opts.lockstep;
+        let realtime = !self.opts.mode.is_lockstep();
         let mut timing = Timing {
             wall_s,
             sim_s,

@@ -8,6 +8,7 @@
 use std::path::Path;
 
 use bench::metrics::Metric;
+use bench::plan::Mode;
 use bench::port::{BuiltinVirtual, calibration};
 use bench::run::{Discard, RunOptions, RunResult, StopFlag, run};
 use bench::scenario::Scenario;
@@ -20,9 +21,9 @@ fn babble(rate_per_ms: u32) -> Scenario {
     Scenario::parse(&text, "babble.toml", Path::new(".")).unwrap()
 }
 
-fn go(scn: &Scenario, lockstep: bool, bitrate: Option<u32>) -> RunResult {
+fn go(scn: &Scenario, mode: Mode, bitrate: Option<u32>) -> RunResult {
     let mut port = BuiltinVirtual::new(calibration(&scn.plant), scn.run.strategy.strategy(), bitrate);
-    let opts = RunOptions { lockstep, seed: 1, rate_hz: 1000.0, progress: false };
+    let opts = RunOptions { mode, seed: 1, rate_hz: 1000.0, progress: false };
     run(scn, &opts, &mut port, &mut Discard, &StopFlag::default()).unwrap()
 }
 
@@ -35,8 +36,8 @@ fn a_babble_the_wire_cannot_carry_starves_the_plant_in_lockstep_as_in_real_time(
     // 8 frames a millisecond on PlantChassis (the most a scenario may ask): 1.08 ms of wire
     // time a 1 ms step at 1 Mbit/s before the plant's own frames and the answer.
     let scn = babble(8);
-    let lockstep = go(&scn, true, Some(1_000_000));
-    let realtime = go(&scn, false, Some(1_000_000));
+    let lockstep = go(&scn, Mode::Lockstep, Some(1_000_000));
+    let realtime = go(&scn, Mode::Realtime, Some(1_000_000));
     let (late_l, safe_l) = starved(&lockstep);
     let (late_r, safe_r) = starved(&realtime);
     // Both modes see the commands arrive late and the plant fall back while the babble lasts …
@@ -48,17 +49,17 @@ fn a_babble_the_wire_cannot_carry_starves_the_plant_in_lockstep_as_in_real_time(
     // late commands of the 500 steps of the babble when this was written).
     assert!(late_l <= 2.0 * late_r && late_r <= 2.0 * late_l, "lockstep {late_l}, real time {late_r}");
     // Without the wire model every frame of a step arrives within it: nothing is late.
-    let (late_none, _) = starved(&go(&scn, true, None));
+    let (late_none, _) = starved(&go(&scn, Mode::Lockstep, None));
     assert_eq!(late_none, 0.0);
     // The same babble at a rate the wire carries is tolerated in both modes.
     let light = babble(1);
-    assert_eq!(starved(&go(&light, true, Some(1_000_000))).0, 0.0);
+    assert_eq!(starved(&go(&light, Mode::Lockstep, Some(1_000_000))).0, 0.0);
 }
 
 #[test]
 fn a_lockstep_run_on_the_timed_bus_is_deterministic() {
     let scn = babble(8);
-    let a = go(&scn, true, Some(1_000_000));
-    let b = go(&scn, true, Some(1_000_000));
+    let a = go(&scn, Mode::Lockstep, Some(1_000_000));
+    let b = go(&scn, Mode::Lockstep, Some(1_000_000));
     assert_eq!(a.metrics, b.metrics);
 }

@@ -55,7 +55,7 @@ fn regen_dbcs_map_checks_clean_and_describes_what_the_adapter_sends() {
         pack_temperature_degc: 24.6,
     };
     let pedals = Pedals { accel_pct: 12.5, brake_pct: 37.1 };
-    let mut a = PlantAdapter::new(true);
+    let mut a = PlantAdapter::new(bench::plan::Mode::Lockstep);
     let mut frames = Vec::new();
     for ms in 0..100 {
         a.outbound(ms * 1000, &s, &pedals, 0.0, RunState::Running, &mut frames);
@@ -263,7 +263,7 @@ fn the_adapter_speaks_a_foreign_matrix_as_its_map_says() {
     // every mapped signal carries the map's conversion, every protected frame checks.
     let report = check(&vehicle_map());
     let map = report.map.unwrap();
-    let mut a = PlantAdapter::with_map(&map, false).unwrap();
+    let mut a = PlantAdapter::with_map(&map, bench::plan::Mode::Realtime).unwrap();
     let s = Sensors {
         motor_speed_rpm: 2_345.0,
         armature_current_a: -87.5,

@@ -73,7 +73,7 @@ fn scenario(fault: Option<&str>) -> Scenario {
 
 fn run_once(scn: &Scenario, seed: u64) -> bench::run::RunResult {
     let mut port = BuiltinVirtual::new(calibration(&scn.plant), scn.run.strategy.strategy(), None);
-    let opts = RunOptions { lockstep: true, seed, rate_hz: 1000.0, progress: false };
+    let opts = RunOptions { mode: bench::plan::Mode::Lockstep, seed, rate_hz: 1000.0, progress: false };
     run(scn, &opts, &mut port, &mut Discard, &StopFlag::default()).unwrap()
 }
 

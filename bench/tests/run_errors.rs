@@ -27,7 +27,13 @@ impl EcuPort for Board {
         Ok(())
     }
 
-    fn exchange(&mut self, k: u32, now_us: u64, _lockstep: bool, out: &mut Vec<Envelope>) -> Result<(), BenchError> {
+    fn exchange(
+        &mut self,
+        k: u32,
+        now_us: u64,
+        _mode: bench::plan::Mode,
+        out: &mut Vec<Envelope>,
+    ) -> Result<(), BenchError> {
         if Some(k) == self.fail_at {
             return Err(BenchError::Controller(format!("the board did not answer step {k}")));
         }
@@ -51,7 +57,7 @@ impl EcuPort for Board {
 fn go(board: &mut Board) -> Status {
     let text = "[driver]\nbraking = { initial_speed_kph = 30, z = 0.3, cruise_s = 0.1 }\n[run]\nduration_s = 0.05\n";
     let scn = Scenario::parse(text, "s.toml", Path::new(".")).unwrap();
-    let opts = RunOptions { lockstep: true, seed: 1, rate_hz: 1000.0, progress: false };
+    let opts = RunOptions { mode: bench::plan::Mode::Lockstep, seed: 1, rate_hz: 1000.0, progress: false };
     run(&scn, &opts, board, &mut Discard, &StopFlag::default()).unwrap().status
 }
 

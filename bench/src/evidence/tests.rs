@@ -37,7 +37,7 @@ fn a_full_disk_ends_the_run_as_output_failed_not_as_a_verdict() {
     let frames: Box<dyn Write + Send> = Box::new(FullDisk { room: 200_000 });
     let mut ev =
         Evidence::with_writers(Path::new("/nonexistent"), Some(frames), Box::new(std::io::sink()), "vbus0", 10);
-    let opts = RunOptions { lockstep: true, seed: 1, rate_hz: 1000.0, progress: false };
+    let opts = RunOptions { mode: crate::plan::Mode::Lockstep, seed: 1, rate_hz: 1000.0, progress: false };
     let r = run(&scn, &opts, &mut port, &mut ev, &StopFlag::default()).unwrap();
     match &r.status {
         Status::OutputFailed(e) => {
@@ -56,7 +56,7 @@ fn the_plot_buffer_stays_bounded_and_spans_the_run() {
     let scn = scenario();
     let mut port = BuiltinVirtual::new(calibration(&scn.plant), scn.run.strategy.strategy(), None);
     let mut ev = Evidence::with_writers(Path::new("."), None, Box::new(std::io::sink()), "vbus0", 1);
-    let opts = RunOptions { lockstep: true, seed: 1, rate_hz: 1000.0, progress: false };
+    let opts = RunOptions { mode: crate::plan::Mode::Lockstep, seed: 1, rate_hz: 1000.0, progress: false };
     run(&scn, &opts, &mut port, &mut ev, &StopFlag::default()).unwrap();
     let t = ev.plot_table();
     assert!(t.len() <= PLOT_ROWS && t.len() > PLOT_ROWS / 4, "{} rows", t.len());
