@@ -232,6 +232,7 @@ fn tx_table(map: &crate::busmap::BusMap) -> Result<(Vec<TxMessage>, Vec<TxSignal
                 }
             };
             let l = sig.layout;
+            let (min, max) = crate::busmap::carried_range(sig);
             let Some(shift) = l.word_shift() else {
                 return Err(format!("{}.{}: leaves the frame", r.message, r.signal));
             };
@@ -240,8 +241,8 @@ fn tx_table(map: &crate::busmap::BusMap) -> Result<(Vec<TxMessage>, Vec<TxSignal
                 shift,
                 big_endian: l.byte_order == dbc::spec::ByteOrder::BigEndian,
                 layout: l,
-                min: sig.min,
-                max: sig.max,
+                min,
+                max,
                 raw_min: l.raw_min().max(i128::from(i64::MIN)) as i64,
                 raw_max: l.raw_max().min(i128::from(i64::MAX)) as i64,
                 k,

@@ -221,6 +221,27 @@ fn every_mistake_is_reported_at_its_line() {
         "raw 4 does not fit",
     );
     assert_problem("data_id = 0x1234\n", "data_id = 0x1234\ncrc_width = 8\n", "crc_width", "unknown field `crc_width`");
+    // Inside a rule's table too: the key, at its line (not "did not match any variant").
+    assert_problem(
+        "InverterMode = { quantity = \"motor_mode\",",
+        "InverterMode = { quantity = \"motor_mode\", sgn = -1,",
+        "InverterMode",
+        "unknown field `sgn`",
+    );
+    // A command from two signals, however far apart (RegenCurrentReq lies between them).
+    assert_problem(
+        "TorqueRequest = \"drive_torque\"",
+        "TorqueRequest = \"friction_torque_front\"",
+        "BrakePressFront",
+        "friction_torque_front is already carried by RBC_Request.TorqueRequest",
+    );
+    // The E2E fields are the profile's to write.
+    assert_problem(
+        "WhlSpd_RR = \"wheel_speed_rear\"",
+        "WhlSpd_RR = \"wheel_speed_rear\"\nESC_Counter = \"hall_sector\"",
+        "ESC_Counter = ",
+        "holds the message's E2E fields",
+    );
 }
 
 #[test]

@@ -174,6 +174,9 @@ const CP1252_80_9F: [char; 32] = [
 /// UTF-8 (a byte-order mark skipped), otherwise Windows-1252, in which every byte is a character.
 /// `Err` for a file that is not text at all (a NUL byte: no DBC writer emits one).
 pub fn dbc_text(bytes: &[u8]) -> Result<(std::borrow::Cow<'_, str>, TextEncoding), &'static str> {
+    if bytes.starts_with(b"\xFF\xFE") || bytes.starts_with(b"\xFE\xFF") {
+        return Err("UTF-16 text: save it as UTF-8 or Windows-1252");
+    }
     if bytes.contains(&0) {
         return Err("binary data (NUL bytes), not text");
     }
@@ -181,7 +184,7 @@ pub fn dbc_text(bytes: &[u8]) -> Result<(std::borrow::Cow<'_, str>, TextEncoding
     if let Ok(text) = std::str::from_utf8(body) {
         return Ok((std::borrow::Cow::Borrowed(text), TextEncoding::Utf8));
     }
-    let text = bytes
+    let text = body
         .iter()
         .map(|&b| match b {
             0x80..=0x9F => CP1252_80_9F[usize::from(b - 0x80)],

@@ -42,11 +42,31 @@ struct RawBrake {
     rear_nm_per_bar: f64,
 }
 
-#[derive(Deserialize)]
-#[serde(untagged)]
+/// A rule: a quantity's name, or a table. Not `#[serde(untagged)]`: that would turn a typo inside
+/// a table into "did not match any variant"; this way the table's own error (an unknown key at its
+/// span, a wrong type) comes through.
 enum RawRule {
     Name(String),
     Table(RawRuleTable),
+}
+
+impl<'de> Deserialize<'de> for RawRule {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visit;
+        impl<'de> serde::de::Visitor<'de> for Visit {
+            type Value = RawRule;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a quantity's name, or a table of quantity, sign, unit and states")
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<RawRule, E> {
+                Ok(RawRule::Name(v.to_string()))
+            }
+            fn visit_map<A: serde::de::MapAccess<'de>>(self, m: A) -> Result<RawRule, A::Error> {
+                RawRuleTable::deserialize(serde::de::value::MapAccessDeserializer::new(m)).map(RawRule::Table)
+            }
+        }
+        d.deserialize_any(Visit)
+    }
 }
 
 #[derive(Deserialize)]
@@ -119,6 +139,9 @@ impl Check<'_> {
 }
 
 /// Reads a map and its DBC and checks every rule against them. `Err` only when the file, its
+/// Largest DBC a map may name (the largest public vehicle DBCs are a few hundred kB).
+const MAX_DBC_BYTES: u64 = 16 << 20;
+
 /// [`super::check`] on a map's text; `dir` resolves its `dbc` path.
 pub(super) fn check_text(text: &str, file: &str, dir: &Path, opts: &CheckOptions) -> Result<Report, MapError> {
     let lines = Lines::new(text);
@@ -129,6 +152,14 @@ pub(super) fn check_text(text: &str, file: &str, dir: &Path, opts: &CheckOptions
         message: e.message().trim().to_string(),
     })?;
     let dbc_path = dir.join(&raw.dbc);
+    let refuse = |message: String| MapError { file: file.to_string(), line: lines.line("dbc"), message };
+    match std::fs::metadata(&dbc_path) {
+        Ok(m) if !m.is_file() => return Err(refuse(format!("dbc: {}: not a regular file", dbc_path.display()))),
+        Ok(m) if m.len() > MAX_DBC_BYTES => {
+            return Err(refuse(format!("dbc: {}: {} bytes, more than {MAX_DBC_BYTES}", dbc_path.display(), m.len())));
+        }
+        _ => {}
+    }
     let db = dbc::runtime::Decoder::from_file(&dbc_path)
         .map_err(|e| MapError { file: file.to_string(), line: lines.line("dbc"), message: format!("dbc: {e}") })?
         .database()
@@ -244,6 +275,20 @@ fn resolve(raw: RawMap, db: Database, c: &mut Check<'_>, file: &str, opts: &Chec
         }
     }
 
+    // A protected message's counter and CRC are the profile's to write.
+    for r in &send {
+        let (Some(p), Some(m)) = (protection.get(&r.message), db.message_by_name(&r.message)) else { continue };
+        if m.signal(&r.signal).and_then(|s| s.layout.occupied_bits()).is_some_and(|b| b & p.occupied_bits() != 0) {
+            c.error(
+                &format!("send.{}.{}", r.message, r.signal),
+                format!(
+                    "{}.{} holds the message's E2E fields: the profile writes it, not a quantity",
+                    r.message, r.signal
+                ),
+            );
+        }
+    }
+
     // Schedules: what the bench sends must have a cycle the step grid can keep; what it
     // receives, a cycle to supervise.
     let step_ms = 1000.0 / opts.rate_hz;
@@ -253,6 +298,19 @@ fn resolve(raw: RawMap, db: Database, c: &mut Check<'_>, file: &str, opts: &Chec
     received.dedup();
     for m in db.messages.iter().filter(|m| simulated.contains(&m.sender)) {
         let field = if sent.contains(&m.name.as_str()) { format!("send.{}", m.name) } else { String::new() };
+        let overridden = raw.message.get(&m.name).is_some_and(|o| o.cycle_ms.is_some());
+        if sent.contains(&m.name.as_str()) && m.send_type != dbc::spec::SendType::Cyclic && !overridden {
+            c.error(
+                &field,
+                format!(
+                    "{} is not a cyclic message (GenMsgSendType {:?}): the bench sends what it maps on a cycle; set message.{}.cycle_ms",
+                    m.name, m.send_type, m.name
+                ),
+            );
+        }
+        // A cycle is a whole number of steps when cycle × rate is a multiple of 1000 (the rate is
+        // a whole number of Hz: the scenario's rates are).
+        let whole = |t: u32| (u64::from(t) * opts.rate_hz.round() as u64).is_multiple_of(1000);
         match cycle_ms.get(&m.name) {
             None if sent.contains(&m.name.as_str()) => c.error(
                 &field,
@@ -262,7 +320,7 @@ fn resolve(raw: RawMap, db: Database, c: &mut Check<'_>, file: &str, opts: &Chec
                 &field,
                 format!("{} every {t} ms: faster than the bench's step ({step_ms} ms at {} Hz)", m.name, opts.rate_hz),
             ),
-            Some(&t) if (f64::from(t) / step_ms).fract() != 0.0 => c.warn(
+            Some(&t) if !whole(t) => c.warn(
                 &field,
                 format!(
                     "{} every {t} ms is not a whole number of {step_ms} ms steps: it goes out on the step grid, up to one step late",
@@ -323,7 +381,8 @@ fn resolve(raw: RawMap, db: Database, c: &mut Check<'_>, file: &str, opts: &Chec
 
     // Lockstep and sessions: messages of the board contract, placed in this DBC.
     let mut contract: Vec<String> = Vec::new();
-    let lockstep_tick = raw.lockstep.as_ref().and_then(|l| lockstep(c, &db, l, &raw.controller, &mut contract));
+    let lockstep_tick =
+        raw.lockstep.as_ref().and_then(|l| lockstep(c, &db, l, &raw.controller, &simulated, &mut contract));
     if let Some(s) = &raw.session {
         for (key, name, sender) in
             [("session.command", &s.command, None), ("session.info", &s.info, Some(raw.controller.as_str()))]
@@ -457,16 +516,19 @@ fn rules(
     };
     out.sort_by_key(pos);
     if direction == Direction::Receive {
-        for w in out.windows(2) {
-            if w[0].quantity.name == w[1].quantity.name {
-                let field = format!("receive.{}.{}", w[1].message, w[1].signal);
-                c.error(
-                    &field,
+        let mut first: BTreeMap<&str, &Rule> = BTreeMap::new();
+        for r in &out {
+            match first.get(r.quantity.name) {
+                Some(f) => c.error(
+                    &format!("receive.{}.{}", r.message, r.signal),
                     format!(
                         "{} is already carried by {}.{}: a command comes from one signal",
-                        w[1].quantity.name, w[0].message, w[0].signal
+                        r.quantity.name, f.message, f.signal
                     ),
-                );
+                ),
+                None => {
+                    first.insert(r.quantity.name, r);
+                }
             }
         }
     }
@@ -513,9 +575,9 @@ fn rule(
     }
     let written = unit_text.unwrap_or(&s.unit);
     let unit = match units::parse(written) {
+        // A state or count is the signal's number whatever its unit says (`sector`, `mode`, `%`).
+        _ if q.dimension == Dimension::Count => Unit { dimension: Dimension::Count, scale: 1.0, offset: 0.0 },
         Some(u) => u,
-        // A state or count is a number whatever its unit says (`sector`, `mode`).
-        None if q.dimension == Dimension::Count => Unit { dimension: Dimension::Count, scale: 1.0, offset: 0.0 },
         None => {
             let f = if unit_text.is_some() { format!("{field}.unit") } else { field.to_string() };
             c.error(
@@ -533,7 +595,6 @@ fn rule(
     };
     let bridge = match (q.dimension, unit.dimension) {
         (a, b) if a == b => Bridge::None,
-        (Dimension::Count, Dimension::Ratio) => Bridge::None,
         (Dimension::AngularSpeed, Dimension::Speed) if q.name.starts_with("wheel_speed") => {
             Bridge::WheelRadius(ctx.opts.wheel_radius_m)
         }
@@ -611,9 +672,16 @@ fn rule(
     // Ranges: what the plant produces (or needs) against what the signal's bits can carry.
     if r.states.is_empty() && q.dimension != Dimension::Count {
         let l = &s.layout;
-        let a = l.to_physical(l.raw_min() as i64);
-        let b = l.to_physical(l.raw_max() as i64);
-        let (lo, hi) = (a.min(b), a.max(b));
+        if s.min > s.max {
+            c.warn(
+                field,
+                format!(
+                    "{}.{}'s DBC range [{}|{}] is reversed: taken as [{}|{}]",
+                    m.name, s.name, s.min, s.max, s.max, s.min
+                ),
+            );
+        }
+        let (lo, hi) = super::carried_range(s);
         let (p, q2) = (r.to_signal(q.min), r.to_signal(q.max));
         let (need_lo, need_hi) = (p.min(q2), p.max(q2));
         let eps = l.factor.abs() * 0.5;
@@ -645,7 +713,7 @@ fn field_of(m: &Message, name: &str) -> Result<(u16, u8, ByteOrder), String> {
     let mask = s.layout.occupied_bits().ok_or_else(|| format!("{}.{name} leaves the frame", m.name))?;
     let lsb = mask.trailing_zeros();
     let width = mask.count_ones();
-    if mask >> lsb != (1u64 << width) - 1 && width < 64 {
+    if width < 64 && mask >> lsb != (1u64 << width) - 1 {
         return Err(format!("{}.{name}'s bits are not one run (a Motorola signal across bytes)", m.name));
     }
     Ok((lsb as u16, width as u8, s.layout.byte_order))
@@ -715,7 +783,11 @@ fn profile(c: &mut Check<'_>, field: &str, m: &Message, e: &RawE2e) -> Option<Pr
             let crc_off = field_at(c, field, m, crc, "crc", Some(8), 8)?;
             let off = field_at(c, field, m, counter, "counter", None, 1)?;
             let bits = field_of(m, counter).ok()?.1;
-            let top = ((1u16 << bits.min(8)) - 1) as u8;
+            if bits > 8 {
+                c.error(&format!("{field}.counter"), "a counter is at most 8 bits");
+                return None;
+            }
+            let top = ((1u16 << bits) - 1) as u8;
             Profile::Crc8J1850 {
                 crc_byte: (crc_off / 8) as u8,
                 data_id: *data_id,
@@ -883,6 +955,7 @@ fn lockstep(
     db: &Database,
     l: &RawLockstep,
     controller: &str,
+    simulated: &[String],
     contract: &mut Vec<String>,
 ) -> Option<firmware_link::frame::Id> {
     // The echo: a signal of a message the controller sends.
@@ -891,10 +964,9 @@ fn lockstep(
             if db.message_by_name(m).is_some_and(|msg| msg.sender == controller && msg.signal(s).is_some()) => {}
         _ => c.error("lockstep.echo", format!("{:?}: expected MESSAGE.SIGNAL of a message {controller} sends", l.echo)),
     }
-    let simulated: Vec<String> = db.nodes.iter().filter(|n| *n != controller).cloned().collect();
     match (&l.tick, l.tick_id) {
         (Some(name), None) => {
-            if !contract_message(c, db, "lockstep.tick", name, None, &simulated) {
+            if !contract_message(c, db, "lockstep.tick", name, None, simulated) {
                 return None;
             }
             contract.push(name.clone());

@@ -47,6 +47,21 @@ pub fn regen() -> &'static BusMap {
     })
 }
 
+/// What a signal can carry, physical: its bits' range, narrowed to the DBC's `[min|max]` where the
+/// DBC gives one (`[0|0]`, CANdb++'s "no range", gives none; a reversed range is taken in order).
+/// The adapter clamps into exactly this.
+pub fn carried_range(s: &dbc::model::Signal) -> (f64, f64) {
+    let l = &s.layout;
+    let a = l.raw_min() as f64 * l.factor + l.offset;
+    let b = l.raw_max() as f64 * l.factor + l.offset;
+    let (lo, hi) = (a.min(b), a.max(b));
+    if s.min == 0.0 && s.max == 0.0 {
+        return (lo, hi);
+    }
+    let (min, max) = (s.min.min(s.max), s.min.max(s.max));
+    (min.max(lo), max.min(hi))
+}
+
 /// Largest map file read.
 pub const MAX_FILE_BYTES: u64 = 1 << 20;
 

@@ -134,7 +134,7 @@ pub type Reading = fn(&plant::Sensors, &plant::driver::Pedals) -> f64;
 
 /// How the plant reports a quantity it sends: the unit its sensors give it in (rpm, %, °C…) and
 /// the reading. The adapter converts from this, so where a signal's unit is the sensor's own the
-/// conversion is exactly ×1 and the bytes are those of a hand-written encoder. `None` for what
+/// conversion is exactly ×1 and the bytes are those the generated codec's setters wrote. `None` for what
 /// the bench itself decides (the safe state, the run's state and mode, the versions, the time),
 /// for the body's speed (not a sensor of [`plant::Sensors`]) and for commands.
 pub fn native(name: &str) -> Option<(Unit, Reading)> {
