@@ -251,7 +251,7 @@ fn tx_table(map: &crate::busmap::BusMap) -> Result<(Vec<TxMessage>, Vec<TxSignal
             });
         }
         let cycle = map.cycle_ms.get(name).copied().unwrap_or(0);
-        let cyclic = matches!(m.send_type, dbc::spec::SendType::Cyclic);
+        let cyclic = matches!(m.send_type, dbc::spec::SendType::Cyclic) || map.cycle_set.iter().any(|n| n == name);
         messages.push(TxMessage {
             id,
             dlc: m.size,

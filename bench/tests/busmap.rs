@@ -343,3 +343,36 @@ fn the_adapter_speaks_a_foreign_matrix_as_its_map_says() {
         );
     }
 }
+
+#[test]
+fn a_mapped_message_that_is_not_cyclic_needs_the_maps_cycle_and_then_goes_out_on_it() {
+    let dbc_text = std::fs::read_to_string(fixtures().join("vehicle.dbc")).unwrap();
+    let noncyclic = dbc_text.replacen(
+        "BA_ \"GenMsgSendType\" BO_ 1952 8;",
+        "BA_ \"GenMsgSendType\" BO_ 1952 8;\nBA_ \"GenMsgSendType\" BO_ 929 8;",
+        1,
+    );
+    assert_ne!(noncyclic, dbc_text);
+    let dir = std::env::temp_dir().join(format!("busmap-noncyclic-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("vehicle.dbc"), noncyclic).unwrap();
+    let r = busmap::check_text(&vehicle_map(), "m.toml", &dir, &CheckOptions::default()).unwrap();
+    assert!(
+        r.problems
+            .iter()
+            .any(|p| p.severity == Severity::Error && p.message.contains("BMS_Limits is not a cyclic message")),
+        "{:?}",
+        r.problems
+    );
+    let map_text = format!("{}\n[message.BMS_Limits]\ncycle_ms = 50\n", vehicle_map());
+    let r = busmap::check_text(&map_text, "m.toml", &dir, &CheckOptions::default()).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let map = r.map.unwrap_or_else(|| panic!("{:?}", r.problems));
+    let mut a = PlantAdapter::with_map(&map, bench::plan::Mode::Realtime).unwrap();
+    let mut frames = Vec::new();
+    for ms in 0..100 {
+        a.outbound(ms * 1000, &Sensors::default(), &Pedals::default(), 0.0, RunState::Running, &mut frames);
+    }
+    let id = map.dbc.message_by_name("BMS_Limits").and_then(|m| m.can_id()).unwrap();
+    assert_eq!(frames.iter().filter(|f| f.id() == id).count(), 2, "every 50 ms over 100 ms");
+}

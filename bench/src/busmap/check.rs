@@ -447,6 +447,12 @@ fn resolve(raw: RawMap, db: Database, c: &mut Check<'_>, file: &str, opts: &Chec
         receive,
         protection,
         cycle_ms,
+        cycle_set: raw
+            .message
+            .iter()
+            .filter(|(_, m)| m.cycle_ms.is_some_and(|t| t > 0))
+            .map(|(n, _)| n.clone())
+            .collect(),
         lockstep_tick,
         dbc: db.clone(),
     });

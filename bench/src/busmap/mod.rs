@@ -173,6 +173,9 @@ pub struct BusMap {
     pub protection: BTreeMap<String, Profile>,
     /// Each message's cycle time, ms, where the map or the DBC gives one.
     pub cycle_ms: BTreeMap<String, u32>,
+    /// Messages whose cycle the map sets (`message.NAME.cycle_ms`): sent on it whatever their
+    /// GenMsgSendType.
+    pub cycle_set: Vec<String>,
     /// The lockstep tick's id (none: real time only).
     pub lockstep_tick: Option<firmware_link::frame::Id>,
 }
