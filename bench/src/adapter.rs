@@ -158,6 +158,24 @@ struct TxSignal {
     big_endian: bool,
 }
 
+impl TxSignal {
+    /// The raw value of a reading, as the generated saturating setters encode: NaN is refused
+    /// (`None`, counted), the rest clamped into the carried range (counted when it had to be) and
+    /// rounded half away from zero.
+    #[inline]
+    fn encode(&self, reading: f64, saturated: &mut u64) -> Option<i64> {
+        if reading.is_nan() {
+            *saturated += 1;
+            return None;
+        }
+        let phys = reading * self.k + self.c;
+        if phys < self.min || phys > self.max {
+            *saturated += 1;
+        }
+        Some(dbc::codec::round(self.layout.raw_of(phys.clamp(self.min, self.max))).clamp(self.raw_min, self.raw_max))
+    }
+}
+
 /// Where a row's value comes from.
 #[derive(Clone, Copy, Debug)]
 enum Source {
@@ -331,30 +349,13 @@ impl PlantAdapter {
             let (mut le, mut be) = (0u64, 0u64);
             for row in &self.tx_signals[m.rows.clone()] {
                 let raw = match row.source {
-                    Source::State(which, raws) => raws[usize::from(states[which as usize])],
-                    source => {
-                        let v = match source {
-                            Source::Plant(get) => get(s, pedals),
-                            Source::Time => time_s,
-                            Source::Speed => speed_mps,
-                            Source::Fixed(v) => v,
-                            Source::State(..) => 0.0,
-                        };
-                        // As the generated saturating setters encode: NaN is refused (and
-                        // counted), the rest clamped into the DBC's range (counted when it had to
-                        // be) and rounded.
-                        if v.is_nan() {
-                            self.encode_saturated += 1;
-                            continue;
-                        }
-                        let phys = v * row.k + row.c;
-                        if phys < row.min || phys > row.max {
-                            self.encode_saturated += 1;
-                        }
-                        dbc::codec::round(row.layout.raw_of(phys.clamp(row.min, row.max)))
-                            .clamp(row.raw_min, row.raw_max)
-                    }
+                    Source::State(which, raws) => Some(raws[usize::from(states[which as usize])]),
+                    Source::Plant(get) => row.encode(get(s, pedals), &mut self.encode_saturated),
+                    Source::Time => row.encode(time_s, &mut self.encode_saturated),
+                    Source::Speed => row.encode(speed_mps, &mut self.encode_saturated),
+                    Source::Fixed(v) => row.encode(v, &mut self.encode_saturated),
                 };
+                let Some(raw) = raw else { continue };
                 let bits = (raw as u64 & row.mask) << row.shift;
                 if row.big_endian {
                     be |= bits;

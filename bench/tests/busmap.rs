@@ -27,6 +27,37 @@ fn check(text: &str) -> Report {
     busmap::check_text(text, "m.toml", &fixtures(), &CheckOptions::default()).unwrap()
 }
 
+/// Decodes, with `decoder`, the first frame of each message `map` sends and checks that each
+/// mapped signal carries the map's conversion of the plant's value (within half a step of the
+/// signal); returns how many signals were compared.
+fn assert_frames_carry_the_map(
+    map: &busmap::BusMap,
+    decoder: &Decoder,
+    frames: &[firmware_link::frame::Frame],
+    s: &Sensors,
+    pedals: &Pedals,
+    speed_mps: f64,
+) -> usize {
+    let mut compared = 0;
+    for r in &map.send {
+        let Some(v) = busmap::quantity::plant_value(r.quantity.name, s, pedals, speed_mps) else { continue };
+        let f = frames.iter().find(|f| decoder.message(f.id()).is_some_and(|m| m.name == r.message)).unwrap();
+        let d = decoder.decode(f.id(), f.data()).unwrap();
+        let sig = d.signals.iter().find(|x| x.name == r.signal).unwrap();
+        let factor = d.message.signal(&r.signal).unwrap().layout.factor;
+        let want = r.to_signal(v);
+        assert!(
+            (sig.value - want).abs() <= factor * 0.5 + 1e-9,
+            "{}.{}: the adapter sent {}, the map says {want}",
+            r.message,
+            r.signal,
+            sig.value
+        );
+        compared += 1;
+    }
+    compared
+}
+
 #[test]
 fn regen_dbcs_map_checks_clean_and_describes_what_the_adapter_sends() {
     let report = busmap::check(&root().join("dbc/regen.map.toml"), &CheckOptions::default()).unwrap();
@@ -60,24 +91,7 @@ fn regen_dbcs_map_checks_clean_and_describes_what_the_adapter_sends() {
     for ms in 0..100 {
         a.outbound(ms * 1000, &s, &pedals, 0.0, RunState::Running, &mut frames);
     }
-    let decoder = Decoder::regen();
-    let mut checked = 0;
-    for r in &map.send {
-        let Some(v) = busmap::quantity::plant_value(r.quantity.name, &s, &pedals, 0.0) else { continue };
-        let f = frames.iter().find(|f| decoder.message(f.id()).is_some_and(|m| m.name == r.message)).unwrap();
-        let d = decoder.decode(f.id(), f.data()).unwrap();
-        let sig = d.signals.iter().find(|x| x.name == r.signal).unwrap();
-        let factor = d.message.signal(&r.signal).unwrap().layout.factor;
-        let want = r.to_signal(v);
-        assert!(
-            (sig.value - want).abs() <= factor * 0.5 + 1e-9,
-            "{}.{}: the adapter sent {}, the map says {want}",
-            r.message,
-            r.signal,
-            sig.value
-        );
-        checked += 1;
-    }
+    let checked = assert_frames_carry_the_map(&map, &Decoder::regen(), &frames, &s, &pedals, 0.0);
     assert_eq!(checked, 16, "every sensor and pedal signal compared");
 }
 
@@ -315,23 +329,7 @@ fn the_adapter_speaks_a_foreign_matrix_as_its_map_says() {
         [10, 5, 10, 1, 10]
     );
     let decoder = Decoder::new(map.dbc.clone());
-    let mut compared = 0;
-    for r in &map.send {
-        let Some(v) = busmap::quantity::plant_value(r.quantity.name, &s, &pedals, speed_mps) else { continue };
-        let f = frames.iter().find(|f| decoder.message(f.id()).is_some_and(|m| m.name == r.message)).unwrap();
-        let d = decoder.decode(f.id(), f.data()).unwrap();
-        let sig = d.signals.iter().find(|x| x.name == r.signal).unwrap();
-        let factor = d.message.signal(&r.signal).unwrap().layout.factor;
-        let want = r.to_signal(v);
-        assert!(
-            (sig.value - want).abs() <= factor * 0.5 + 1e-9,
-            "{}.{}: sent {}, the map says {want}",
-            r.message,
-            r.signal,
-            sig.value
-        );
-        compared += 1;
-    }
+    let compared = assert_frames_carry_the_map(&map, &decoder, &frames, &s, &pedals, speed_mps);
     assert_eq!(compared, 17);
     for f in &frames {
         let name = &decoder.message(f.id()).unwrap().name;

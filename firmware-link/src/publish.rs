@@ -23,11 +23,11 @@ impl Publisher {
     /// state the publisher does not know) is never due; it is sent through [`Publisher::frame`]
     /// when its sender decides.
     pub const fn of(spec: &MessageSpec) -> Self {
-        let cycle_us = match spec.send_type {
-            SendType::Cyclic => spec.cycle_time_ms as u64 * 1000,
+        let cycle_ms = match spec.send_type {
+            SendType::Cyclic => spec.cycle_time_ms,
             _ => 0,
         };
-        Self { cycle_us, next_due_us: spec.start_delay_ms as u64 * 1000, counter: 0 }
+        Self::cyclic(cycle_ms, spec.start_delay_ms)
     }
 
     /// For a message known at run time (a bus map's): cyclic every `cycle_ms` from its phase

@@ -138,19 +138,34 @@ impl Check<'_> {
     }
 }
 
-/// Reads a map and its DBC and checks every rule against them. `Err` only when the file, its
 /// Largest DBC a map may name (the largest public vehicle DBCs are a few hundred kB).
 const MAX_DBC_BYTES: u64 = 16 << 20;
 
-/// [`super::check`] on a map's text; `dir` resolves its `dbc` path.
-pub(super) fn check_text(text: &str, file: &str, dir: &Path, opts: &CheckOptions) -> Result<Report, MapError> {
+/// A map's text deserialised once: the file as written, its lines, and every unknown key as an
+/// error of its own (`Err` only for a text that does not deserialise at all).
+fn parse<'t>(text: &'t str, file: &str) -> Result<(RawMap, Lines<'t>, Vec<Problem>), MapError> {
     let lines = Lines::new(text);
-    let (raw, _) = spans::deserialize_reporting_unknown::<RawMap>(text, 100);
+    let (raw, unknown) = spans::deserialize_reporting_unknown::<RawMap>(text, 100);
     let raw = raw.map_err(|e| MapError {
         file: file.to_string(),
         line: e.span().map(|s| lines.line_of_offset(s.start)),
         message: e.message().trim().to_string(),
     })?;
+    let problems = unknown
+        .into_iter()
+        .map(|u| Problem {
+            line: Some(lines.line_of_offset(u.offset)),
+            message: format!("{} ({})", u.message, u.path),
+            field: u.path,
+            severity: Severity::Error,
+        })
+        .collect();
+    Ok((raw, lines, problems))
+}
+
+/// [`super::check`] on a map's text; `dir` resolves its `dbc` path.
+pub(super) fn check_text(text: &str, file: &str, dir: &Path, opts: &CheckOptions) -> Result<Report, MapError> {
+    let (raw, lines, problems) = parse(text, file)?;
     let dbc_path = dir.join(&raw.dbc);
     let refuse = |message: String| MapError { file: file.to_string(), line: lines.line("dbc"), message };
     match std::fs::metadata(&dbc_path) {
@@ -160,31 +175,15 @@ pub(super) fn check_text(text: &str, file: &str, dir: &Path, opts: &CheckOptions
         }
         _ => {}
     }
-    let db = dbc::runtime::Decoder::from_file(&dbc_path)
-        .map_err(|e| MapError { file: file.to_string(), line: lines.line("dbc"), message: format!("dbc: {e}") })?
-        .database()
-        .clone();
-    check_db(text, file, db, opts)
+    let db = dbc::runtime::Decoder::from_file(&dbc_path).map_err(|e| refuse(format!("dbc: {e}")))?.database().clone();
+    let mut c = Check { lines: &lines, problems };
+    Ok(resolve(raw, db, &mut c, file, opts))
 }
 
 /// The check of a map's text against a DBC already loaded (its `dbc` path is not read).
 pub(super) fn check_db(text: &str, file: &str, db: Database, opts: &CheckOptions) -> Result<Report, MapError> {
-    let lines = Lines::new(text);
-    let (raw, unknown) = spans::deserialize_reporting_unknown::<RawMap>(text, 100);
-    let raw = raw.map_err(|e| MapError {
-        file: file.to_string(),
-        line: e.span().map(|s| lines.line_of_offset(s.start)),
-        message: e.message().trim().to_string(),
-    })?;
-    let mut c = Check { lines: &lines, problems: Vec::new() };
-    for u in unknown {
-        c.problems.push(Problem {
-            line: Some(lines.line_of_offset(u.offset)),
-            field: u.path.clone(),
-            message: format!("{} ({})", u.message, u.path),
-            severity: Severity::Error,
-        });
-    }
+    let (raw, lines, problems) = parse(text, file)?;
+    let mut c = Check { lines: &lines, problems };
     Ok(resolve(raw, db, &mut c, file, opts))
 }
 
