@@ -111,6 +111,7 @@ pub struct FaultCounts {
 #[derive(Clone, Debug)]
 pub struct Injector {
     faults: Vec<Active>,
+    end_us: u64,
     rng: Rng,
     held_out: Vec<(u64, Frame)>,
     held_in: Vec<(u64, Frame)>,
@@ -120,30 +121,20 @@ pub struct Injector {
     counts: FaultCounts,
 }
 
+/// The start of a window that a trigger has not opened yet.
+const NOT_YET: u64 = u64::MAX;
+
 fn is_plant(id: Id) -> bool {
     Node::Plant.transmits().iter().any(|m| m.id == id)
 }
 
 impl Injector {
-    /// Faults of a scenario, `end_us` closing open windows.
+    /// Faults of a scenario, `end_us` closing open windows. A fault that a trigger opens waits,
+    /// closed, until [`Injector::open`].
     pub fn new(faults: &[Fault], seed: u64, end_us: u64) -> Self {
-        let faults = faults
-            .iter()
-            .map(|f| Active {
-                id: f.message.map(|m| m.id),
-                from_us: (f.from_s * 1e6).round() as u64,
-                until_us: f.until_s.map_or(end_us, |u| (u * 1e6).round() as u64),
-                burst_left: match f.kind {
-                    FaultKind::Drop(DropMode::Burst(n)) => n,
-                    _ => 0,
-                },
-                frozen: None,
-                next_forge_us: (f.from_s * 1e6).round() as u64,
-                fault: *f,
-            })
-            .collect();
-        Self {
-            faults,
+        let mut me = Self {
+            faults: Vec::with_capacity(faults.len()),
+            end_us,
             rng: Rng::new(seed ^ 0xFA17_5EED),
             held_out: Vec::new(),
             held_in: Vec::new(),
@@ -151,7 +142,82 @@ impl Injector {
             reorder_in: Vec::new(),
             last_seen: Vec::new(),
             counts: FaultCounts::default(),
+        };
+        for f in faults {
+            let from_us = if f.start.is_some() { NOT_YET } else { (f.from_s * 1e6).round() as u64 };
+            me.add(*f, from_us);
         }
+        me
+    }
+
+    fn add(&mut self, f: Fault, from_us: u64) {
+        let until_us = if from_us == NOT_YET { NOT_YET } else { self.until_for(&f, from_us) };
+        self.faults.push(Active {
+            id: f.message.map(|m| m.id),
+            from_us,
+            until_us,
+            burst_left: match f.kind {
+                FaultKind::Drop(DropMode::Burst(n)) => n,
+                _ => 0,
+            },
+            frozen: None,
+            next_forge_us: from_us,
+            fault: f,
+        });
+    }
+
+    /// Where a window that opens at `from_us` closes: `until_s`, `for_us` after it, or the end.
+    fn until_for(&self, f: &Fault, from_us: u64) -> u64 {
+        let until = f.until_s.map_or(self.end_us, |u| (u * 1e6).round() as u64);
+        f.for_us.map_or(until, |d| until.min(from_us.saturating_add(d))).max(from_us)
+    }
+
+    /// A fault added during the run (the Python package's `inject`), its window opening at
+    /// `now_us` unless a trigger opens it; its index.
+    pub fn push(&mut self, f: Fault, now_us: u64) -> usize {
+        self.add(f, if f.start.is_some() { NOT_YET } else { now_us });
+        self.faults.len() - 1
+    }
+
+    /// Opens fault `i`'s window at `now_us` (its trigger fired); `false` if it was already open.
+    pub fn open(&mut self, i: usize, now_us: u64) -> bool {
+        let until = match self.faults.get(i) {
+            Some(a) if a.from_us == NOT_YET => self.until_for(&a.fault, now_us),
+            _ => return false,
+        };
+        let a = &mut self.faults[i];
+        a.from_us = now_us;
+        a.next_forge_us = now_us;
+        a.until_us = until;
+        true
+    }
+
+    /// Closes fault `i`'s window at `now_us` (a stop trigger, or a clear at run time); a window
+    /// not yet open never opens.
+    pub fn close(&mut self, i: usize, now_us: u64) {
+        if let Some(a) = self.faults.get_mut(i) {
+            a.until_us = a.until_us.min(now_us);
+            if a.from_us == NOT_YET {
+                a.from_us = now_us;
+            }
+        }
+    }
+
+    /// How many faults there are (the scenario's, then those added during the run).
+    pub fn len(&self) -> usize {
+        self.faults.len()
+    }
+
+    /// No faults at all.
+    pub fn is_empty(&self) -> bool {
+        self.faults.is_empty()
+    }
+
+    /// Fault `i`'s window as it was (label, from, until), s, for the report; `None` for one a
+    /// trigger never opened.
+    pub fn window(&self, i: usize, end_us: u64) -> Option<(String, f64, f64)> {
+        let a = self.faults.get(i).filter(|a| a.from_us != NOT_YET)?;
+        Some((a.fault.label(), a.from_us as f64 * 1e-6, a.until_us.min(end_us).max(a.from_us) as f64 * 1e-6))
     }
 
     /// Counts so far.
@@ -159,9 +225,9 @@ impl Injector {
         self.counts
     }
 
-    /// Start of the earliest fault, µs.
+    /// Start of the earliest fault that has a start, µs.
     pub fn first_fault_us(&self) -> Option<u64> {
-        self.faults.iter().map(|f| f.from_us).min()
+        self.faults.iter().map(|f| f.from_us).filter(|&t| t != NOT_YET).min()
     }
 
     /// Each fault of the scenario, in order, and whether its window is open at `now_us`.
@@ -396,6 +462,9 @@ mod tests {
             message: MESSAGES.iter().copied().find(|m| m.name == message),
             from_s: 0.001,
             until_s: Some(0.005),
+            start: None,
+            stop: None,
+            for_us: None,
         }
     }
 

@@ -182,6 +182,11 @@ macro_rules! columns {
             pub fn value(self, r: &StepRecord) -> f64 {
                 match self { $(Column::$variant => { let $r = r; $e })* }
             }
+
+            /// The column of a header name.
+            pub fn from_name(name: &str) -> Option<Self> {
+                Self::ALL.iter().copied().find(|c| c.name() == name)
+            }
         }
     };
 }

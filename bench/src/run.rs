@@ -35,7 +35,7 @@ use crate::plan::Mode;
 use crate::port::EcuPort;
 use crate::record::StepRecord;
 use crate::rt::{self, Pacer};
-use crate::scenario::{EventSpec, Scenario, Sensor, SensorFault};
+use crate::scenario::{EventSpec, Fault, Scenario, Sensor, SensorFault, TriggerWatch};
 use crate::timing::{self, ResolvedBudget, Timing};
 
 /// How to run.
@@ -173,6 +173,37 @@ pub trait Observer {
     fn on_health(&mut self, _h: &Health) -> Result<(), BenchError> {
         Ok(())
     }
+    /// Whether [`Observer::commands`] should be called (asked once, before the first step).
+    fn wants_commands(&self) -> bool {
+        false
+    }
+    /// Before step `k`: what to do to the run now (events, faults), pushed onto `out`. A
+    /// lockstep front end (the Python package's stepper) may wait here for its next chunk; a
+    /// real-time one must not.
+    fn commands(&mut self, _k: u64, _out: &mut Vec<Command>) {}
+}
+
+/// What a front end does to a run between two steps: applied at the step it comes before, and
+/// recorded in the evidence (`summary.json`'s `triggers`).
+#[derive(Clone, Debug)]
+pub enum Command {
+    /// A plant event: now, or when its `when` fires.
+    Event(Box<EventSpec>),
+    /// A bus fault: its window opens now, or when its `when` fires.
+    Fault(Fault),
+    /// Every fault window closed now.
+    ClearFaults,
+}
+
+/// A trigger that fired, or a command applied, and when.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Fired {
+    /// When it took effect, s (the start of the step it acted in).
+    pub t_s: f64,
+    /// What: `event[2] applied`, `fault[0] drop EcuFast opens`, `fault (injected) … opens`.
+    pub what: String,
+    /// Why: the condition and what it saw, or `injected at run time`.
+    pub why: String,
 }
 
 /// Two observers, in order: both see everything.
@@ -193,6 +224,13 @@ impl Observer for Tee<'_> {
     fn on_health(&mut self, h: &Health) -> Result<(), BenchError> {
         self.0.on_health(h)?;
         self.1.on_health(h)
+    }
+    fn wants_commands(&self) -> bool {
+        self.0.wants_commands() || self.1.wants_commands()
+    }
+    fn commands(&mut self, k: u64, out: &mut Vec<Command>) {
+        self.0.commands(k, out);
+        self.1.commands(k, out);
     }
 }
 
@@ -273,6 +311,8 @@ pub struct RunResult {
     /// The controller's own CAN state from its EcuStatus (last, worst: 0 error-active … 3
     /// bus-off), if it was heard.
     pub controller_bus: Option<(u8, u8)>,
+    /// Triggers that fired and commands applied, in order.
+    pub triggers: Vec<Fired>,
 }
 
 impl RunResult {
@@ -470,6 +510,12 @@ impl Tracker {
         }
     }
 
+    /// A fault window opened at `at_us` (a trigger's or one injected at run time): detection
+    /// is timed from the earliest.
+    fn fault_opens(&mut self, at_us: u64) {
+        self.first_fault_us = Some(self.first_fault_us.map_or(at_us, |f| f.min(at_us)));
+    }
+
     /// Command age at a step: judged once the first command arrived, outside fault windows.
     fn command(&mut self, now_us: u64, got_fast: bool, last_fast_us: Option<u64>, fault_active: bool) {
         let Some(last) = last_fast_us else { return };
@@ -487,8 +533,13 @@ impl Tracker {
 
 /// The scenario's fault windows (label, start, end) in s, open windows closed at `end_s`: for the
 /// report's timeline and the live page's.
+/// A fault that a trigger opens is left out: when it opens is known only as the run goes.
 pub fn fault_windows(scn: &Scenario, end_s: f64) -> Vec<(String, f64, f64)> {
-    scn.faults.iter().map(|f| (f.label(), f.from_s, f.until_s.unwrap_or(end_s).min(end_s.max(f.from_s)))).collect()
+    scn.faults.iter().filter(|f| f.start.is_none()).map(|f| timed_window(f, end_s)).collect()
+}
+
+fn timed_window(f: &Fault, end_s: f64) -> (String, f64, f64) {
+    (f.label(), f.from_s, f.until_s.unwrap_or(end_s).min(end_s.max(f.from_s)))
 }
 
 /// The EcuFast timeout the plant's supervisor applies, ms.
@@ -507,6 +558,7 @@ pub fn run(
 ) -> Result<RunResult, BenchError> {
     let mut r = Runner::new(scn, opts)?;
     r.health = obs.wants_health();
+    r.command_hook = obs.wants_commands();
     let mut status = Status::Completed;
     for k in 0..r.steps {
         if let Some(sig) = stop.requested() {
@@ -557,6 +609,27 @@ struct Runner<'s> {
     health: bool,
     /// For the log: what was true after the previous step.
     was: Was,
+    /// Events that a trigger applies: label, trigger, event.
+    event_watches: Vec<(String, TriggerWatch, EventSpec)>,
+    /// Faults that a trigger opens (and may close).
+    fault_watches: Vec<FaultWatch>,
+    /// Events whose trigger fired at the end of the previous step: applied at this one.
+    due: Vec<EventSpec>,
+    /// What the observer asked for before this step.
+    commands: Vec<Command>,
+    /// The observer gives commands ([`Observer::wants_commands`], asked once).
+    command_hook: bool,
+    fired: Vec<Fired>,
+}
+
+/// A fault window that triggers open and close.
+struct FaultWatch {
+    /// The injector's index.
+    index: usize,
+    label: String,
+    start: TriggerWatch,
+    stop: Option<TriggerWatch>,
+    open: bool,
 }
 
 /// Missed-deadline warnings written one by one before they are summarised once a second.
@@ -637,7 +710,114 @@ impl<'s> Runner<'s> {
             link_errors_seen: 0,
             health: false,
             was: Was { faults_open: vec![false; scn.faults.len()], ..Was::default() },
+            event_watches: scn
+                .events
+                .iter()
+                .enumerate()
+                .filter_map(|(i, e)| e.trigger.map(|t| (format!("event[{i}]"), TriggerWatch::new(t), e.clone())))
+                .collect(),
+            fault_watches: scn
+                .faults
+                .iter()
+                .enumerate()
+                .filter_map(|(i, f)| {
+                    f.start.map(|t| FaultWatch {
+                        index: i,
+                        label: format!("fault[{i}] {}", f.label()),
+                        start: TriggerWatch::new(t),
+                        stop: f.stop.map(TriggerWatch::new),
+                        open: false,
+                    })
+                })
+                .collect(),
+            due: Vec::new(),
+            commands: Vec::new(),
+            command_hook: false,
+            fired: Vec::new(),
         })
+    }
+
+    /// What the observer asked for, applied at the step that starts at `now_us`.
+    fn apply_commands(&mut self, now_us: u64) {
+        let t_s = now_us as f64 * 1e-6;
+        let why = || "injected at run time".to_string();
+        for c in std::mem::take(&mut self.commands) {
+            match c {
+                Command::Event(e) => match e.trigger {
+                    Some(t) => self.event_watches.push(("event (injected)".into(), TriggerWatch::new(t), *e)),
+                    None => {
+                        apply_event(&mut self.plant, &e, now_us, self.end_us, &mut self.sensors);
+                        if e.sensor.is_some() {
+                            self.tracker.fault_opens(now_us);
+                        }
+                        self.fired.push(Fired { t_s, what: "event (injected) applied".into(), why: why() });
+                    }
+                },
+                Command::Fault(f) => {
+                    let index = self.injector.push(f, now_us);
+                    self.was.faults_open.push(false);
+                    let label = format!("fault (injected) {}", f.label());
+                    match f.start {
+                        Some(t) => self.fault_watches.push(FaultWatch {
+                            index,
+                            label,
+                            start: TriggerWatch::new(t),
+                            stop: f.stop.map(TriggerWatch::new),
+                            open: false,
+                        }),
+                        None => {
+                            self.tracker.fault_opens(now_us);
+                            self.fired.push(Fired { t_s, what: format!("{label} opens"), why: why() });
+                        }
+                    }
+                }
+                Command::ClearFaults => {
+                    for i in 0..self.injector.len() {
+                        self.injector.close(i, now_us);
+                    }
+                    self.fired.push(Fired { t_s, what: "every fault window closes".into(), why: why() });
+                }
+            }
+        }
+    }
+
+    /// The triggers judged on the record of the step that ended at `end_us`: an event fires for
+    /// the next step, a fault window opens or closes from it.
+    fn watch(&mut self, r: &StepRecord, end_us: u64) {
+        let t_s = end_us as f64 * 1e-6;
+        for (label, w, e) in &mut self.event_watches {
+            if w.fires(r, end_us) {
+                let why = w.trigger.why(r);
+                tracing::info!(step = r.k + 1, t_s = %format_args!("{t_s:.3}"), why = %why, "{label} fires");
+                self.fired.push(Fired { t_s, what: format!("{label} applied"), why });
+                if e.sensor.is_some() {
+                    self.tracker.fault_opens(end_us);
+                }
+                self.due.push(e.clone());
+            }
+        }
+        for w in &mut self.fault_watches {
+            let fired = if !w.open {
+                w.start.fires(r, end_us).then(|| {
+                    w.open = self.injector.open(w.index, end_us);
+                    self.tracker.fault_opens(end_us);
+                    (w.start.trigger.why(r), "opens")
+                })
+            } else {
+                let stop = w.stop.as_mut().map(|s| (s.fires(r, end_us), s.trigger));
+                match stop {
+                    Some((true, t)) => {
+                        self.injector.close(w.index, end_us);
+                        Some((t.why(r), "closes"))
+                    }
+                    _ => None,
+                }
+            };
+            if let Some((why, edge)) = fired {
+                tracing::info!(step = r.k + 1, t_s = %format_args!("{t_s:.3}"), why = %why, "{} {edge}", w.label);
+                self.fired.push(Fired { t_s, what: format!("{} {edge}", w.label), why });
+            }
+        }
     }
 
     /// One step; `Err` ends the run with that status.
@@ -653,6 +833,17 @@ impl<'s> Runner<'s> {
         let (plant, sensors, end_us) = (&mut self.plant, &mut self.sensors, self.end_us);
         let pos = plant.state().position_m;
         self.events.due(t, pos, |e| apply_event(plant, e, now_us, end_us, sensors));
+        if !self.due.is_empty() {
+            for e in self.due.drain(..) {
+                apply_event(plant, &e, now_us, end_us, sensors);
+            }
+        }
+        if self.command_hook {
+            obs.commands(k, &mut self.commands);
+            if !self.commands.is_empty() {
+                self.apply_commands(now_us);
+            }
+        }
         let pedals_true = self.driver.step(t, self.plant.state().speed_mps, dt);
         let mut s = self.plant.sensors();
         let mut pedals = pedals_true;
@@ -747,6 +938,9 @@ impl<'s> Runner<'s> {
         // A sign of a fault on the link: any supervision error, or frames found lost, either side.
         let sign = |c: ErrorCounters| c.errors() + c.lost_frames;
         let link_errors = sign(self.adapter.link_counters()) + port.controller_rx().map_or(0, sign);
+        if !(self.event_watches.is_empty() && self.fault_watches.is_empty()) {
+            self.watch(&rec, now_us + self.dt_us);
+        }
         self.tracker.observe(&rec, now_us, link_errors > self.link_errors_seen);
         if link_errors > self.link_errors_seen {
             tracing::debug!(step = k, t_s = %format_args!("{t:.3}"), link_errors, "link supervision flagged frames");
@@ -965,7 +1159,13 @@ impl<'s> Runner<'s> {
         let injects_bus_off = self.scn.faults.iter().any(|f| f.kind == crate::scenario::FaultKind::BusOff);
         outcomes.extend(expect::bus_outcomes(&self.scn.expects, &metrics, injects_bus_off));
         outcomes.extend(timing::judge(&timing));
-        let fault_windows = fault_windows(self.scn, sim_s);
+        let end_us = self.steps_done * self.dt_us;
+        let fault_windows = (0..self.injector.len())
+            .filter_map(|i| match self.scn.faults.get(i) {
+                Some(f) if f.start.is_none() => Some(timed_window(f, sim_s)),
+                _ => self.injector.window(i, end_us),
+            })
+            .collect();
         RunResult {
             metrics,
             outcomes,
@@ -978,6 +1178,7 @@ impl<'s> Runner<'s> {
             session: port.session().cloned(),
             bus_health,
             controller_bus: self.tracker.controller_bus,
+            triggers: self.fired,
         }
     }
 }

@@ -129,7 +129,7 @@ fn malformed_scenarios_name_file_line_and_what_was_expected() {
     for (text, needle) in [
         (
             "[driver]\ncycle = \"ece15\"\n[[event]]\nat_s = 1.0\nat_m = 2.0\nmu = 0.3\n",
-            "s.toml:3: event[0]: set exactly one of at_s or at_m",
+            "s.toml:3: event[0]: set exactly one of at_s, at_m or when",
         ),
         ("[driver]\ncycle = \"ece16\"\n", "s.toml:2: unknown variant `ece16`, expected one of"),
         (

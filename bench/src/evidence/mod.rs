@@ -282,6 +282,9 @@ pub struct Summary {
     pub link: Option<LinkCounters>,
     /// What the fault injector did.
     pub faults_injected: Option<FaultCounts>,
+    /// Triggers that fired and commands applied during the run, in order (absent when none).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub triggers: Vec<crate::run::Fired>,
     /// Timing.
     pub timing: Option<Timing>,
     /// Times the loop found a recording ring full and waited for the writer thread (null while
@@ -332,6 +335,7 @@ impl Summary {
             metrics: None,
             link: None,
             faults_injected: None,
+            triggers: Vec::new(),
             timing: None,
             evidence_writer_waits: None,
             session: None,
@@ -367,6 +371,7 @@ impl Summary {
         s.metrics = Some(r.metrics.clone());
         s.link = Some(r.link.clone());
         s.faults_injected = Some(r.fault_counts);
+        s.triggers.clone_from(&r.triggers);
         s.timing = Some(r.timing.clone());
         s.session = r.session.as_ref().map(SessionSummary::of);
         s.bus_health = Some(BusSummary::of(r));

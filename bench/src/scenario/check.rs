@@ -15,6 +15,8 @@ use super::{
     MAX_CYCLE_BYTES, MAX_DURATION_S, MAX_EVENTS, MAX_EXPECTS, MAX_FAULTS, Problem, Scenario, ScenarioError,
     is_safe_name, read_limited, shipped,
 };
+use crate::adapter::ControllerState;
+use crate::record::Column;
 
 /// Collects problems with their lines.
 struct Check<'a> {
@@ -131,7 +133,8 @@ pub(super) fn validate(
     if raw.event.len() > MAX_EVENTS {
         c.bad("event", format!("{} events: at most {MAX_EVENTS}", raw.event.len()));
     }
-    for (i, e) in raw.event.iter().enumerate().take(MAX_EVENTS) {
+    let mut events = raw.event;
+    for (i, e) in events.iter_mut().enumerate().take(MAX_EVENTS) {
         check_event(&mut c, i, e, duration);
     }
 
@@ -140,7 +143,7 @@ pub(super) fn validate(
     }
     let mut faults = Vec::new();
     for (i, f) in raw.fault.iter().enumerate().take(MAX_FAULTS) {
-        if let Some(f) = check_fault(&mut c, i, f, duration) {
+        if let Some(f) = check_fault(&mut c, i, f, duration, false) {
             faults.push(f);
         }
     }
@@ -171,7 +174,7 @@ pub(super) fn validate(
         plant_file: None,
         profile,
         run,
-        events: raw.event,
+        events,
         faults,
         expects,
     })
@@ -275,9 +278,92 @@ fn check_driver(c: &mut Check<'_>, driver: &DriverSpec, g: f64, dir: &Path) -> O
     }
 }
 
-fn check_event(c: &mut Check<'_>, i: usize, e: &EventSpec, duration: f64) {
+/// A trigger's fields, at `field`, validated: exactly one condition, a known column, state or
+/// fault bit, finite thresholds and times.
+fn check_trigger(c: &mut Check<'_>, field: &str, t: &TriggerSpec) -> Option<Trigger> {
+    let at = |f: &str| format!("{field}.{f}");
+    let mut ok = true;
+    let hold_us = match t.for_ms {
+        None => 0,
+        Some(ms) => {
+            ok &= c.within(at("for_ms"), ms, 0.0, MAX_DURATION_S * 1000.0, " ms");
+            (ms * 1000.0).round() as u64
+        }
+    };
+    let hysteresis = match t.hysteresis {
+        None => 0.0,
+        Some(h) => {
+            ok &= c.within(at("hysteresis"), h, 0.0, 1e9, "");
+            h
+        }
+    };
+    let condition = match (&t.signal, &t.controller_state, &t.controller_fault) {
+        (Some(name), None, None) => {
+            let column = Column::from_name(name);
+            if column.is_none() {
+                let names: Vec<&str> = Column::ALL.iter().map(|c| c.name()).collect();
+                c.bad(
+                    at("signal"),
+                    format!("{name:?} is not a signal: expected a column of signals.csv ({})", names.join(", ")),
+                );
+            }
+            let threshold = match (t.above, t.below) {
+                (Some(v), None) | (None, Some(v)) => {
+                    ok &= c.within(if t.above.is_some() { at("above") } else { at("below") }, v, -1e12, 1e12, "");
+                    Some(v)
+                }
+                _ => {
+                    c.bad(field, "a signal's trigger takes exactly one of above or below");
+                    None
+                }
+            };
+            match (column, threshold) {
+                (Some(column), Some(threshold)) if t.above.is_some() => {
+                    Some(Condition::Above { column, threshold, hysteresis })
+                }
+                (Some(column), Some(threshold)) => Some(Condition::Below { column, threshold, hysteresis }),
+                _ => None,
+            }
+        }
+        (None, Some(state), None) => {
+            let found = ControllerState::ALL.iter().copied().find(|s| s.label() == state);
+            if found.is_none() {
+                let names: Vec<&str> = ControllerState::ALL.iter().map(|s| s.label()).collect();
+                c.bad(at("controller_state"), format!("{state:?}: expected one of {}", names.join(", ")));
+            }
+            found.map(Condition::ControllerState)
+        }
+        (None, None, Some(name)) => {
+            let names = crate::adapter::FaultBits::NAMES;
+            let bit = names.iter().position(|n| n == name);
+            if bit.is_none() {
+                c.bad(at("controller_fault"), format!("{name:?}: expected one of {}", names.join(", ")));
+            }
+            bit.map(|b| Condition::ControllerFault { bit: b as u8, name: names[b] })
+        }
+        _ => {
+            c.bad(field, "expected exactly one of signal (with above or below), controller_state or controller_fault");
+            None
+        }
+    };
+    if t.signal.is_none() && (t.above.is_some() || t.below.is_some() || t.hysteresis.is_some()) {
+        c.bad(field, "above, below and hysteresis belong to a signal's trigger");
+        ok = false;
+    }
+    let condition = condition?;
+    ok.then_some(Trigger { condition, not: t.not, hold_us })
+}
+
+fn check_event(c: &mut Check<'_>, i: usize, e: &mut EventSpec, duration: f64) {
     let at = |f: &str| format!("event[{i}].{f}");
+    if let Some(w) = &e.when {
+        e.trigger = check_trigger(c, &at("when"), w);
+    }
     match (e.at_s, e.at_m) {
+        (None, None) if e.when.is_some() => {}
+        (Some(_), _) | (_, Some(_)) if e.when.is_some() => {
+            c.bad(format!("event[{i}]"), "set exactly one of at_s, at_m or when");
+        }
         (Some(t), None) => {
             if c.within(at("at_s"), t, 0.0, MAX_DURATION_S, " s") && t >= duration {
                 c.bad(at("at_s"), format!("at {t} s the run ({duration} s) is over: the event would never happen"));
@@ -286,7 +372,7 @@ fn check_event(c: &mut Check<'_>, i: usize, e: &EventSpec, duration: f64) {
         (None, Some(m)) => {
             c.within(at("at_m"), m, 0.0, 1e7, " m");
         }
-        _ => c.bad(format!("event[{i}]"), "set exactly one of at_s or at_m"),
+        _ => c.bad(format!("event[{i}]"), "set exactly one of at_s, at_m or when"),
     }
     let actions = [
         e.surface.is_some(),
@@ -351,22 +437,47 @@ fn check_event(c: &mut Check<'_>, i: usize, e: &EventSpec, duration: f64) {
     }
 }
 
-fn check_fault(c: &mut Check<'_>, i: usize, f: &FaultSpec, duration: f64) -> Option<Fault> {
+fn check_fault(c: &mut Check<'_>, i: usize, f: &FaultSpec, duration: f64, now: bool) -> Option<Fault> {
     let at = |field: &str| format!("fault[{i}].{field}");
+    let (when, stop_when, for_s) = f.triggers();
+    let start = when.map(|w| check_trigger(c, &at("when"), w));
+    let stop = stop_when.map(|w| check_trigger(c, &at("stop_when"), w));
+    if stop_when.is_some() && when.is_none() {
+        c.bad(at("stop_when"), "stop_when closes a window that when opens: set when too");
+    }
+    let for_us = match for_s {
+        None => None,
+        // Injected at run time, a window opens now: for_s is its length from now.
+        Some(d) if when.is_none() && !now => {
+            c.bad(
+                at("for_s"),
+                format!("for_s ({d} s) is the length of a window that when opens: set when, or until_s"),
+            );
+            None
+        }
+        Some(d) => c.above(at("for_s"), d, 0.0, MAX_DURATION_S, " s").then(|| (d * 1e6).round() as u64),
+    };
+    if matches!(start, Some(None)) || matches!(stop, Some(None)) {
+        return None;
+    }
     let (message, from_s, until_s) = match f {
         FaultSpec::Drop { message, from_s, until_s, .. }
         | FaultSpec::Delay { message, from_s, until_s, .. }
         | FaultSpec::Duplicate { message, from_s, until_s, .. }
-        | FaultSpec::Reorder { message, from_s, until_s }
+        | FaultSpec::Reorder { message, from_s, until_s, .. }
         | FaultSpec::Corrupt { message, from_s, until_s, .. }
-        | FaultSpec::Freeze { message, from_s, until_s }
+        | FaultSpec::Freeze { message, from_s, until_s, .. }
         | FaultSpec::Babble { message, from_s, until_s, .. }
-        | FaultSpec::Silence { message, from_s, until_s }
-        | FaultSpec::Masquerade { message, from_s, until_s }
+        | FaultSpec::Silence { message, from_s, until_s, .. }
+        | FaultSpec::Masquerade { message, from_s, until_s, .. }
         | FaultSpec::Misaddress { message, from_s, until_s, .. } => (Some(message.as_str()), *from_s, *until_s),
-        FaultSpec::BusOff { from_s, until_s } => (None, *from_s, *until_s),
+        FaultSpec::BusOff { from_s, until_s, .. } => (None, *from_s, *until_s),
     };
     let mut ok = true;
+    if when.is_some() && from_s != 0.0 {
+        c.bad(at("from_s"), "set from_s or when, not both");
+        ok = false;
+    }
     if c.within(at("from_s"), from_s, 0.0, MAX_DURATION_S, " s") {
         if from_s >= duration {
             c.bad(at("from_s"), format!("at {from_s} s the run ({duration} s) is over: the fault would never act"));
@@ -487,7 +598,75 @@ fn check_fault(c: &mut Check<'_>, i: usize, f: &FaultSpec, duration: f64) -> Opt
     let kind = kind?;
     (ok && (msg.is_some()
         || !matches!(kind, FaultKind::Babble { .. } | FaultKind::Masquerade | FaultKind::Misaddress { .. })))
-    .then_some(Fault { kind, message: msg, from_s, until_s })
+    .then_some(Fault { kind, message: msg, from_s, until_s, start: start.flatten(), stop: stop.flatten(), for_us })
+}
+
+/// Events and faults for a run that is under way (the Python package's `inject`): the same rules
+/// as a scenario's, except that an event takes no `at_s` or `at_m` (it acts at the next step, or
+/// when its `when` fires) and a fault no `from_s` (its window opens at the next step, or when its
+/// `when` fires).
+pub(super) fn injection(
+    raw: RawInjection,
+    lines: &Lines<'_>,
+    file: &str,
+    problems: Vec<Problem>,
+) -> Result<Vec<Injected>, ScenarioError> {
+    let mut c = Check { lines, problems };
+    let mut out = Vec::new();
+    for (i, mut e) in raw.event.into_iter().enumerate().take(MAX_EVENTS) {
+        if e.at_s.is_some() || e.at_m.is_some() {
+            c.bad(
+                format!("event[{i}]"),
+                "an event injected at run time acts at the next step, or when its when fires: no at_s or at_m",
+            );
+            continue;
+        }
+        let now = e.when.is_none();
+        if now {
+            e.at_s = Some(0.0);
+        }
+        check_event(&mut c, i, &mut e, MAX_DURATION_S + 1.0);
+        if now {
+            e.at_s = None;
+        }
+        out.push(Injected::Event(Box::new(e)));
+    }
+    for (i, f) in raw.fault.iter().enumerate().take(MAX_FAULTS) {
+        if f.from_s() != 0.0 {
+            c.bad(
+                format!("fault[{i}].from_s"),
+                "a fault injected at run time opens at the next step, or when its when fires: no from_s",
+            );
+            continue;
+        }
+        if let Some(fault) = check_fault(&mut c, i, f, MAX_DURATION_S + 1.0, true) {
+            out.push(Injected::Fault(fault));
+        }
+    }
+    if out.is_empty() && c.problems.is_empty() {
+        c.bad("", "nothing to inject: expected an [[event]] or a [[fault]]");
+    }
+    if c.problems.is_empty() {
+        Ok(out)
+    } else {
+        c.problems.sort_by_key(|p| p.line.unwrap_or(0));
+        Err(ScenarioError { file: file.to_string(), problems: c.problems })
+    }
+}
+
+/// A trigger on its own (the Python package's `run_until`), by the scenario's rules.
+pub(super) fn trigger(
+    raw: &TriggerSpec,
+    lines: &Lines<'_>,
+    file: &str,
+    problems: Vec<Problem>,
+) -> Result<Trigger, ScenarioError> {
+    let mut c = Check { lines, problems };
+    let t = check_trigger(&mut c, "when", raw);
+    match t {
+        Some(t) if c.problems.is_empty() => Ok(t),
+        _ => Err(ScenarioError { file: file.to_string(), problems: c.problems }),
+    }
 }
 
 fn check_expect(c: &mut Check<'_>, i: usize, x: ExpectSpec) -> Option<Expect> {

@@ -183,6 +183,51 @@ impl Scenario {
         }
     }
 
+    /// Parses `[[event]]` and `[[fault]]` tables to inject into a run under way (the Python
+    /// package's `Bench.inject`), checked by the scenario's rules; `file` names the text in errors.
+    pub fn parse_injection(text: &str, file: &str) -> Result<Vec<Injected>, ScenarioError> {
+        let lines = Lines::new(text);
+        let (raw, unknown) = spans::deserialize_reporting_unknown::<RawInjection>(text, MAX_UNKNOWN_KEYS);
+        let problems: Vec<Problem> = unknown
+            .into_iter()
+            .map(|u| Problem {
+                line: Some(lines.line_of_offset(u.offset)),
+                message: named_unknown(&u.message, &u.path),
+                field: u.path,
+            })
+            .collect();
+        match raw {
+            Ok(raw) => check::injection(raw, &lines, file, problems),
+            Err(e) => Err(ScenarioError {
+                file: file.to_string(),
+                problems: vec![Problem {
+                    line: e.span().map(|s| lines.line_of_offset(s.start)),
+                    field: String::new(),
+                    message: e.message().trim().to_string(),
+                }],
+            }),
+        }
+    }
+
+    /// Parses a trigger's fields (`signal = "speed_kph"`, `below = 30`, …: a `when` table's
+    /// contents) on their own, checked by the scenario's rules; fields are named `when.…`.
+    pub fn parse_trigger(text: &str, file: &str) -> Result<Trigger, ScenarioError> {
+        let lines = Lines::new(text);
+        let (raw, unknown) = spans::deserialize_reporting_unknown::<TriggerSpec>(text, MAX_UNKNOWN_KEYS);
+        let problems: Vec<Problem> = unknown
+            .into_iter()
+            .map(|u| Problem {
+                line: Some(lines.line_of_offset(u.offset)),
+                message: named_unknown(&u.message, &u.path),
+                field: format!("when.{}", u.path),
+            })
+            .collect();
+        match raw {
+            Ok(raw) => check::trigger(&raw, &lines, file, problems),
+            Err(e) => Err(ScenarioError::whole(file, e.message().trim().to_string())),
+        }
+    }
+
     /// Parses scenario text with values set at dotted paths (a sweep's grid point); lines refer
     /// to `text`, and a problem at an overridden path says so.
     pub fn parse_with(text: &str, file: &str, dir: &Path, overrides: &[(String, f64)]) -> Result<Self, ScenarioError> {

@@ -10,8 +10,9 @@ use plant::cycles::Cycle;
 use plant::tyre::Surface;
 use serde::{Deserialize, Serialize};
 
+use crate::adapter::ControllerState;
 use crate::metrics::Metric;
-use crate::record::Signal;
+use crate::record::{Column, Signal};
 
 /// A built-in drive cycle.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
@@ -285,6 +286,152 @@ pub struct EventSpec {
     pub max_discharge_a: Option<f64>,
     /// A sensor fault from here.
     pub sensor: Option<SensorFault>,
+    /// When a condition over the step record holds (instead of `at_s` or `at_m`).
+    pub when: Option<TriggerSpec>,
+    /// `when`, validated (set by the loader; `None` for a timed or placed event).
+    #[serde(skip)]
+    pub trigger: Option<Trigger>,
+}
+
+/// A condition over the step record, as written:
+/// `{ signal = "armature_current_a", below = -100, for_ms = 20, hysteresis = 5 }`,
+/// `{ controller_state = "Blended" }` or `{ controller_fault = "BmsLimit", not = true }`.
+#[derive(Clone, Debug, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TriggerSpec {
+    /// A column of `signals.csv`, compared with `above` or `below`.
+    pub signal: Option<String>,
+    /// Holds while the signal is above this.
+    pub above: Option<f64>,
+    /// Holds while the signal is below this.
+    pub below: Option<f64>,
+    /// Once holding, it keeps holding until the signal is this far back past the threshold.
+    pub hysteresis: Option<f64>,
+    /// Holds while the controller reports this state (EcuStatus.ControllerState's DBC label).
+    pub controller_state: Option<String>,
+    /// Holds while the controller reports this fault bit (EcuStatus.FaultBits' BitNames).
+    pub controller_fault: Option<String>,
+    /// The condition inverted.
+    #[serde(default)]
+    pub not: bool,
+    /// It must have held for this long, ms, before it fires.
+    pub for_ms: Option<f64>,
+}
+
+/// What a trigger compares.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Condition {
+    /// A column above a threshold (hysteresis below it once holding).
+    Above {
+        /// The column.
+        column: Column,
+        /// The threshold.
+        threshold: f64,
+        /// The release margin.
+        hysteresis: f64,
+    },
+    /// A column below a threshold (hysteresis above it once holding).
+    Below {
+        /// The column.
+        column: Column,
+        /// The threshold.
+        threshold: f64,
+        /// The release margin.
+        hysteresis: f64,
+    },
+    /// The controller in a state (heard on the bus).
+    ControllerState(ControllerState),
+    /// A fault bit of the controller set (heard on the bus).
+    ControllerFault {
+        /// The bit.
+        bit: u8,
+        /// Its name.
+        name: &'static str,
+    },
+}
+
+/// A validated trigger.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Trigger {
+    /// What must hold.
+    pub condition: Condition,
+    /// Inverted.
+    pub not: bool,
+    /// For how long, µs.
+    pub hold_us: u64,
+}
+
+impl Trigger {
+    /// Whether it holds in `r`; `holding` says it held at the previous step. The comparison is a
+    /// Schmitt trigger: it becomes true at the threshold and false only `hysteresis` back past it
+    /// (`not` inverts the result, not the band).
+    pub fn holds(&self, r: &crate::record::StepRecord, holding: bool) -> bool {
+        let c = &r.controller;
+        let raw_was = holding != self.not;
+        let h = match self.condition {
+            Condition::Above { column, threshold, hysteresis } => {
+                let v = column.value(r);
+                v > if raw_was { threshold - hysteresis } else { threshold }
+            }
+            Condition::Below { column, threshold, hysteresis } => {
+                let v = column.value(r);
+                v < if raw_was { threshold + hysteresis } else { threshold }
+            }
+            Condition::ControllerState(s) => c.heard && c.state == s,
+            Condition::ControllerFault { bit, .. } => c.heard && c.fault_code() & (1 << bit) != 0,
+        };
+        h != self.not
+    }
+
+    /// What it is and what it saw, for the evidence: `armature_current_a -101.3 below -100 for 20 ms`.
+    pub fn why(&self, r: &crate::record::StepRecord) -> String {
+        let not = if self.not { "not " } else { "" };
+        let held = if self.hold_us > 0 { format!(" for {} ms", self.hold_us as f64 / 1000.0) } else { String::new() };
+        match self.condition {
+            Condition::Above { column, threshold, .. } => {
+                format!("{} {} {not}above {threshold}{held}", column.name(), column.value(r))
+            }
+            Condition::Below { column, threshold, .. } => {
+                format!("{} {} {not}below {threshold}{held}", column.name(), column.value(r))
+            }
+            Condition::ControllerState(s) => format!("controller {not}in {}{held}", s.label()),
+            Condition::ControllerFault { name, .. } => format!("controller fault {name} {not}set{held}"),
+        }
+    }
+}
+
+/// A trigger being watched through a run: fires once, when its condition has held for its hold
+/// time (a step's record is judged at the step's end).
+#[derive(Clone, Copy, Debug)]
+pub struct TriggerWatch {
+    /// The trigger.
+    pub trigger: Trigger,
+    since_us: Option<u64>,
+    fired: bool,
+}
+
+impl TriggerWatch {
+    /// Watches `trigger`.
+    pub fn new(trigger: Trigger) -> Self {
+        Self { trigger, since_us: None, fired: false }
+    }
+
+    /// Looks at the record of a step that ended at `end_us`; `true` once, when it fires.
+    pub fn fires(&mut self, r: &crate::record::StepRecord, end_us: u64) -> bool {
+        if self.fired {
+            return false;
+        }
+        if self.trigger.holds(r, self.since_us.is_some()) {
+            let since = *self.since_us.get_or_insert(end_us);
+            if end_us - since >= self.trigger.hold_us {
+                self.fired = true;
+                return true;
+            }
+        } else {
+            self.since_us = None;
+        }
+        false
+    }
 }
 
 fn star() -> String {
@@ -307,6 +454,9 @@ pub enum FaultSpec {
         #[serde(default)]
         from_s: f64,
         until_s: Option<f64>,
+        when: Option<TriggerSpec>,
+        stop_when: Option<TriggerSpec>,
+        for_s: Option<f64>,
         probability: Option<f64>,
         burst: Option<u32>,
     },
@@ -317,6 +467,9 @@ pub enum FaultSpec {
         #[serde(default)]
         from_s: f64,
         until_s: Option<f64>,
+        when: Option<TriggerSpec>,
+        stop_when: Option<TriggerSpec>,
+        for_s: Option<f64>,
         delay_ms: f64,
     },
     /// Frames sent twice (each with `probability`, default 1).
@@ -326,6 +479,9 @@ pub enum FaultSpec {
         #[serde(default)]
         from_s: f64,
         until_s: Option<f64>,
+        when: Option<TriggerSpec>,
+        stop_when: Option<TriggerSpec>,
+        for_s: Option<f64>,
         #[serde(default = "one")]
         probability: f64,
     },
@@ -336,6 +492,9 @@ pub enum FaultSpec {
         #[serde(default)]
         from_s: f64,
         until_s: Option<f64>,
+        when: Option<TriggerSpec>,
+        stop_when: Option<TriggerSpec>,
+        for_s: Option<f64>,
     },
     /// One bit flipped after the CRC (each frame with `probability`, default 1).
     Corrupt {
@@ -344,6 +503,9 @@ pub enum FaultSpec {
         #[serde(default)]
         from_s: f64,
         until_s: Option<f64>,
+        when: Option<TriggerSpec>,
+        stop_when: Option<TriggerSpec>,
+        for_s: Option<f64>,
         #[serde(default = "one")]
         probability: f64,
     },
@@ -354,6 +516,9 @@ pub enum FaultSpec {
         #[serde(default)]
         from_s: f64,
         until_s: Option<f64>,
+        when: Option<TriggerSpec>,
+        stop_when: Option<TriggerSpec>,
+        for_s: Option<f64>,
     },
     /// A flood of random payloads on the message's id from a third node.
     Babble {
@@ -361,6 +526,9 @@ pub enum FaultSpec {
         #[serde(default)]
         from_s: f64,
         until_s: Option<f64>,
+        when: Option<TriggerSpec>,
+        stop_when: Option<TriggerSpec>,
+        for_s: Option<f64>,
         rate_per_ms: u32,
     },
     /// Every controller frame (or one controller message) lost.
@@ -370,12 +538,18 @@ pub enum FaultSpec {
         #[serde(default)]
         from_s: f64,
         until_s: Option<f64>,
+        when: Option<TriggerSpec>,
+        stop_when: Option<TriggerSpec>,
+        for_s: Option<f64>,
     },
     /// The plant's node off the bus in both directions.
     BusOff {
         #[serde(default)]
         from_s: f64,
         until_s: Option<f64>,
+        when: Option<TriggerSpec>,
+        stop_when: Option<TriggerSpec>,
+        for_s: Option<f64>,
     },
     /// A third node sends well-formed frames of the message (right CRC, the next counter) with
     /// random signal values, once per cycle.
@@ -384,6 +558,9 @@ pub enum FaultSpec {
         #[serde(default)]
         from_s: f64,
         until_s: Option<f64>,
+        when: Option<TriggerSpec>,
+        stop_when: Option<TriggerSpec>,
+        for_s: Option<f64>,
     },
     /// The message's payload sent under another message's id (incorrect addressing).
     Misaddress {
@@ -392,7 +569,65 @@ pub enum FaultSpec {
         #[serde(default)]
         from_s: f64,
         until_s: Option<f64>,
+        when: Option<TriggerSpec>,
+        stop_when: Option<TriggerSpec>,
+        for_s: Option<f64>,
     },
+}
+
+impl FaultSpec {
+    /// `when`, `stop_when` and `for_s`: when its window opens and closes if a condition says so.
+    pub fn triggers(&self) -> (Option<&TriggerSpec>, Option<&TriggerSpec>, Option<f64>) {
+        match self {
+            FaultSpec::Drop { when, stop_when, for_s, .. }
+            | FaultSpec::Delay { when, stop_when, for_s, .. }
+            | FaultSpec::Duplicate { when, stop_when, for_s, .. }
+            | FaultSpec::Reorder { when, stop_when, for_s, .. }
+            | FaultSpec::Corrupt { when, stop_when, for_s, .. }
+            | FaultSpec::Freeze { when, stop_when, for_s, .. }
+            | FaultSpec::Babble { when, stop_when, for_s, .. }
+            | FaultSpec::Silence { when, stop_when, for_s, .. }
+            | FaultSpec::BusOff { when, stop_when, for_s, .. }
+            | FaultSpec::Masquerade { when, stop_when, for_s, .. }
+            | FaultSpec::Misaddress { when, stop_when, for_s, .. } => (when.as_ref(), stop_when.as_ref(), *for_s),
+        }
+    }
+
+    /// `from_s`.
+    pub fn from_s(&self) -> f64 {
+        match self {
+            FaultSpec::Drop { from_s, .. }
+            | FaultSpec::Delay { from_s, .. }
+            | FaultSpec::Duplicate { from_s, .. }
+            | FaultSpec::Reorder { from_s, .. }
+            | FaultSpec::Corrupt { from_s, .. }
+            | FaultSpec::Freeze { from_s, .. }
+            | FaultSpec::Babble { from_s, .. }
+            | FaultSpec::Silence { from_s, .. }
+            | FaultSpec::BusOff { from_s, .. }
+            | FaultSpec::Masquerade { from_s, .. }
+            | FaultSpec::Misaddress { from_s, .. } => *from_s,
+        }
+    }
+}
+
+/// What can be injected into a run under way, as written: `[[event]]` and `[[fault]]` tables.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub(super) struct RawInjection {
+    #[serde(default)]
+    pub(super) event: Vec<EventSpec>,
+    #[serde(default)]
+    pub(super) fault: Vec<FaultSpec>,
+}
+
+/// An event or a fault for a run under way, validated.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Injected {
+    /// A plant event.
+    Event(Box<EventSpec>),
+    /// A bus fault.
+    Fault(Fault),
 }
 
 /// How drop picks its frames.
@@ -476,6 +711,12 @@ pub struct Fault {
     pub from_s: f64,
     /// Window end, s (`None`: the end of the run).
     pub until_s: Option<f64>,
+    /// The window opens when this fires (`from_s` is then 0).
+    pub start: Option<Trigger>,
+    /// The window closes when this fires.
+    pub stop: Option<Trigger>,
+    /// The window closes this long after it opened, µs.
+    pub for_us: Option<u64>,
 }
 
 impl Fault {
