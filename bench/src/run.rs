@@ -737,7 +737,10 @@ impl<'s> Runner<'s> {
         })
     }
 
-    /// What the observer asked for, applied at the step that starts at `now_us`.
+    /// What the observer asked for, applied at the step that starts at `now_us`. (Cold, and
+    /// never inlined, like `watch`: the step of a run without them stays as it was.)
+    #[cold]
+    #[inline(never)]
     fn apply_commands(&mut self, now_us: u64) {
         let t_s = now_us as f64 * 1e-6;
         let why = || "injected at run time".to_string();
@@ -783,6 +786,7 @@ impl<'s> Runner<'s> {
 
     /// The triggers judged on the record of the step that ended at `end_us`: an event fires for
     /// the next step, a fault window opens or closes from it.
+    #[inline(never)]
     fn watch(&mut self, r: &StepRecord, end_us: u64) {
         let t_s = end_us as f64 * 1e-6;
         for (label, w, e) in &mut self.event_watches {
