@@ -379,5 +379,20 @@ then pass "a down interface is refused (exit 2, with the command), an up one nam
 else fail "down interface refused / up interface described (exit $rc, $rc_up)" "$O/down.log" "$O/up.log"; fi
 ip link del dev vcandown 2> /dev/null || true
 
+# 12. The Python package (issue 35) with an external controller over SocketCAN: a lockstep Bench
+#     stepped from Python equals the CLI's run frame for frame, a fault injected at run time is seen
+#     by the plant's supervision, a real-time Bench completes (tests/vcan/python_bench.py). The
+#     package is the wheel tools/test installed into .venv before the VM started.
+if [ -x .venv/bin/python ] && .venv/bin/python -c 'import regen_hil' 2> /dev/null; then
+    "${PIN_ECU[@]}" $B/regen-ecu --iface vcan0 > "$O/ecu_python.log" 2>&1 & ecu=$!
+    mkdir -p "$O/python"
+    "${PIN_PLANT[@]}" .venv/bin/python -B tests/vcan/python_bench.py --out "$O/python" > "$O/python.log" 2>&1; rc=$?
+    stop $ecu
+    if [ $rc = 0 ]; then pass "the Python package with regen-ecu over vcan0: $(tr '\n' ' ' < "$O/python.log")"
+    else fail "the Python package with regen-ecu over vcan0 (exit $rc)" "$O/python.log" "$O/ecu_python.log"; fi
+else
+    fail "the Python package with regen-ecu over vcan0: regen_hil is not installed in .venv (tools/python build)"
+fi
+
 echo "$failures SocketCAN check(s) failed"
 [ $failures = 0 ]
