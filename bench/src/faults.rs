@@ -76,6 +76,8 @@ struct Active {
     burst_left: u32,
     frozen: Option<Frame>,
     next_forge_us: u64,
+    /// Closed before its time (Injector::close).
+    changed: bool,
 }
 
 impl Active {
@@ -162,6 +164,7 @@ impl Injector {
             },
             frozen: None,
             next_forge_us: from_us,
+            changed: false,
             fault: f,
         });
     }
@@ -179,12 +182,16 @@ impl Injector {
         self.faults.len() - 1
     }
 
-    /// Opens fault `i`'s window at `now_us` (its trigger fired); `false` if it was already open.
+    /// Opens fault `i`'s window at `now_us` (its trigger fired); `false` if it cannot: it was
+    /// opened or cleared before, or its `until_s` has passed.
     pub fn open(&mut self, i: usize, now_us: u64) -> bool {
         let until = match self.faults.get(i) {
             Some(a) if a.from_us == NOT_YET => self.until_for(&a.fault, now_us),
             _ => return false,
         };
+        if until <= now_us {
+            return false;
+        }
         let a = &mut self.faults[i];
         a.from_us = now_us;
         a.next_forge_us = now_us;
@@ -192,15 +199,28 @@ impl Injector {
         true
     }
 
-    /// Closes fault `i`'s window at `now_us` (a stop trigger, or a clear at run time); a window
-    /// not yet open never opens.
-    pub fn close(&mut self, i: usize, now_us: u64) {
-        if let Some(a) = self.faults.get_mut(i) {
-            a.until_us = a.until_us.min(now_us);
-            if a.from_us == NOT_YET {
-                a.from_us = now_us;
+    /// Closes fault `i`'s window at `now_us` if it is open then (a stop trigger, or a clear at
+    /// run time); `false` if it was not.
+    pub fn close(&mut self, i: usize, now_us: u64) -> bool {
+        match self.faults.get_mut(i) {
+            Some(a) if a.open(now_us) => {
+                a.until_us = now_us;
+                a.changed = true;
+                true
             }
+            _ => false,
         }
+    }
+
+    /// Whether fault `i`'s window was closed before its time (its scenario's times are then not
+    /// what happened).
+    pub fn changed(&self, i: usize) -> bool {
+        self.faults.get(i).is_some_and(|a| a.changed)
+    }
+
+    /// Whether any fault, the scenario's or one added during the run, takes the plant off the bus.
+    pub fn any_bus_off(&self) -> bool {
+        self.faults.iter().any(|a| a.fault.kind == FaultKind::BusOff)
     }
 
     /// How many faults there are (the scenario's, then those added during the run).

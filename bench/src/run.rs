@@ -561,6 +561,11 @@ pub fn run(
     r.command_hook = obs.wants_commands();
     let mut status = Status::Completed;
     for k in 0..r.steps {
+        // A front end's commands first: a lockstep one may wait here, and a stop asked for while
+        // it waited ends the run before this step, not after it.
+        if r.command_hook {
+            obs.commands(k, &mut r.commands);
+        }
         if let Some(sig) = stop.requested() {
             status = Status::Interrupted(sig);
             break;
@@ -613,8 +618,9 @@ struct Runner<'s> {
     event_watches: Vec<(String, TriggerWatch, EventSpec)>,
     /// Faults that a trigger opens (and may close).
     fault_watches: Vec<FaultWatch>,
-    /// Events whose trigger fired at the end of the previous step: applied at this one.
-    due: Vec<EventSpec>,
+    /// Events whose trigger fired at the end of the previous step (label, why, event): applied
+    /// at this one.
+    due: Vec<(String, String, EventSpec)>,
     /// What the observer asked for before this step.
     commands: Vec<Command>,
     /// The observer gives commands ([`Observer::wants_commands`], asked once).
@@ -737,6 +743,21 @@ impl<'s> Runner<'s> {
         })
     }
 
+    /// Events whose trigger fired at the previous step's end, applied at the step that starts at
+    /// `now_us`, and recorded as they are.
+    #[cold]
+    #[inline(never)]
+    fn apply_due(&mut self, now_us: u64) {
+        let t_s = now_us as f64 * 1e-6;
+        for (label, why, e) in std::mem::take(&mut self.due) {
+            apply_event(&mut self.plant, &e, now_us, self.end_us, &mut self.sensors);
+            if e.sensor.is_some() {
+                self.tracker.fault_opens(now_us);
+            }
+            self.fired.push(Fired { t_s, what: format!("{label} applied"), why });
+        }
+    }
+
     /// What the observer asked for, applied at the step that starts at `now_us`. (Cold, and
     /// never inlined, like `watch`: the step of a run without them stays as it was.)
     #[cold]
@@ -775,10 +796,14 @@ impl<'s> Runner<'s> {
                     }
                 }
                 Command::ClearFaults => {
-                    for i in 0..self.injector.len() {
-                        self.injector.close(i, now_us);
-                    }
-                    self.fired.push(Fired { t_s, what: "every fault window closes".into(), why: why() });
+                    let closed = (0..self.injector.len()).filter(|&i| self.injector.close(i, now_us)).count();
+                    let sensors = self.sensors.len();
+                    self.sensors.clear();
+                    self.fired.push(Fired {
+                        t_s,
+                        what: format!("every open fault closes ({closed} bus fault windows, {sensors} sensor faults)"),
+                        why: why(),
+                    });
                 }
             }
         }
@@ -793,27 +818,28 @@ impl<'s> Runner<'s> {
             if w.fires(r, end_us) {
                 let why = w.trigger.why(r);
                 tracing::info!(step = r.k + 1, t_s = %format_args!("{t_s:.3}"), why = %why, "{label} fires");
-                self.fired.push(Fired { t_s, what: format!("{label} applied"), why });
-                if e.sensor.is_some() {
-                    self.tracker.fault_opens(end_us);
-                }
-                self.due.push(e.clone());
+                self.due.push((label.clone(), why, e.clone()));
             }
         }
         for w in &mut self.fault_watches {
             let fired = if !w.open {
                 w.start.fires(r, end_us).then(|| {
-                    w.open = self.injector.open(w.index, end_us);
-                    self.tracker.fault_opens(end_us);
-                    (w.start.trigger.why(r), "opens")
+                    // Fires once: a window cleared, or past its until_s, before it fired stays shut.
+                    w.open = true;
+                    if self.injector.open(w.index, end_us) {
+                        self.tracker.fault_opens(end_us);
+                        (w.start.trigger.why(r), "opens")
+                    } else {
+                        (
+                            format!("{}; it was cleared or its until_s had passed", w.start.trigger.why(r)),
+                            "does not open",
+                        )
+                    }
                 })
             } else {
                 let stop = w.stop.as_mut().map(|s| (s.fires(r, end_us), s.trigger));
                 match stop {
-                    Some((true, t)) => {
-                        self.injector.close(w.index, end_us);
-                        Some((t.why(r), "closes"))
-                    }
+                    Some((true, t)) if self.injector.close(w.index, end_us) => Some((t.why(r), "closes")),
                     _ => None,
                 }
             };
@@ -838,15 +864,10 @@ impl<'s> Runner<'s> {
         let pos = plant.state().position_m;
         self.events.due(t, pos, |e| apply_event(plant, e, now_us, end_us, sensors));
         if !self.due.is_empty() {
-            for e in self.due.drain(..) {
-                apply_event(plant, &e, now_us, end_us, sensors);
-            }
+            self.apply_due(now_us);
         }
-        if self.command_hook {
-            obs.commands(k, &mut self.commands);
-            if !self.commands.is_empty() {
-                self.apply_commands(now_us);
-            }
+        if !self.commands.is_empty() {
+            self.apply_commands(now_us);
         }
         let pedals_true = self.driver.step(t, self.plant.state().speed_mps, dt);
         let mut s = self.plant.sensors();
@@ -1160,13 +1181,13 @@ impl<'s> Runner<'s> {
         let mut outcomes = expect::scenario_outcomes(&self.scn.expects, &tracker.watches, &metrics);
         outcomes.extend(expect::hardware_outcomes(&self.scn.expects, &metrics));
         outcomes.extend(expect::contract_outcomes(&self.scn.expects, &metrics));
-        let injects_bus_off = self.scn.faults.iter().any(|f| f.kind == crate::scenario::FaultKind::BusOff);
+        let injects_bus_off = self.injector.any_bus_off();
         outcomes.extend(expect::bus_outcomes(&self.scn.expects, &metrics, injects_bus_off));
         outcomes.extend(timing::judge(&timing));
         let end_us = self.steps_done * self.dt_us;
         let fault_windows = (0..self.injector.len())
             .filter_map(|i| match self.scn.faults.get(i) {
-                Some(f) if f.start.is_none() => Some(timed_window(f, sim_s)),
+                Some(f) if f.start.is_none() && !self.injector.changed(i) => Some(timed_window(f, sim_s)),
                 _ => self.injector.window(i, end_us),
             })
             .collect();

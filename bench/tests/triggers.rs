@@ -124,6 +124,14 @@ fn hold_time_and_hysteresis_as_a_schmitt_trigger() {
     // Without a hold time, at the first step it holds; inverted, at the first it does not.
     assert_eq!(fires_at("{ signal = \"soc\", above = 0.9 }", &dip), Some(1));
     assert_eq!(fires_at("{ signal = \"soc\", above = 0.9, not = true }", &dip[1..]), Some(2));
+    // Inverted with a band: "not above 0.5" holds from a first value below 0.5, as "below 0.5"
+    // would; the band applies only once the plain condition has been true.
+    assert_eq!(fires_at("{ signal = \"soc\", above = 0.5, hysteresis = 0.1, not = true }", &[0.48, 0.6]), Some(0));
+    assert_eq!(fires_at("{ signal = \"soc\", above = 0.5, hysteresis = 0.1, not = true }", &[0.6, 0.45, 0.3]), Some(2));
+    // A controller condition is unknown until the controller is heard: inverted, it does not
+    // hold either (these records have never heard it).
+    assert_eq!(fires_at("{ controller_fault = \"BmsLimit\", not = true }", &[0.5; 20]), None);
+    assert_eq!(fires_at("{ controller_state = \"Init\" }", &[0.5; 20]), None);
     // Fires once.
     let scn = parse("[[event]]\nwhen = { signal = \"soc\", above = 0.9 }\nmu = 0.1\n").unwrap();
     let mut w = bench::scenario::TriggerWatch::new(scn.events[0].trigger.unwrap());
@@ -191,6 +199,29 @@ fn commands_between_steps_act_at_their_step() {
     assert_eq!(what, [("event (injected) applied", 1.5), ("fault (injected) silence * opens", 2.0)]);
     let (_, from, until) = &r.fault_windows[0];
     assert_eq!((*from, *until), (2.0, 2.1));
+}
+
+#[test]
+fn a_clear_closes_the_open_windows_and_a_trigger_past_its_until_s_opens_none() {
+    // fault[0]'s trigger fires at 2.9 s, after its until_s: it does not open, and says so. A
+    // clear at 1 s closes fault[1]'s open window and leaves fault[0] waiting on its trigger.
+    let scn = parse(
+        "[[fault]]\nkind = \"drop\"\nmessage = \"EcuFast\"\nprobability = 1.0\nwhen = { signal = \"speed_kph\", below = 40 }\nuntil_s = 2.0\n\
+         [[fault]]\nkind = \"corrupt\"\nmessage = \"PlantBattery\"\nfrom_s = 0.5\nuntil_s = 5\n",
+    )
+    .unwrap();
+    let mut keep = Keep { rows: Vec::new(), inject: vec![(1000, Command::ClearFaults)] };
+    let r = run_keep(&scn, &mut keep);
+    let what: Vec<&str> = r.triggers.iter().map(|t| t.what.as_str()).collect();
+    assert_eq!(
+        what,
+        ["every open fault closes (1 bus fault windows, 0 sensor faults)", "fault[0] drop EcuFast does not open"],
+        "{:?}",
+        r.triggers
+    );
+    assert_eq!(r.fault_counts.dropped, 0);
+    // The timed window is reported as it happened: 0.5 s to the clear at 1 s, not to 5 s.
+    assert_eq!(r.fault_windows, [("corrupt PlantBattery".to_string(), 0.5, 1.0)]);
 }
 
 #[test]

@@ -91,17 +91,22 @@ def _value(v: Any, where: str) -> str:
             raise ScenarioError(f"{where}: {v} is not a number a scenario can hold (expected a finite number)")
         return repr(float(v))
     if isinstance(v, str):
-        return json.dumps(v, ensure_ascii=False)
+        return _string(v)
     if isinstance(v, os.PathLike):
-        return json.dumps(os.fspath(v), ensure_ascii=False)
+        return _string(os.fspath(v))
     if isinstance(v, Mapping):
-        return "{ " + ", ".join(f"{_key(k)} = {_value(x, f'{where}.{k}')}" for k, x in v.items()) + " }"
+        items = [f"{_key(k)} = {_value(x, f'{where}.{k}')}" for k, x in v.items() if x is not None]
+        return "{ " + ", ".join(items) + " }"
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_value(x, f"{where}[{i}]") for i, x in enumerate(v)) + "]"
-    try:  # numpy scalars
-        return _value(v.item(), where)
-    except AttributeError:
-        raise ScenarioError(f"{where}: a {type(v).__name__} cannot go into a scenario") from None
+    if hasattr(v, "tolist"):  # numpy scalars and arrays
+        return _value(v.tolist(), where)
+    raise ScenarioError(f"{where}: a {type(v).__name__} cannot go into a scenario")
+
+
+def _string(s: str) -> str:
+    # JSON's escapes are TOML's, but for DEL, which TOML's basic strings do not take raw.
+    return json.dumps(s, ensure_ascii=False).replace("\x7f", "\\u007f")
 
 
 def to_toml(table: Mapping[str, Any]) -> str:
@@ -114,6 +119,8 @@ def to_toml(table: Mapping[str, Any]) -> str:
         for k, v in t.items():
             if not isinstance(k, str):
                 raise ScenarioError(f"{prefix or 'scenario'}: key {k!r} is not a string")
+            if v is None:  # not set: the default
+                continue
             if isinstance(v, Mapping) and not (prefix and _inline(v)):
                 subs.append(("table", k, v))
             elif isinstance(v, (list, tuple)) and v and all(isinstance(x, Mapping) for x in v):
@@ -224,6 +231,7 @@ def _options(
     bitrate_bps: Optional[int] = None,
     step_timeout_s: Optional[float] = None,
     log_epoch_s: Optional[float] = None,
+    signals: bool = True,
 ) -> types.SimpleNamespace:
     if controller not in ("builtin", "external"):
         raise RunError(f"controller {controller!r}: expected builtin or external")
@@ -240,6 +248,7 @@ def _options(
         bitrate_bps=bitrate_bps,
         step_timeout_s=step_timeout_s,
         log_epoch_s=log_epoch_s,
+        signals=signals,
     )
 
 
@@ -258,7 +267,9 @@ def run(scenario: Union[Scenario, PathLike, Mapping[str, Any]], **options: Any) 
     "socketcan:IFACE", "slcan:tcp:HOST:PORT"), ``controller`` ("builtin" or "external"),
     ``strategy``, ``rate_hz``, ``seed``, ``out`` (default ``out/NAME``), ``record`` (False: no
     evidence folder, the summary and signals in memory only), ``frames`` (False: no frames.log),
-    ``bitrate_bps``, ``step_timeout_s``, ``log_epoch_s``. The GIL is released while it runs."""
+    ``bitrate_bps``, ``step_timeout_s``, ``log_epoch_s``, ``signals`` (False: keep no signals in
+    memory, for day-long runs; signals.csv is still written). The GIL is released while it runs,
+    and a Ctrl-C stops the run between two steps (its evidence says interrupted) and is raised."""
     return Result(_native.run(_scenario(scenario), _options(**options)))
 
 
@@ -391,4 +402,4 @@ class Bench:
 
 
 def _table(t: Mapping[str, Any]) -> str:
-    return "\n".join(f"{_key(k)} = {_value(v, k)}" for k, v in t.items()) + "\n"
+    return "\n".join(f"{_key(k)} = {_value(v, k)}" for k, v in t.items() if v is not None) + "\n"

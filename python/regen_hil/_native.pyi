@@ -36,7 +36,7 @@ class Scenario:
 class Done:
     summary_json: str
     code: int
-    out: Optional[str]
+    out: Optional[PathLike[str]]
     write_error: Optional[str]
     def signals(self) -> dict[str, npt.NDArray[np.float64]]: ...
 
@@ -47,12 +47,13 @@ class _Options:
     strategy: Optional[str]
     rate_hz: Optional[float]
     seed: Optional[int]
-    out: Optional[str]
+    out: Optional[PathLike[str]]
     record: bool
     frames: bool
     bitrate_bps: Optional[int]
     step_timeout_s: Optional[float]
     log_epoch_s: Optional[float]
+    signals: bool
 
 class Bench:
     steps_total: int

@@ -149,6 +149,7 @@ struct Options {
     bitrate_bps: Option<u32>,
     step_timeout_s: Option<f64>,
     log_epoch_s: Option<f64>,
+    signals: bool,
 }
 
 /// The plan, with the defaults `hilbench run` gives: a virtual bus at its default bitrate, the
@@ -178,22 +179,25 @@ fn plan(scn: &bench::scenario::Scenario, o: &Options) -> PyResult<RunPlan> {
     RunPlan::new(scn.clone(), &req).map_err(run_err)
 }
 
-/// `signals.csv`'s rows, kept in memory column by column.
+/// `signals.csv`'s rows, kept in memory column by column (or not at all: `signals=False`).
 struct Columns {
     every: u64,
+    keep: bool,
     cols: Vec<Vec<f64>>,
 }
 
 impl Columns {
-    fn new(rate_hz: f64, steps: u64) -> Self {
-        // The evidence's own sampling (bench::exec: every 10 ms).
+    fn new(rate_hz: f64, steps: u64, keep: bool) -> Self {
+        // The evidence's own sampling (bench::exec: every 10 ms). Reserved up to an hour's rows;
+        // a longer run grows the columns as it goes.
         let every = ((0.01 * rate_hz).round() as u64).max(1);
-        let rows = usize::try_from(steps / every + 1).unwrap_or(0).min(1 << 24);
-        Self { every, cols: Column::ALL.iter().map(|_| Vec::with_capacity(rows)).collect() }
+        let rows = if keep { usize::try_from(steps / every + 1).unwrap_or(0).min(360_000) } else { 0 };
+        let cols = if keep { Column::ALL.iter().map(|_| Vec::with_capacity(rows)).collect() } else { Vec::new() };
+        Self { every, keep, cols }
     }
 
     fn push(&mut self, r: &StepRecord) {
-        if r.k.is_multiple_of(self.every) {
+        if self.keep && r.k.is_multiple_of(self.every) {
             for (col, c) in self.cols.iter_mut().zip(Column::ALL) {
                 col.push(c.value(r));
             }
@@ -227,7 +231,7 @@ struct Done {
 #[pymethods]
 impl Done {
     /// The signals as numpy arrays by column name (each column moved into its array once, not
-    /// copied row by row; later calls return the same arrays).
+    /// copied row by row; later calls return the same arrays). Empty with `signals=False`.
     fn signals(&mut self, py: Python<'_>) -> PyResult<Py<PyDict>> {
         if let Some(d) = &self.arrays {
             return Ok(d.clone_ref(py));
@@ -257,19 +261,67 @@ fn done_of(d: bench::exec::Done, cols: Vec<Vec<f64>>) -> Done {
     }
 }
 
-/// Runs a scenario to its end, as `hilbench run` does (the same plan, executor and evidence),
-/// without holding the GIL.
+/// A panic's message.
+fn panic_text(p: &(dyn std::any::Any + Send)) -> String {
+    let what = p.downcast_ref::<&str>().map(|s| s.to_string()).or_else(|| p.downcast_ref::<String>().cloned());
+    format!("the run's thread panicked: {}", what.unwrap_or_else(|| "(no message)".into()))
+}
+
+/// How often a wait with the GIL released looks at Python's signals (Ctrl-C).
+const SIGNAL_POLL: Duration = Duration::from_millis(100);
+
+/// SIGINT's number: a Ctrl-C in Python stops the run as SIGINT stops `hilbench run` (exit 130).
+const SIGINT: usize = 2;
+
+/// Checks Python's signals from a thread that released the GIL.
+fn python_signals() -> PyResult<()> {
+    Python::attach(|py| py.check_signals())
+}
+
+/// Runs a scenario to its end, as `hilbench run` does (the same plan, executor and evidence).
+/// The run has a thread of its own while this one waits with the GIL released; a Ctrl-C stops
+/// it between two steps (exit 130, the evidence says interrupted) and is raised once its
+/// evidence is written.
 #[pyfunction]
 fn run(py: Python<'_>, scenario: &Scenario, options: Options) -> PyResult<Done> {
     let plan = plan(&scenario.inner, &options)?;
     let steps = (plan.scenario.duration_s() * plan.rate_hz).round() as u64;
-    py.detach(move || {
-        let mut cols = Columns::new(plan.rate_hz, steps);
-        let hooks = Hooks { observer: Some(&mut cols), ..Hooks::default() };
-        let done = execute(&plan, hooks, &StopFlag::default());
-        done.map(|d| done_of(d, cols.cols))
-    })
-    .map_err(run_err)
+    let stop = StopFlag::default();
+    let flag = stop.clone();
+    let keep = options.signals;
+    let (done, interrupt) = py.detach(move || {
+        let waiter = std::thread::current();
+        let worker = std::thread::Builder::new().name("regen-hil-run".into()).spawn(move || {
+            let mut cols = Columns::new(plan.rate_hz, steps, keep);
+            let hooks = Hooks { observer: Some(&mut cols), ..Hooks::default() };
+            let done = execute(&plan, hooks, &flag).map(|d| done_of(d, std::mem::take(&mut cols.cols)));
+            waiter.unpark();
+            done
+        });
+        let worker = match worker {
+            Ok(w) => w,
+            Err(e) => return (Err(format!("cannot start the run's thread: {e}")), None),
+        };
+        let mut interrupt = None;
+        while !worker.is_finished() {
+            std::thread::park_timeout(SIGNAL_POLL);
+            if interrupt.is_none()
+                && let Err(e) = python_signals()
+            {
+                stop.0.store(SIGINT, Ordering::Relaxed);
+                interrupt = Some(e);
+            }
+        }
+        let done = match worker.join() {
+            Ok(d) => d.map_err(|e| e.to_string()),
+            Err(p) => Err(panic_text(p.as_ref())),
+        };
+        (done, interrupt)
+    });
+    if let Some(e) = interrupt {
+        return Err(e);
+    }
+    done.map_err(RunError::new_err)
 }
 
 /// What Python and the run's thread share.
@@ -282,17 +334,23 @@ struct Shared {
     /// gate's lock) only while it is 0; the run counts it down, or sets it to 0 when a trigger
     /// fires.
     budget: AtomicU64,
-    /// Lockstep: chunks the run has ended (Python waits for this to move).
+    /// Lockstep: chunks the run has ended (Python waits for this to move). Bumped holding the
+    /// lock.
     chunks: AtomicU64,
     /// Lockstep: the gate holds something for the run (commands, a trigger, a release): the run
     /// looks at it before its next step. Set and cleared holding the lock.
     attention: AtomicBool,
+    /// The `run_until` being waited for (0: none) and the last one whose trigger fired.
+    until_gen: AtomicU64,
+    fired_gen: AtomicU64,
+    /// `run_until` calls so far (each one's generation is unique).
+    generations: AtomicU64,
     lockstep: bool,
     steps_total: u64,
     stop: StopFlag,
 }
 
-/// The latest step and the link's counters, as the run last published them.
+/// The latest step and the link's counters after it, as the run last published them.
 #[derive(Clone, Copy)]
 struct Latest {
     row: [f64; Column::COUNT],
@@ -307,9 +365,8 @@ struct Gate {
     started: bool,
     commands: Vec<Command>,
     latest: Option<Latest>,
-    /// `run_until`'s trigger, and whether it fired.
-    until: Option<TriggerWatch>,
-    until_fired: bool,
+    /// A `run_until` trigger for the run to take (with its generation).
+    until: Option<(u64, TriggerWatch)>,
     finished: Option<Result<Done, String>>,
     /// The run has ended (`finished` may have been taken since).
     ended: bool,
@@ -352,45 +409,49 @@ struct Link {
     shared: Arc<Shared>,
     cols: Columns,
     dt_us: u64,
-    health: Option<Health>,
     started: bool,
-    /// Lockstep: a `run_until` trigger is being watched.
-    watching: bool,
+    /// The `run_until` trigger taken from the gate, judged on every record without the lock.
+    until: Option<(u64, TriggerWatch)>,
     /// Lockstep: finish() opened the gate for the rest of the run.
     released: bool,
+    /// The latest record's row, published with its health (on_health follows on_step).
+    row: [f64; Column::COUNT],
+    /// Lockstep: this step ends a chunk.
+    end_of_chunk: bool,
+    /// Steps completed with the latest record.
+    k_done: u64,
 }
 
 impl Link {
-    fn publish(&self, g: &mut Gate, r: &StepRecord) {
-        let mut row = [0.0; Column::COUNT];
-        for (v, c) in row.iter_mut().zip(Column::ALL) {
-            *v = c.value(r);
-        }
-        g.latest = Some(Latest { row, health: self.health });
-    }
-
-    /// Judges the `run_until` trigger on `r`; true when it fired.
-    fn until(&self, g: &mut Gate, r: &StepRecord) -> bool {
-        let fired = g.until.as_mut().is_some_and(|w| w.fires(r, (r.k + 1) * self.dt_us));
-        if fired {
-            g.until = None;
-            g.until_fired = true;
-        }
-        fired
-    }
-
-    fn look(&mut self, out: &mut Vec<Command>) {
+    fn look(&mut self, g: &mut Gate, out: &mut Vec<Command>) {
         let sh = &self.shared;
-        let mut g = sh.lock();
         if !self.started {
             self.started = true;
             g.started = true;
             sh.cv.notify_all();
         }
         out.append(&mut g.commands);
-        self.watching = g.until.is_some();
+        if let Some(u) = g.until.take() {
+            self.until = Some(u);
+        }
         self.released = g.released;
-        sh.attention.store(false, Ordering::Release);
+    }
+
+    /// Judges the `run_until` trigger on `r` (dropped once Python no longer waits for it); true
+    /// when it fired.
+    fn until_fires(&mut self, r: &StepRecord) -> bool {
+        let Some((generation, w)) = self.until.as_mut() else { return false };
+        let sh = &self.shared;
+        if sh.until_gen.load(Ordering::Acquire) != *generation {
+            self.until = None;
+            return false;
+        }
+        if w.fires(r, (r.k + 1) * self.dt_us) {
+            sh.fired_gen.store(*generation, Ordering::Release);
+            self.until = None;
+            return true;
+        }
+        false
     }
 }
 
@@ -404,24 +465,20 @@ impl Observer for Link {
         if !sh.lockstep {
             // Real time: never wait; a mailbox found locked is read at the next step.
             if let Ok(mut g) = sh.gate.try_lock() {
-                if !g.started {
-                    g.started = true;
-                    sh.cv.notify_all();
-                }
-                out.append(&mut g.commands);
+                self.look(&mut g, out);
             }
             return;
         }
         if !self.started || sh.attention.load(Ordering::Acquire) {
-            self.look(out);
+            let mut g = sh.lock();
+            self.look(&mut g, out);
+            sh.attention.store(false, Ordering::Release);
         }
         loop {
             if self.released || sh.stop.requested().is_some() {
                 return;
             }
-            let b = sh.budget.load(Ordering::Acquire);
-            if b > 0 {
-                sh.budget.store(b - 1, Ordering::Release);
+            if sh.budget.fetch_update(Ordering::AcqRel, Ordering::Acquire, |b| b.checked_sub(1)).is_ok() {
                 return;
             }
             // The chunk is over: wait for the next, yielding first, then asleep.
@@ -433,40 +490,33 @@ impl Observer for Link {
                 }
             }
             if sh.attention.load(Ordering::Acquire) {
-                self.look(out);
+                let mut g = sh.lock();
+                self.look(&mut g, out);
+                sh.attention.store(false, Ordering::Release);
             }
         }
     }
 
     fn on_step(&mut self, r: &StepRecord) -> Result<(), bench::BenchError> {
         self.cols.push(r);
+        let fired = self.until_fires(r);
         let sh = &self.shared;
-        let done = r.k + 1;
+        self.k_done = r.k + 1;
         if sh.lockstep {
-            let mut end_of_chunk = done == sh.steps_total || (!self.released && sh.budget.load(Ordering::Acquire) == 0);
-            if self.watching || end_of_chunk {
-                let mut g = sh.lock();
-                if self.watching && self.until(&mut g, r) {
-                    self.watching = false;
-                    sh.budget.store(0, Ordering::Release);
-                    end_of_chunk = true;
-                }
-                if end_of_chunk {
-                    self.publish(&mut g, r);
-                }
+            if fired {
+                sh.budget.store(0, Ordering::Release);
             }
-            sh.steps_done.store(done, Ordering::Release);
-            if end_of_chunk {
-                sh.chunks.fetch_add(1, Ordering::AcqRel);
-                sh.cv.notify_all();
+            self.end_of_chunk =
+                self.k_done == sh.steps_total || (!self.released && (fired || sh.budget.load(Ordering::Acquire) == 0));
+            if !self.end_of_chunk {
+                sh.steps_done.store(self.k_done, Ordering::Release);
+                return Ok(());
             }
         } else {
-            if let Ok(mut g) = sh.gate.try_lock() {
-                self.publish(&mut g, r);
-                self.until(&mut g, r);
-            }
-            sh.steps_done.store(done, Ordering::Release);
-            sh.cv.notify_all();
+            sh.steps_done.store(self.k_done, Ordering::Release);
+        }
+        for (v, c) in self.row.iter_mut().zip(Column::ALL) {
+            *v = c.value(r);
         }
         Ok(())
     }
@@ -476,17 +526,37 @@ impl Observer for Link {
     }
 
     fn on_health(&mut self, h: &Health) -> Result<(), bench::BenchError> {
-        // Published with the next step's record (on_health follows on_step).
-        self.health = Some(*h);
+        let sh = &self.shared;
+        let latest = Latest { row: self.row, health: Some(*h) };
+        if sh.lockstep {
+            if !self.end_of_chunk {
+                return Ok(());
+            }
+            // Published, counted and told holding the lock: Python, which checks under it,
+            // cannot miss the end of its chunk.
+            let mut g = sh.lock();
+            g.latest = Some(latest);
+            sh.steps_done.store(self.k_done, Ordering::Release);
+            sh.chunks.fetch_add(1, Ordering::AcqRel);
+            sh.cv.notify_all();
+        } else {
+            if let Ok(mut g) = sh.gate.try_lock() {
+                g.latest = Some(latest);
+            }
+            sh.cv.notify_all();
+        }
         Ok(())
     }
 }
 
 /// A run under way, driven from Python.
-#[pyclass(module = "regen_hil._native")]
+#[pyclass(frozen, module = "regen_hil._native")]
 struct Bench {
     shared: Arc<Shared>,
-    thread: Option<JoinHandle<()>>,
+    thread: Mutex<Option<JoinHandle<()>>>,
+    /// One Python thread drives the bench at a time.
+    driver: Mutex<()>,
+    injected: AtomicU64,
     #[pyo3(get)]
     steps_total: u64,
     #[pyo3(get)]
@@ -494,6 +564,9 @@ struct Bench {
     #[pyo3(get)]
     lockstep: bool,
 }
+
+/// Most events and faults injected into one run.
+const MAX_INJECTED: u64 = 10_000;
 
 #[pymethods]
 impl Bench {
@@ -504,6 +577,7 @@ impl Bench {
         let plan = plan(&scenario.inner, &options)?;
         let steps_total = (plan.scenario.duration_s() * plan.rate_hz).round() as u64;
         let lockstep = plan.mode.is_lockstep();
+        let dt_s = plan.step_us as f64 * 1e-6;
         let shared = Arc::new(Shared {
             gate: Mutex::new(Gate::default()),
             cv: Condvar::new(),
@@ -511,29 +585,42 @@ impl Bench {
             budget: AtomicU64::new(0),
             chunks: AtomicU64::new(0),
             attention: AtomicBool::new(false),
+            until_gen: AtomicU64::new(0),
+            fired_gen: AtomicU64::new(0),
+            generations: AtomicU64::new(0),
             lockstep,
             steps_total,
             stop: StopFlag::default(),
         });
         let sh = shared.clone();
+        let keep = options.signals;
         let thread = std::thread::Builder::new()
             .name("regen-hil-run".into())
             .spawn(move || {
                 let dt_us = plan.step_us;
                 let mut link = Link {
                     shared: sh.clone(),
-                    cols: Columns::new(plan.rate_hz, steps_total),
+                    cols: Columns::new(plan.rate_hz, steps_total, keep),
                     dt_us,
-                    health: None,
                     started: false,
-                    watching: false,
+                    until: None,
                     released: false,
+                    row: [0.0; Column::COUNT],
+                    end_of_chunk: false,
+                    k_done: 0,
                 };
-                let hooks = Hooks { observer: Some(&mut link), ..Hooks::default() };
-                let done = execute(&plan, hooks, &sh.stop);
+                // Whatever happens here, Python hears that the run has ended.
+                let done = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+                    let hooks = Hooks { observer: Some(&mut link), ..Hooks::default() };
+                    execute(&plan, hooks, &sh.stop).map_err(|e| e.to_string())
+                }));
                 let cols = std::mem::take(&mut link.cols.cols);
+                let done = match done {
+                    Ok(d) => d.map(|d| done_of(d, cols)),
+                    Err(p) => Err(panic_text(p.as_ref())),
+                };
                 let mut g = sh.lock();
-                g.finished = Some(done.map(|d| done_of(d, cols)).map_err(|e| e.to_string()));
+                g.finished = Some(done);
                 g.ended = true;
                 g.started = true;
                 sh.cv.notify_all();
@@ -541,9 +628,11 @@ impl Bench {
             .map_err(|e| RunError::new_err(format!("cannot start the run's thread: {e}")))?;
         let me = Self {
             shared,
-            thread: Some(thread),
+            thread: Mutex::new(Some(thread)),
+            driver: Mutex::new(()),
+            injected: AtomicU64::new(0),
             steps_total,
-            dt_s: 1.0 / options.rate_hz.unwrap_or(scenario.inner.run.rate_hz),
+            dt_s,
             lockstep,
         };
         let sh = me.shared.clone();
@@ -576,22 +665,25 @@ impl Bench {
     }
 
     /// Runs `n` more steps (lockstep) or waits for `n` more to pass (real time); returns the
-    /// steps completed, fewer than asked when the run ends first.
-    fn step(&self, py: Python<'_>, n: u64) -> u64 {
+    /// steps completed, fewer than asked when the run ends first. A Ctrl-C stops the run (as
+    /// SIGINT) and is raised.
+    fn step(&self, py: Python<'_>, n: u64) -> PyResult<u64> {
+        let _driving = self.driver.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         let sh = self.shared.clone();
-        py.detach(move || advance(&sh, n, None).0)
+        py.detach(move || advance(&sh, n, None)).map(|(done, _)| done)
     }
 
     /// Runs until `trigger` (a trigger's TOML fields, checked like a scenario's `when`) fires, at
     /// most `max_steps` more; returns (steps completed, fired).
     fn run_until_trigger(&self, py: Python<'_>, trigger: &str, max_steps: u64) -> PyResult<(u64, bool)> {
         let t = bench::scenario::Scenario::parse_trigger(trigger, "run_until").map_err(scenario_err)?;
+        let _driving = self.driver.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
         let sh = self.shared.clone();
-        Ok(py.detach(move || advance(&sh, max_steps, Some(TriggerWatch::new(t)))))
+        py.detach(move || advance(&sh, max_steps, Some(TriggerWatch::new(t))))
     }
 
-    /// The latest step's signals in `columns()` order, with the link's counters as JSON, or
-    /// `None` before the first step.
+    /// The latest step's signals in `columns()` order, with the link's counters after it as JSON,
+    /// or `None` before the first step.
     fn latest(&self) -> Option<(Vec<f64>, String)> {
         let g = self.shared.lock();
         g.latest.map(|l| (l.row.to_vec(), health_json(l.health.as_ref())))
@@ -603,8 +695,11 @@ impl Bench {
         let items = bench::scenario::Scenario::parse_injection(toml, "inject").map_err(scenario_err)?;
         let n = items.len();
         let mut g = self.shared.lock();
-        if g.ended {
-            return Err(RunError::new_err("the run has ended: nothing more can be injected"));
+        self.accepting(&g)?;
+        if self.injected.fetch_add(n as u64, Ordering::AcqRel) + n as u64 > MAX_INJECTED {
+            return Err(RunError::new_err(format!(
+                "at most {MAX_INJECTED} events and faults can be injected into one run"
+            )));
         }
         g.commands.extend(items.into_iter().map(|i| match i {
             Injected::Event(e) => Command::Event(e),
@@ -614,12 +709,10 @@ impl Bench {
         Ok(n)
     }
 
-    /// Closes every open fault window at the next step.
+    /// Closes every open fault window (and sensor fault) at the next step.
     fn clear_faults(&self) -> PyResult<()> {
         let mut g = self.shared.lock();
-        if g.ended {
-            return Err(RunError::new_err("the run has ended"));
-        }
+        self.accepting(&g)?;
         g.commands.push(Command::ClearFaults);
         self.shared.attention.store(true, Ordering::Release);
         Ok(())
@@ -628,10 +721,10 @@ impl Bench {
     /// Runs to the end (or, with `stop`, ends the run now as SIGTERM would: not completed, exit
     /// 2) and returns what it left; the evidence is written by then.
     #[pyo3(signature = (stop = false))]
-    fn finish(&mut self, py: Python<'_>, stop: bool) -> PyResult<Done> {
+    fn finish(&self, py: Python<'_>, stop: bool) -> PyResult<Done> {
+        let thread = self.thread.lock().unwrap_or_else(std::sync::PoisonError::into_inner).take();
         let sh = self.shared.clone();
-        let thread = self.thread.take();
-        let done = py.detach(move || {
+        let (done, interrupt) = py.detach(move || {
             {
                 let mut g = sh.lock();
                 if stop {
@@ -641,11 +734,29 @@ impl Bench {
                 sh.attention.store(true, Ordering::Release);
                 sh.cv.notify_all();
             }
+            let mut interrupt = None;
             if let Some(t) = thread {
+                // The run's thread notifies when it has ended (its last act, panic or not).
+                let mut g = sh.lock();
+                while !g.ended {
+                    g = sh.wait(g, SIGNAL_POLL);
+                    if !g.ended && interrupt.is_none() {
+                        drop(g);
+                        if let Err(e) = python_signals() {
+                            sh.stop.0.store(SIGINT, Ordering::Relaxed);
+                            interrupt = Some(e);
+                        }
+                        g = sh.lock();
+                    }
+                }
+                drop(g);
                 let _ = t.join();
             }
-            sh.lock().finished.take()
+            (sh.lock().finished.take(), interrupt)
         });
+        if let Some(e) = interrupt {
+            return Err(e);
+        }
         match done {
             Some(Ok(d)) => Ok(d),
             Some(Err(e)) => Err(RunError::new_err(e)),
@@ -654,11 +765,24 @@ impl Bench {
     }
 }
 
+impl Bench {
+    /// Refuses what comes too late to act: after the run's last step, or once it has ended.
+    fn accepting(&self, g: &Gate) -> PyResult<()> {
+        if g.ended || self.shared.steps_done.load(Ordering::Acquire) >= self.steps_total {
+            return Err(RunError::new_err(
+                "the run has ended (or reached its last step): nothing more can be injected",
+            ));
+        }
+        Ok(())
+    }
+}
+
 impl Drop for Bench {
     fn drop(&mut self) {
         // A bench dropped unfinished ends its run (not completed) rather than leave a thread
         // waiting at the gate for ever.
-        if let Some(t) = self.thread.take() {
+        let thread = self.thread.get_mut().unwrap_or_else(std::sync::PoisonError::into_inner).take();
+        if let Some(t) = thread {
             self.shared.stop.0.store(15, Ordering::Relaxed);
             {
                 let mut g = self.shared.lock();
@@ -685,40 +809,56 @@ fn health_json(h: Option<&Health>) -> String {
 }
 
 /// Lets the run take `n` steps (lockstep) or waits for them (real time), optionally until a
-/// trigger fires; (steps completed, fired).
-fn advance(sh: &Shared, n: u64, until: Option<TriggerWatch>) -> (u64, bool) {
+/// trigger fires; (steps completed, fired). A Ctrl-C stops the run (as SIGINT) and is returned.
+fn advance(sh: &Shared, n: u64, until: Option<TriggerWatch>) -> PyResult<(u64, bool)> {
     let target = sh.steps_done.load(Ordering::Acquire).saturating_add(n);
-    let watching = until.is_some();
     let chunks = sh.chunks.load(Ordering::Acquire);
+    let mut generation = 0;
     {
         let mut g = sh.lock();
         if g.ended || n == 0 {
-            return (sh.steps_done.load(Ordering::Acquire), false);
+            return Ok((sh.steps_done.load(Ordering::Acquire), false));
         }
-        g.until = until;
-        g.until_fired = false;
+        if let Some(w) = until {
+            generation = sh.generations.fetch_add(1, Ordering::AcqRel) + 1;
+            sh.until_gen.store(generation, Ordering::Release);
+            g.until = Some((generation, w));
+            sh.attention.store(true, Ordering::Release);
+        }
         if sh.lockstep {
-            if watching {
-                sh.attention.store(true, Ordering::Release);
-            }
             sh.budget.store(n, Ordering::Release);
         }
     }
     sh.cv.notify_all();
+    let fired = || generation != 0 && sh.fired_gen.load(Ordering::Acquire) == generation;
     let chunk_over = || sh.chunks.load(Ordering::Acquire) != chunks;
     if sh.lockstep {
         spin(chunk_over);
     }
+    let mut polled = std::time::Instant::now();
     let mut g = sh.lock();
     loop {
         let done = sh.steps_done.load(Ordering::Acquire);
-        let over = if sh.lockstep { chunk_over() } else { done >= target || (watching && g.until_fired) };
+        let over = if sh.lockstep { chunk_over() } else { done >= target || fired() };
         if over || g.ended {
-            let fired = watching && g.until_fired;
-            g.until = None;
-            return (done, fired);
+            // Python waits for this trigger no more: the run drops it.
+            if generation != 0 {
+                sh.until_gen.store(0, Ordering::Release);
+                g.until = None;
+            }
+            return Ok((done, fired()));
         }
         g = sh.wait(g, Duration::from_millis(20));
+        if polled.elapsed() >= SIGNAL_POLL {
+            polled = std::time::Instant::now();
+            drop(g);
+            if let Err(e) = python_signals() {
+                sh.stop.0.store(SIGINT, Ordering::Relaxed);
+                sh.cv.notify_all();
+                return Err(e);
+            }
+            g = sh.lock();
+        }
     }
 }
 

@@ -167,3 +167,27 @@ def test_to_toml_writes_what_scenarios_use():
         {"name": "x", "driver": {"braking": {"initial_speed_kph": 60, "z": 0.3}}, "event": [{"at_s": 1.5, "surface": "ice"}]}
     )
     assert text == 'name = "x"\n\n[driver]\nbraking = { initial_speed_kph = 60, z = 0.3 }\n\n[[event]]\nat_s = 1.5\nsurface = "ice"\n'
+
+
+def test_to_toml_leaves_out_none_and_takes_numpy():
+    import numpy as np
+
+    text = regen_hil.to_toml({"name": "x", "seed": np.int64(3), "run": {"duration_s": np.float64(2.5), "rate_hz": None}, "description": "a\x7fb"})
+    assert text == 'name = "x"\nseed = 3\ndescription = "a\\u007fb"\n\n[run]\nduration_s = 2.5\n'
+    assert regen_hil.to_toml({"v": np.array([1.0, 2.0])}) == "v = [1.0, 2.0]\n"
+
+
+def test_a_real_time_trigger_is_judged_on_every_step(tmp_path):
+    scn = regen_hil.from_dict(
+        {"name": "rt_until", "driver": {"braking": {"initial_speed_kph": 30, "z": 0.3, "cruise_s": 0.2}}, "run": {"duration_s": 2.0}}
+    )
+    with regen_hil.Bench(scn, mode="realtime", out=tmp_path / "rt") as b:
+        assert b.run_until({"signal": "speed_kph", "below": 29}, timeout_s=1.5)
+        t = b.t_s
+        r = b.finish()
+    s = r.signals
+    first = float(s["t_s"][np.argmax(s["speed_kph"] < 29)])
+    # The run stopped waiting within a few steps of the first below 29 km/h (it is real time:
+    # Python wakes a little after), and not before it.
+    assert first - 0.011 <= t, (first, t)
+    assert r.status == "completed"

@@ -613,6 +613,12 @@ pub(super) fn injection(
 ) -> Result<Vec<Injected>, ScenarioError> {
     let mut c = Check { lines, problems };
     let mut out = Vec::new();
+    if raw.event.len() > MAX_EVENTS {
+        c.bad("event", format!("{} events: at most {MAX_EVENTS} at once", raw.event.len()));
+    }
+    if raw.fault.len() > MAX_FAULTS {
+        c.bad("fault", format!("{} faults: at most {MAX_FAULTS} at once", raw.fault.len()));
+    }
     for (i, mut e) in raw.event.into_iter().enumerate().take(MAX_EVENTS) {
         if e.at_s.is_some() || e.at_m.is_some() {
             c.bad(

@@ -362,25 +362,22 @@ pub struct Trigger {
 }
 
 impl Trigger {
-    /// Whether it holds in `r`; `holding` says it held at the previous step. The comparison is a
-    /// Schmitt trigger: it becomes true at the threshold and false only `hysteresis` back past it
-    /// (`not` inverts the result, not the band).
-    pub fn holds(&self, r: &crate::record::StepRecord, holding: bool) -> bool {
+    /// The plain condition in `r` (before `not`), given what it was at the previous step: a
+    /// comparison is a Schmitt trigger, true from the threshold and false again only
+    /// `hysteresis` back past it. `None` while it cannot be known: a controller condition before
+    /// the controller has been heard.
+    pub fn raw(&self, r: &crate::record::StepRecord, raw_was: bool) -> Option<bool> {
         let c = &r.controller;
-        let raw_was = holding != self.not;
-        let h = match self.condition {
+        match self.condition {
             Condition::Above { column, threshold, hysteresis } => {
-                let v = column.value(r);
-                v > if raw_was { threshold - hysteresis } else { threshold }
+                Some(column.value(r) > if raw_was { threshold - hysteresis } else { threshold })
             }
             Condition::Below { column, threshold, hysteresis } => {
-                let v = column.value(r);
-                v < if raw_was { threshold + hysteresis } else { threshold }
+                Some(column.value(r) < if raw_was { threshold + hysteresis } else { threshold })
             }
-            Condition::ControllerState(s) => c.heard && c.state == s,
-            Condition::ControllerFault { bit, .. } => c.heard && c.fault_code() & (1 << bit) != 0,
-        };
-        h != self.not
+            Condition::ControllerState(s) => c.heard.then_some(c.state == s),
+            Condition::ControllerFault { bit, .. } => c.heard.then(|| c.fault_code() & (1 << bit) != 0),
+        }
     }
 
     /// What it is and what it saw, for the evidence: `armature_current_a -101.3 below -100 for 20 ms`.
@@ -406,6 +403,9 @@ impl Trigger {
 pub struct TriggerWatch {
     /// The trigger.
     pub trigger: Trigger,
+    /// The plain condition at the previous step (false before the first: entering the band
+    /// takes the threshold itself, with or without `not`).
+    raw_was: bool,
     since_us: Option<u64>,
     fired: bool,
 }
@@ -413,15 +413,18 @@ pub struct TriggerWatch {
 impl TriggerWatch {
     /// Watches `trigger`.
     pub fn new(trigger: Trigger) -> Self {
-        Self { trigger, since_us: None, fired: false }
+        Self { trigger, raw_was: false, since_us: None, fired: false }
     }
 
-    /// Looks at the record of a step that ended at `end_us`; `true` once, when it fires.
+    /// Looks at the record of a step that ended at `end_us`; `true` once, when it fires (a
+    /// condition that cannot be known yet does not hold).
     pub fn fires(&mut self, r: &crate::record::StepRecord, end_us: u64) -> bool {
         if self.fired {
             return false;
         }
-        if self.trigger.holds(r, self.since_us.is_some()) {
+        let raw = self.trigger.raw(r, self.raw_was);
+        self.raw_was = raw.unwrap_or(false);
+        if raw.is_some_and(|v| v != self.trigger.not) {
             let since = *self.since_us.get_or_insert(end_us);
             if end_us - since >= self.trigger.hold_us {
                 self.fired = true;
