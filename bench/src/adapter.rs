@@ -5,19 +5,25 @@
 //! is a bus map's (crate::busmap): regen.dbc's own, `dbc/regen.map.toml`, by default. The map is
 //! resolved once into a table of messages and signals, each signal with its layout, its range and
 //! its conversion from the sensor's unit (×1 where the units agree, as everywhere in regen.dbc),
-//! so a step's encoding is a loop over the due messages' rows. Inbound, it runs
-//! the ECU → PLANT frames through a receive supervisor and maps the last valid commands onto an
-//! [`Actuation`]. When the controller's commands are stale or invalid (the controller is silent,
-//! killed, or its frames are corrupt), the plant falls back to its safe state: inverter off and the
-//! friction brakes following the pedal on the ideal split, as a hydraulic backup would.
+//! so a step's encoding is a loop over the due messages' rows. Inbound, it runs the controller's
+//! frames through a receive supervisor that watches every message of the controller's node as the
+//! map protects it (its timeout from its cycle), reads the map's command and status signals by a
+//! table of the same kind (physical = raw × factor + offset as the generated getters compute it,
+//! then the map's conversion into the plant's unit: ×1 and +0 for regen.dbc) and maps the last
+//! valid commands onto an [`Actuation`]. When the controller's commands are stale or invalid (the
+//! controller is silent, killed, or its frames are corrupt), the plant falls back to its safe
+//! state: inverter off and the friction brakes following the pedal on the ideal split, as a
+//! hydraulic backup would.
 
 use crate::plan::Mode;
 use dbc::e2e::Profile;
-use dbc::messages::{self, EcuBrake, EcuFast, EcuFastMode, EcuStatus};
+use dbc::messages;
 use dbc::spec::Layout;
-use firmware_link::frame::{Frame, Id};
+use firmware_link::frame::{Frame, Id, id_key};
 use firmware_link::publish::Publisher;
-use firmware_link::supervision::{ErrorCounters, SlotId, Supervisor, SupervisorConfig, Validity};
+use firmware_link::supervision::{
+    ErrorCounters, MAX_SUPERVISED, SlotId, Supervised, Supervisor, SupervisorConfig, Validity,
+};
 use plant::cycles::ideal_split_n;
 use plant::driver::Pedals;
 use plant::{Actuation, MotorMode, PlantParams, Sensors};
@@ -108,16 +114,19 @@ impl ControllerReport {
 /// The plant-side adapter.
 #[derive(Debug)]
 pub struct PlantAdapter {
-    /// The messages the plant sends, in id order, each with its rows of `tx_signals`.
+    /// The messages the plant sends, in id order, each with its rows.
     tx: Vec<TxMessage>,
-    tx_signals: Vec<TxSignal>,
     tick_counter: u8,
     supervisor: Supervisor,
-    /// EcuFast, EcuBrake and EcuStatus in the supervisor (their validity decides every step's
-    /// actuation), looked up once.
-    command_slots: [Option<SlotId>; 3],
-    fast: Option<EcuFast>,
-    brake: Option<EcuBrake>,
+    /// The controller's messages the map takes something from, in id order, each with its rows
+    /// and its slot in the supervisor (every one must be valid for the plant to
+    /// obey: regen.dbc's EcuFast, EcuBrake and the heartbeat EcuStatus).
+    rx: Vec<RxMessage>,
+    /// The last valid commands, and which of the command messages have been heard (bit `i`:
+    /// `rx[i]`); the plant obeys only once every one of `command_mask` has.
+    commands: Commands,
+    heard_mask: u32,
+    command_mask: u32,
     report: ControllerReport,
     safe: bool,
     safe_since_us: Option<u64>,
@@ -136,7 +145,7 @@ struct TxMessage {
     dlc: usize,
     publisher: Publisher,
     profile: Profile,
-    rows: std::ops::Range<usize>,
+    rows: Box<[TxSignal]>,
 }
 
 /// One signal the adapter writes, resolved from the map: physical = source × `k` + `c`, clamped
@@ -152,10 +161,11 @@ struct TxSignal {
     c: f64,
     source: Source,
     /// Where the raw value goes in the frame as a 64-bit word: its mask and shift, in the
-    /// little-endian word (Intel) or the big-endian one (Motorola), as `dbc::bits` computes them.
+    /// little-endian word (Intel, `word` 0) or the big-endian one (Motorola, 1), as `dbc::bits`
+    /// computes them. An index rather than a flag: the row ORs into `words[word]`, no branch.
     mask: u64,
     shift: u32,
-    big_endian: bool,
+    word: usize,
 }
 
 impl TxSignal {
@@ -164,23 +174,203 @@ impl TxSignal {
     /// rounded half away from zero.
     #[inline]
     fn encode(&self, reading: f64, saturated: &mut u64) -> Option<i64> {
-        if reading.is_nan() {
+        let mut phys = reading * self.k + self.c;
+        // One test on the way for a value in range; NaN (from a NaN reading) fails it too.
+        if !(phys >= self.min && phys <= self.max) {
             *saturated += 1;
-            return None;
+            if phys.is_nan() {
+                return None;
+            }
+            phys = phys.clamp(self.min, self.max);
         }
-        let phys = reading * self.k + self.c;
-        if phys < self.min || phys > self.max {
-            *saturated += 1;
-        }
-        Some(dbc::codec::round(self.layout.raw_of(phys.clamp(self.min, self.max))).clamp(self.raw_min, self.raw_max))
+        Some(dbc::codec::round(self.layout.raw_of(phys)).clamp(self.raw_min, self.raw_max))
     }
+}
+
+/// One message of the controller's that the map takes commands or status from.
+#[derive(Debug)]
+struct RxMessage {
+    id: Id,
+    /// `id` as the frame module's table key (one integer compare per message).
+    key: u32,
+    slot: Option<SlotId>,
+    rows: Box<[RxSignal]>,
+    /// It carries the heartbeat (`controller_state`): the controller has been heard.
+    heartbeat: bool,
+    /// It carries the inverter's command (`motor_mode` or `boost_duty`; else the first command
+    /// message): its arrival is "the newest command" the timing checks measure.
+    fast: bool,
+}
+
+/// One signal the adapter reads, resolved from the map: plant value = raw × `scale` + `add`.
+/// Where the map's conversion is exactly ×1 + 0 (regen.dbc throughout) these are the DBC's factor
+/// and offset, so the value is the generated getter's bit for bit; otherwise the conversion
+/// (physical × k + c) is folded in, within an ulp of converting in two steps.
+#[derive(Clone, Copy, Debug)]
+struct RxSignal {
+    mask: u64,
+    shift: u32,
+    /// 0: the little-endian word (Intel), 1: the big-endian one (Motorola).
+    word: usize,
+    /// For a signed signal its sign bit, 0 for an unsigned one: sign extension is
+    /// `(bits ^ sign) - sign`, without a branch.
+    sign: u64,
+    scale: f64,
+    add: f64,
+    target: Target,
+}
+
+impl RxSignal {
+    /// The raw value in the frame's two 64-bit words (little- and big-endian).
+    #[inline]
+    fn raw(&self, words: &[u64; 2]) -> i64 {
+        let bits = (words[self.word] >> self.shift) & self.mask;
+        (bits ^ self.sign).wrapping_sub(self.sign) as i64
+    }
+
+    /// The plant's value of a raw value.
+    #[inline]
+    fn plant(&self, raw: i64) -> f64 {
+        raw as f64 * self.scale + self.add
+    }
+}
+
+/// What a signal the adapter reads sets.
+#[derive(Clone, Copy, Debug)]
+enum Target {
+    /// The inverter's mode, from the map's raw values of off, drive and regen (another raw value
+    /// is off).
+    Mode([i64; 3]),
+    BoostDuty,
+    DriveTorque,
+    FrictionFront,
+    FrictionRear,
+    RegenCurrent,
+    State,
+    Faults,
+    Strategy,
+    BusState,
+    FuzzyRatio,
+    MessageSetMajor,
+}
+
+/// The controller's last commands, in the plant's units.
+#[derive(Clone, Copy, Debug, Default)]
+struct Commands {
+    mode: MotorMode,
+    boost_duty: f64,
+    drive_torque_nm: f64,
+    friction_torque_front_nm: f64,
+    friction_torque_rear_nm: f64,
+}
+
+/// What the adapter reads from the controller, resolved from a map.
+#[derive(Debug)]
+struct RxTable {
+    messages: Vec<RxMessage>,
+    /// Every message the controller's node sends, as the supervisor watches it.
+    supervised: Vec<Supervised>,
+}
+
+/// The adapter's table for the messages the map takes from the controller, with the supervisor's
+/// descriptor of every message the controller sends (its profile from the map, its timeout from
+/// its cycle): `Err` names what the adapter cannot take.
+fn rx_table(map: &crate::busmap::BusMap) -> Result<RxTable, String> {
+    use crate::busmap::Bridge;
+    let cyclic = |m: &dbc::model::Message| {
+        matches!(m.send_type, dbc::spec::SendType::Cyclic) || map.cycle_set.iter().any(|n| n == &m.name)
+    };
+    let mut supervised = Vec::new();
+    for m in map.dbc.messages.iter().filter(|m| m.sender == map.controller) {
+        let Some(id) = m.can_id() else { continue };
+        let cycle_time_ms = map.cycle_ms.get(&m.name).copied().unwrap_or(0);
+        supervised.push(Supervised {
+            id,
+            dlc: u8::try_from(m.size).map_err(|_| format!("{}: not a classical CAN frame", m.name))?,
+            cycle_time_ms,
+            timed_out: cyclic(m) && cycle_time_ms > 0,
+            e2e: map.protection.get(&m.name).copied().unwrap_or(Profile::None),
+        });
+    }
+    let mut messages = Vec::new();
+    let mut names: Vec<&str> = map.receive.iter().map(|r| r.message.as_str()).collect();
+    names.dedup();
+    for name in names {
+        let Some(m) = map.dbc.message_by_name(name) else { continue };
+        let (Some(id), true) = (m.can_id(), m.size <= 8) else {
+            return Err(format!("{name}: not a classical CAN frame"));
+        };
+        let mut rows = Vec::new();
+        for r in map.receive.iter().filter(|r| r.message == name) {
+            let Some(sig) = m.signal(&r.signal) else { continue };
+            let state = |n: &str| r.states.iter().find(|(s, _)| s == n).map_or(-1, |(_, v)| *v);
+            let target = match r.quantity.name {
+                "motor_mode" => Target::Mode(crate::busmap::quantity::MOTOR_MODES.map(state)),
+                "boost_duty" => Target::BoostDuty,
+                "drive_torque" => Target::DriveTorque,
+                "friction_torque_front" => Target::FrictionFront,
+                "friction_torque_rear" => Target::FrictionRear,
+                "regen_current_request" => Target::RegenCurrent,
+                "controller_state" => Target::State,
+                "controller_faults" => Target::Faults,
+                "controller_strategy" => Target::Strategy,
+                "controller_bus_state" => Target::BusState,
+                "controller_fuzzy_ratio" => Target::FuzzyRatio,
+                "controller_message_set_major" => Target::MessageSetMajor,
+                q => return Err(format!("{}.{}: the adapter takes no {q}", r.message, r.signal)),
+            };
+            // plant = (sign × physical × scale + offset) bridged (Rule::to_plant), as k and c:
+            // exactly (1, 0) where the units agree.
+            let bridged = match r.bridge {
+                Bridge::None => 1.0,
+                Bridge::WheelRadius(m) => 1.0 / m,
+                Bridge::TorquePerBar(nm_per_bar) => nm_per_bar / 1e5,
+            };
+            let (k, c) = if bridged == 1.0 {
+                (r.sign * r.unit.scale, r.unit.offset)
+            } else {
+                (r.sign * r.unit.scale * bridged, r.unit.offset * bridged)
+            };
+            let l = sig.layout;
+            let Some(shift) = l.word_shift() else {
+                return Err(format!("{}.{}: leaves the frame", r.message, r.signal));
+            };
+            let (scale, add) =
+                if k == 1.0 && c == 0.0 { (l.factor, l.offset) } else { (l.factor * k, l.offset * k + c) };
+            rows.push(RxSignal {
+                mask: if l.len >= 64 { u64::MAX } else { (1u64 << l.len) - 1 },
+                shift,
+                word: usize::from(l.byte_order == dbc::spec::ByteOrder::BigEndian),
+                sign: if l.signed { 1u64 << (l.len - 1) } else { 0 },
+                scale,
+                add,
+                target,
+            });
+        }
+        let has = |names: &[&str]| map.receive.iter().any(|r| r.message == name && names.contains(&r.quantity.name));
+        messages.push(RxMessage {
+            id,
+            key: id_key(id),
+            slot: None,
+            rows: rows.into(),
+            heartbeat: has(&["controller_state"]),
+            fast: has(&["motor_mode", "boost_duty"]),
+        });
+    }
+    messages.sort_by_key(|m| m.id);
+    if !messages.iter().any(|m| m.fast)
+        && let Some(m) = messages.iter_mut().find(|m| !m.heartbeat)
+    {
+        m.fast = true;
+    }
+    Ok(RxTable { messages, supervised })
 }
 
 /// Where a row's value comes from.
 #[derive(Clone, Copy, Debug)]
 enum Source {
     /// A sensor or pedal reading, in its own unit.
-    Plant(fn(&Sensors, &Pedals) -> f64),
+    Plant(crate::busmap::quantity::Reading),
     /// Simulated time, s.
     Time,
     /// The body's speed, m/s.
@@ -204,10 +394,9 @@ enum StateOf {
 
 /// The adapter's table for the messages a map sends, `Err` naming a quantity the adapter cannot
 /// produce.
-fn tx_table(map: &crate::busmap::BusMap) -> Result<(Vec<TxMessage>, Vec<TxSignal>), String> {
+fn tx_table(map: &crate::busmap::BusMap) -> Result<Vec<TxMessage>, String> {
     use crate::busmap::Bridge;
     let mut messages = Vec::new();
-    let mut rows = Vec::new();
     let mut names: Vec<&str> = map.send.iter().map(|r| r.message.as_str()).collect();
     names.dedup();
     for name in names {
@@ -215,7 +404,7 @@ fn tx_table(map: &crate::busmap::BusMap) -> Result<(Vec<TxMessage>, Vec<TxSignal
         let (Some(id), true) = (m.can_id(), m.size <= 8) else {
             return Err(format!("{name}: not a classical CAN frame"));
         };
-        let first = rows.len();
+        let mut rows = Vec::new();
         for r in map.send.iter().filter(|r| r.message == name) {
             let Some(sig) = m.signal(&r.signal) else { continue };
             let state = |on: &str, off: &str| -> [i64; 2] {
@@ -257,7 +446,7 @@ fn tx_table(map: &crate::busmap::BusMap) -> Result<(Vec<TxMessage>, Vec<TxSignal
             rows.push(TxSignal {
                 mask: if l.len >= 64 { u64::MAX } else { (1u64 << l.len) - 1 },
                 shift,
-                big_endian: l.byte_order == dbc::spec::ByteOrder::BigEndian,
+                word: usize::from(l.byte_order == dbc::spec::ByteOrder::BigEndian),
                 layout: l,
                 min,
                 max,
@@ -270,16 +459,17 @@ fn tx_table(map: &crate::busmap::BusMap) -> Result<(Vec<TxMessage>, Vec<TxSignal
         }
         let cycle = map.cycle_ms.get(name).copied().unwrap_or(0);
         let cyclic = matches!(m.send_type, dbc::spec::SendType::Cyclic) || map.cycle_set.iter().any(|n| n == name);
+        let profile = map.protection.get(name).copied().unwrap_or(Profile::None);
         messages.push(TxMessage {
             id,
             dlc: m.size,
-            publisher: Publisher::cyclic(if cyclic { cycle } else { 0 }, m.start_delay_ms),
-            profile: map.protection.get(name).copied().unwrap_or(Profile::None),
-            rows: first..rows.len(),
+            publisher: Publisher::cyclic(if cyclic { cycle } else { 0 }, m.start_delay_ms).counting(&profile),
+            profile,
+            rows: rows.into(),
         });
     }
     messages.sort_by_key(|m| m.id);
-    Ok((messages, rows))
+    Ok(messages)
 }
 
 /// `(k, c)` of physical = reading × k + c for a reading in a unit of `scale` and `offset` (plant
@@ -299,19 +489,48 @@ impl PlantAdapter {
         }
     }
 
-    /// An adapter that sends what `map` maps (its commands are still regen.dbc's: the inbound
-    /// side is not table driven yet); `Err` names a quantity it has no source for.
+    /// An adapter that sends what `map` maps, takes the commands it maps and supervises every
+    /// message of the controller's node as the map protects it; `Err` names a quantity it has no
+    /// source for, or a command it cannot take.
     pub fn with_map(map: &crate::busmap::BusMap, mode: Mode) -> Result<Self, String> {
-        let (tx, tx_signals) = tx_table(map)?;
-        let supervisor = Supervisor::new(messages::Node::Ecu.transmits(), SupervisorConfig::default());
+        let tx = tx_table(map)?;
+        let RxTable { messages: mut rx, supervised } = rx_table(map)?;
+        if supervised.len() > MAX_SUPERVISED {
+            return Err(format!(
+                "{} sends {} messages: the bench supervises at most {MAX_SUPERVISED}",
+                map.controller,
+                supervised.len()
+            ));
+        }
+        if rx.len() > 32 {
+            return Err(format!("the map takes from {} messages: at most 32", rx.len()));
+        }
+        let supervisor = Supervisor::with(&supervised, SupervisorConfig::default());
+        let mut command_mask = 0;
+        for (i, m) in rx.iter_mut().enumerate() {
+            m.slot = supervisor.slot_id(m.id);
+            let commands = m.rows.iter().any(|r| {
+                matches!(
+                    r.target,
+                    Target::Mode(_)
+                        | Target::BoostDuty
+                        | Target::DriveTorque
+                        | Target::FrictionFront
+                        | Target::FrictionRear
+                )
+            });
+            if commands {
+                command_mask |= 1 << i;
+            }
+        }
         Ok(Self {
             tx,
-            tx_signals,
             tick_counter: 0,
-            command_slots: [EcuFast::ID, EcuBrake::ID, EcuStatus::ID].map(|id| supervisor.slot_id(id)),
             supervisor,
-            fast: None,
-            brake: None,
+            rx,
+            commands: Commands::default(),
+            heard_mask: 0,
+            command_mask,
             report: ControllerReport::default(),
             // The plant starts in its safe state: it obeys no command before EcuFast, EcuBrake
             // and the heartbeat are all valid, and step 0's PlantStatus says so.
@@ -346,27 +565,20 @@ impl PlantAdapter {
             }
             // The frame as two 64-bit words, Intel signals in the little-endian one and Motorola
             // in the big-endian one (a signal's bits are its own: DBCs are checked for overlap).
-            let (mut le, mut be) = (0u64, 0u64);
-            for row in &self.tx_signals[m.rows.clone()] {
+            let mut words = [0u64; 2];
+            for row in &m.rows {
                 let raw = match row.source {
                     Source::State(which, raws) => Some(raws[usize::from(states[which as usize])]),
-                    Source::Plant(get) => row.encode(get(s, pedals), &mut self.encode_saturated),
+                    Source::Plant(get) => row.encode(get.read(s, pedals), &mut self.encode_saturated),
                     Source::Time => row.encode(time_s, &mut self.encode_saturated),
                     Source::Speed => row.encode(speed_mps, &mut self.encode_saturated),
                     Source::Fixed(v) => row.encode(v, &mut self.encode_saturated),
                 };
                 let Some(raw) = raw else { continue };
-                let bits = (raw as u64 & row.mask) << row.shift;
-                if row.big_endian {
-                    be |= bits;
-                } else {
-                    le |= bits;
-                }
+                words[row.word] |= (raw as u64 & row.mask) << row.shift;
             }
-            let mut buf = le.to_le_bytes();
-            for (b, x) in buf.iter_mut().zip(be.to_be_bytes()) {
-                *b |= x;
-            }
+            // The big-endian word's bytes in little-endian order: its bytes reversed.
+            let mut buf = (words[0] | words[1].swap_bytes()).to_le_bytes();
             if let Some(f) = m.publisher.frame_of(m.id, &mut buf[..m.dlc], &m.profile) {
                 out.push(f);
             }
@@ -385,79 +597,89 @@ impl PlantAdapter {
         if !self.supervisor.on_link_frame(now_us, f).usable() {
             return;
         }
-        match f.id() {
-            EcuFast::ID => {
-                if let Ok(m) = EcuFast::from_bytes(f.data()) {
-                    self.report.regen_current_cmd_a = m.regen_current_cmd_a();
-                    self.last_fast_us = Some(now_us);
-                    self.fast = Some(m);
+        let key = id_key(f.id());
+        let Some(i) = self.rx.iter().position(|m| m.key == key) else { return };
+        let m = &self.rx[i];
+        // The frame as two 64-bit words, as the way out builds them (its length is the DBC's:
+        // the supervisor refuses any other).
+        let buf = f.padded();
+        let words = [u64::from_le_bytes(buf), u64::from_be_bytes(buf)];
+        let (c, r) = (&mut self.commands, &mut self.report);
+        for row in &m.rows {
+            let raw = row.raw(&words);
+            match row.target {
+                Target::Mode(raws) => {
+                    c.mode = match raws.iter().position(|&v| v == raw) {
+                        Some(1) => MotorMode::Drive,
+                        Some(2) => MotorMode::Regen,
+                        _ => MotorMode::Off,
+                    }
+                }
+                Target::BoostDuty => c.boost_duty = row.plant(raw),
+                Target::DriveTorque => c.drive_torque_nm = row.plant(raw),
+                Target::FrictionFront => c.friction_torque_front_nm = row.plant(raw),
+                Target::FrictionRear => c.friction_torque_rear_nm = row.plant(raw),
+                Target::RegenCurrent => r.regen_current_cmd_a = row.plant(raw),
+                Target::State => {
+                    r.state_raw = raw as u8;
+                    r.state = ControllerState::from_raw(raw).unwrap_or(ControllerState::Fault);
+                }
+                Target::Faults => {
+                    r.fault_raw = raw as u8;
+                    r.faults = FaultBits(raw as u8);
+                }
+                Target::Strategy => r.strategy_raw = raw as u8,
+                Target::BusState => r.can_bus_raw = raw as u8,
+                Target::FuzzyRatio => r.fuzzy_ratio = row.plant(raw),
+                Target::MessageSetMajor => {
+                    self.peer_major = raw as u8;
+                    self.version_ok = raw == i64::from(messages::MESSAGE_SET_VERSION.0);
                 }
             }
-            EcuBrake::ID => self.brake = EcuBrake::from_bytes(f.data()).ok(),
-            EcuStatus::ID => {
-                if let Ok(m) = EcuStatus::from_bytes(f.data()) {
-                    let bits = m.fault_bits_raw();
-                    self.report = ControllerReport {
-                        state: m.controller_state().unwrap_or(ControllerState::Fault),
-                        faults: m.fault_bits_named(),
-                        fuzzy_ratio: m.fuzzy_ratio(),
-                        regen_current_cmd_a: self.report.regen_current_cmd_a,
-                        heard: true,
-                        state_raw: m.controller_state_raw(),
-                        fault_raw: bits,
-                        strategy_raw: m.strategy_raw(),
-                        can_bus_raw: m.can_bus_state_raw(),
-                    };
-                    self.version_ok = m.msg_set_major_raw() == messages::MESSAGE_SET_VERSION.0;
-                    self.peer_major = m.msg_set_major_raw();
-                }
-            }
-            _ => {}
         }
+        if m.heartbeat {
+            r.heard = true;
+        }
+        if m.fast {
+            self.last_fast_us = Some(now_us);
+        }
+        self.heard_mask |= 1 << i;
     }
 
     /// The actuation for the next plant step: the controller's last valid commands, or the safe
     /// state if they are not valid now.
     pub fn actuation(&mut self, now_us: u64, pedals: &Pedals, p: &PlantParams) -> Actuation {
         self.supervisor.poll(now_us);
-        let ok = |v: Validity| v == Validity::Valid;
-        // The heartbeat is supervised like the commands: once heard, a frozen (repeated counter)
-        // or lost EcuStatus means the controller cannot vouch for its commands.
-        let [fast, brake, heartbeat] = self.command_slots.map(|i| self.supervisor.validity_at(i));
-        // Every command message, the heartbeat included, must be valid (message set 2.0: a
-        // controller sends all three on its first step, so there is no start-up exemption).
-        let valid = ok(fast) && ok(brake) && ok(heartbeat);
-        match (valid, self.fast, self.brake) {
-            (true, Some(f), Some(b)) => {
-                self.safe = false;
-                self.controlled = true;
-                Actuation {
-                    mode: match f.mode() {
-                        Ok(EcuFastMode::Drive) => MotorMode::Drive,
-                        Ok(EcuFastMode::Regen) => MotorMode::Regen,
-                        _ => MotorMode::Off,
-                    },
-                    boost_duty: f.boost_duty(),
-                    drive_torque_nm: f.drive_torque_req_nm(),
-                    friction_torque_front_nm: b.friction_torque_front_nm(),
-                    friction_torque_rear_nm: b.friction_torque_rear_nm(),
-                }
+        // Every message the map takes from must be valid, the heartbeat included: once heard, a
+        // frozen (repeated counter) or lost heartbeat means the controller cannot vouch for its
+        // commands (message set 2.0: a controller sends them all on its first step, so there is
+        // no start-up exemption); and every command message must have been heard.
+        let valid = self.rx.iter().all(|m| self.supervisor.validity_at(m.slot) == Validity::Valid);
+        if valid && self.command_mask != 0 && self.heard_mask & self.command_mask == self.command_mask {
+            self.safe = false;
+            self.controlled = true;
+            let c = self.commands;
+            Actuation {
+                mode: c.mode,
+                boost_duty: c.boost_duty,
+                drive_torque_nm: c.drive_torque_nm,
+                friction_torque_front_nm: c.friction_torque_front_nm,
+                friction_torque_rear_nm: c.friction_torque_rear_nm,
             }
-            _ => {
-                // Before the controller has ever been heard this is the start-up state, not a fault.
-                if !self.safe && self.controlled {
-                    self.safe_since_us = Some(now_us);
-                }
-                self.safe = true;
-                let z = pedals.brake_pct / 100.0;
-                let (f, r) = ideal_split_n(&p.vehicle, z);
-                let radius = p.vehicle.wheel_radius_m;
-                Actuation {
-                    mode: MotorMode::Off,
-                    friction_torque_front_nm: f * radius,
-                    friction_torque_rear_nm: r * radius,
-                    ..Actuation::default()
-                }
+        } else {
+            // Before the controller has ever been heard this is the start-up state, not a fault.
+            if !self.safe && self.controlled {
+                self.safe_since_us = Some(now_us);
+            }
+            self.safe = true;
+            let z = pedals.brake_pct / 100.0;
+            let (f, r) = ideal_split_n(&p.vehicle, z);
+            let radius = p.vehicle.wheel_radius_m;
+            Actuation {
+                mode: MotorMode::Off,
+                friction_torque_front_nm: f * radius,
+                friction_torque_rear_nm: r * radius,
+                ..Actuation::default()
             }
         }
     }
@@ -504,7 +726,7 @@ mod tests {
     #![allow(clippy::unwrap_used)] // test code: a failed unwrap is a failed test
 
     use super::*;
-    use dbc::messages::PlantStatus;
+    use dbc::messages::{EcuBrake, EcuFast, EcuStatus, PlantStatus};
 
     /// The PlantSafeState flag of the PlantStatus frame published at `now_us`.
     fn published_safe_flag(a: &mut PlantAdapter, now_us: u64) -> bool {
@@ -524,6 +746,64 @@ mod tests {
         let mut m = EcuStatus::new();
         m.protect(counter);
         a.inbound(now_us, &Frame::from_message(&m));
+    }
+
+    #[test]
+    fn regen_maps_supervision_is_the_generated_contracts() {
+        // The supervisor built from dbc/regen.map.toml watches what the generated tables say the
+        // ECU sends, each with the same length, cycle, timeout and protection.
+        // (Profile 1's nibble offset means something in its nibble mode only.)
+        let plain = |mut s: Supervised| {
+            if let Profile::P1 { mode, nibble_offset, .. } = &mut s.e2e
+                && *mode != dbc::e2e::DataIdMode::Nibble
+            {
+                *nibble_offset = 0;
+            }
+            s
+        };
+        let RxTable { messages: rx, supervised, .. } = rx_table(crate::busmap::regen()).unwrap();
+        let generated: Vec<Supervised> =
+            messages::Node::Ecu.transmits().iter().map(|m| plain(Supervised::of(m))).collect();
+        assert_eq!(supervised.into_iter().map(plain).collect::<Vec<_>>(), generated);
+        let ids: Vec<Id> = rx.iter().map(|m| m.id).collect();
+        assert_eq!(ids, [EcuFast::ID, EcuBrake::ID, EcuStatus::ID]);
+        assert_eq!(
+            rx.iter().map(|m| (m.fast, m.heartbeat)).collect::<Vec<_>>(),
+            [(true, false), (false, false), (false, true)]
+        );
+    }
+
+    #[test]
+    fn a_signed_signal_is_read_with_its_sign() {
+        // A 12-bit signed signal 4 bits up, as the run-time decoder (dbc::bits) reads it.
+        let layout = Layout {
+            start_bit: 4,
+            len: 12,
+            byte_order: dbc::spec::ByteOrder::LittleEndian,
+            signed: true,
+            factor: 0.5,
+            offset: 0.0,
+        };
+        let row = RxSignal {
+            mask: 0xFFF,
+            shift: 4,
+            word: 0,
+            sign: 1 << 11,
+            scale: 0.5,
+            add: 0.0,
+            target: Target::DriveTorque,
+        };
+        for raw in [-2048i64, -1, 0, 1, 2047] {
+            let mut data = [0xA5u8; 8];
+            dbc::bits::insert(&mut data, &layout, raw);
+            assert_eq!(row.raw(&[u64::from_le_bytes(data), u64::from_be_bytes(data)]), raw);
+            assert_eq!(dbc::bits::extract(&data, &layout), raw);
+            assert_eq!(row.plant(raw), raw as f64 * 0.5);
+        }
+        let unsigned = RxSignal { sign: 0, ..row };
+        let mut data = [0u8; 8];
+        dbc::bits::insert(&mut data, &Layout { signed: false, ..layout }, 4095);
+        assert_eq!(unsigned.raw(&[u64::from_le_bytes(data), 0]), 4095);
     }
 
     #[test]

@@ -374,3 +374,63 @@ fn a_mapped_message_that_is_not_cyclic_needs_the_maps_cycle_and_then_goes_out_on
     let id = map.dbc.message_by_name("BMS_Limits").and_then(|m| m.can_id()).unwrap();
     assert_eq!(frames.iter().filter(|f| f.id() == id).count(), 2, "every 50 ms over 100 ms");
 }
+
+#[test]
+fn the_adapter_takes_a_foreign_controllers_commands_as_its_map_says() {
+    // RBC's request (its own raw values for the inverter's modes), its brake pressures in bar
+    // (through [brake]'s N·m per bar) and its status, each protected as the map says (Profile 1,
+    // Profile 5, a counter alone) and laid out as vehicle.dbc says: the plant obeys them in its
+    // own units. Then three brake frames with a broken CRC: the plant brakes on its own.
+    use firmware_link::frame::Frame;
+    use plant::{MotorMode, PlantParams};
+    let map = check(&vehicle_map()).map.unwrap();
+    let mut a = PlantAdapter::with_map(&map, bench::plan::Mode::Realtime).unwrap();
+    let frame = |name: &str, values: &[(&str, f64)], counter: u8| -> Frame {
+        let m = map.dbc.message_by_name(name).unwrap();
+        let mut data = vec![0u8; m.size];
+        for (sig, v) in values {
+            let l = m.signal(sig).unwrap().layout;
+            dbc::bits::insert(&mut data, &l, dbc::codec::round(l.raw_of(*v)));
+        }
+        map.protection[name].protect(&mut data, counter);
+        Frame::new(m.can_id().unwrap(), &data).unwrap()
+    };
+    let request = [("InverterMode", 3.0), ("BoostDuty", 0.42), ("TorqueRequest", 0.0), ("RegenCurrentReq", 87.5)];
+    let (p, pedals) = (PlantParams::default(), Pedals::default());
+    assert_eq!(a.actuation(0, &pedals, &p).mode, MotorMode::Off);
+    assert!(a.safe_state() && !a.report().heard);
+    for step in 0..5u8 {
+        let t_us = u64::from(step) * 10_000;
+        a.inbound(t_us, &frame("RBC_Request", &request, step));
+        // Before the brake message has been heard the plant does not obey the request alone.
+        if step == 0 {
+            a.actuation(t_us, &pedals, &p);
+            assert!(a.safe_state());
+        }
+        a.inbound(t_us, &frame("RBC_Brake", &[("BrakePressFront", 12.3), ("BrakePressRear", 4.5)], step));
+        a.inbound(t_us, &frame("RBC_Status", &[("RbcState", 3.0)], step));
+    }
+    let act = a.actuation(40_000, &pedals, &p);
+    assert!(!a.safe_state());
+    assert_eq!(act.mode, MotorMode::Regen);
+    assert!((act.boost_duty - 0.42).abs() < 1e-12, "{}", act.boost_duty);
+    assert!((act.friction_torque_front_nm - 12.3 * 30.0).abs() < 1e-9, "{}", act.friction_torque_front_nm);
+    assert!((act.friction_torque_rear_nm - 4.5 * 15.0).abs() < 1e-9, "{}", act.friction_torque_rear_nm);
+    assert!((a.report().regen_current_cmd_a - 87.5).abs() < 1e-9);
+    assert!(a.report().heard);
+    assert_eq!(a.report().state_code(), 3);
+    assert_eq!(a.last_command_us(), Some(40_000));
+    for step in 5..8u8 {
+        let t_us = u64::from(step) * 10_000;
+        a.inbound(t_us, &frame("RBC_Request", &request, step));
+        let good = frame("RBC_Brake", &[("BrakePressFront", 12.3), ("BrakePressRear", 4.5)], step);
+        let mut data = good.data().to_vec();
+        data[4] ^= 0x5A; // RBC_BrakeCrc's low byte
+        a.inbound(t_us, &Frame::new(good.id(), &data).unwrap());
+        a.inbound(t_us, &frame("RBC_Status", &[("RbcState", 3.0)], step));
+    }
+    let act = a.actuation(70_000, &pedals, &p);
+    assert!(a.safe_state());
+    assert_eq!(act.mode, MotorMode::Off);
+    assert_eq!(a.link_counters().wrong_crc, 3);
+}

@@ -270,7 +270,7 @@ impl Profile {
     }
 
     /// The counter's largest value (0 for no protection).
-    pub fn counter_max(&self) -> u8 {
+    pub const fn counter_max(&self) -> u8 {
         match *self {
             Profile::None => 0,
             Profile::Counter { max, .. } => max,

@@ -118,6 +118,14 @@ impl Frame {
         &self.data[..usize::from(self.len)]
     }
 
+    /// The payload followed by zeros to 8 bytes (a frame's bytes past its length are zero: every
+    /// constructor pads with them and [`Self::data_mut`] reaches the payload only), for decoders
+    /// that load a frame as 64-bit words.
+    #[inline]
+    pub const fn padded(&self) -> [u8; 8] {
+        self.data
+    }
+
     /// Payload, mutable (fault injection flips bits here).
     pub fn data_mut(&mut self) -> &mut [u8] {
         &mut self.data[..usize::from(self.len)]

@@ -15,6 +15,9 @@ pub struct Publisher {
     cycle_us: u64,
     next_due_us: u64,
     counter: u8,
+    /// The largest alive counter of the message's profile, for [`Publisher::frame_of`] (known
+    /// once, not asked of the profile on every frame).
+    counter_max: u8,
 }
 
 impl Publisher {
@@ -33,15 +36,28 @@ impl Publisher {
     /// For a message known at run time (a bus map's): cyclic every `cycle_ms` from its phase
     /// `start_delay_ms`, or never due when `cycle_ms` is 0.
     pub const fn cyclic(cycle_ms: u32, start_delay_ms: u32) -> Self {
-        Self { cycle_us: cycle_ms as u64 * 1000, next_due_us: start_delay_ms as u64 * 1000, counter: 0 }
+        Self {
+            cycle_us: cycle_ms as u64 * 1000,
+            next_due_us: start_delay_ms as u64 * 1000,
+            counter: 0,
+            counter_max: dbc::e2e::COUNTER_MAX,
+        }
+    }
+
+    /// The same publisher for frames protected by `profile` through [`Publisher::frame_of`]: its
+    /// counter runs as that profile counts.
+    pub const fn counting(mut self, profile: &dbc::e2e::Profile) -> Self {
+        self.counter_max = profile.counter_max();
+        self
     }
 
     /// The frame of a payload built at run time, protected by `profile` with this message's next
-    /// alive counter (the counter runs as the profile counts). `None` past 8 bytes.
+    /// alive counter (the counter runs as the profile given to [`Publisher::counting`] counts).
+    /// `None` past 8 bytes.
     #[inline]
     pub fn frame_of(&mut self, id: crate::frame::Id, payload: &mut [u8], profile: &dbc::e2e::Profile) -> Option<Frame> {
         profile.protect(payload, self.counter);
-        self.counter = profile.next_counter(self.counter);
+        self.counter = if self.counter >= self.counter_max { 0 } else { self.counter + 1 };
         Frame::new(id, payload)
     }
 

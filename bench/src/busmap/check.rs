@@ -194,6 +194,17 @@ fn resolve(raw: RawMap, db: Database, c: &mut Check<'_>, file: &str, opts: &Chec
             format!("{:?} is not a node of {} (its BU_: {})", raw.controller, db.file, db.nodes.join(" ")),
         );
     }
+    let sent_by_controller = db.messages.iter().filter(|m| m.sender == raw.controller).count();
+    if sent_by_controller > firmware_link::supervision::MAX_SUPERVISED {
+        c.error(
+            "controller",
+            format!(
+                "{} sends {sent_by_controller} messages: the bench supervises at most {}",
+                raw.controller,
+                firmware_link::supervision::MAX_SUPERVISED
+            ),
+        );
+    }
     let simulated: Vec<String> = match raw.simulated.clone() {
         Some(list) => {
             for (i, n) in list.iter().enumerate() {

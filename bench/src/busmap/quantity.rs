@@ -103,6 +103,14 @@ pub const QUANTITIES: &[Quantity] = &[
     q("controller_strategy", R, D::Count, 0.0, 255.0, "the controller's strategy, for the evidence"),
     q("controller_bus_state", R, D::Count, 0.0, 255.0, "the controller's own CAN state, for the evidence"),
     q(
+        "controller_fuzzy_ratio",
+        R,
+        D::Ratio,
+        0.0,
+        1.0,
+        "the share of regeneration the controller's law asks for, for the evidence",
+    ),
+    q(
         "controller_message_set_major",
         R,
         D::Count,
@@ -129,8 +137,69 @@ pub const REQUIRED_COMMANDS: [&str; 2] = ["friction_torque_front", "friction_tor
 /// The states of `motor_mode`, in the order the plant knows them.
 pub const MOTOR_MODES: [&str; 3] = ["off", "drive", "regen"];
 
-/// A sensor's or pedal's reading, in its own unit.
-pub type Reading = fn(&plant::Sensors, &plant::driver::Pedals) -> f64;
+/// A sensor's or pedal's reading, in its own unit: which field of [`plant::Sensors`] or
+/// [`plant::driver::Pedals`] (an enum, not a function pointer: the adapter reads one per row per
+/// step, and a `match` of field loads costs less than an indirect call).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Reading {
+    /// Front wheel speed, rad/s.
+    WheelSpeedFront,
+    /// Rear wheel speed, rad/s.
+    WheelSpeedRear,
+    /// Longitudinal acceleration, m/s².
+    LongAccel,
+    /// Motor speed, rpm.
+    MotorSpeed,
+    /// Armature current, A.
+    ArmatureCurrent,
+    /// DC-link voltage, V.
+    DcLinkVoltage,
+    /// Back-EMF, V.
+    BackEmf,
+    /// Hall sector, 1..6.
+    HallSector,
+    /// State of charge, 0..1.
+    Soc,
+    /// Pack voltage, V.
+    PackVoltage,
+    /// Pack current, A.
+    PackCurrent,
+    /// The BMS's charge current limit, A.
+    MaxChargeCurrent,
+    /// The BMS's discharge current limit, A.
+    MaxDischargeCurrent,
+    /// Pack temperature, °C.
+    PackTemperature,
+    /// Brake pedal, %.
+    BrakePedal,
+    /// Accelerator pedal, %.
+    AccelPedal,
+}
+
+impl Reading {
+    /// The reading now.
+    #[inline]
+    pub fn read(self, s: &plant::Sensors, p: &plant::driver::Pedals) -> f64 {
+        match self {
+            Reading::WheelSpeedFront => s.wheel_speed_front_radps,
+            Reading::WheelSpeedRear => s.wheel_speed_rear_radps,
+            Reading::LongAccel => s.long_accel_mps2,
+            Reading::MotorSpeed => s.motor_speed_rpm,
+            Reading::ArmatureCurrent => s.armature_current_a,
+            Reading::DcLinkVoltage => s.dc_link_voltage_v,
+            Reading::BackEmf => s.back_emf_v,
+            Reading::HallSector => f64::from(s.hall_sector),
+            Reading::Soc => s.soc,
+            Reading::PackVoltage => s.pack_voltage_v,
+            Reading::PackCurrent => s.pack_current_a,
+            Reading::MaxChargeCurrent => s.max_charge_current_a,
+            Reading::MaxDischargeCurrent => s.max_discharge_current_a,
+            Reading::PackTemperature => s.pack_temperature_degc,
+            Reading::BrakePedal => p.brake_pct,
+            Reading::AccelPedal => p.accel_pct,
+        }
+    }
+}
 
 /// How the plant reports a quantity it sends: the unit its sensors give it in (rpm, %, °C…) and
 /// the reading. The adapter converts from this, so where a signal's unit is the sensor's own the
@@ -138,23 +207,24 @@ pub type Reading = fn(&plant::Sensors, &plant::driver::Pedals) -> f64;
 /// the bench itself decides (the safe state, the run's state and mode, the versions, the time),
 /// for the body's speed (not a sensor of [`plant::Sensors`]) and for commands.
 pub fn native(name: &str) -> Option<(Unit, Reading)> {
-    let (unit, get): (&str, Reading) = match name {
-        "wheel_speed_front" => ("rad/s", |s, _| s.wheel_speed_front_radps),
-        "wheel_speed_rear" => ("rad/s", |s, _| s.wheel_speed_rear_radps),
-        "long_accel" => ("m/s²", |s, _| s.long_accel_mps2),
-        "motor_speed" => ("rpm", |s, _| s.motor_speed_rpm),
-        "armature_current" => ("A", |s, _| s.armature_current_a),
-        "dc_link_voltage" => ("V", |s, _| s.dc_link_voltage_v),
-        "back_emf" => ("V", |s, _| s.back_emf_v),
-        "hall_sector" => ("", |s, _| f64::from(s.hall_sector)),
-        "soc" => ("", |s, _| s.soc),
-        "pack_voltage" => ("V", |s, _| s.pack_voltage_v),
-        "pack_current" => ("A", |s, _| s.pack_current_a),
-        "max_charge_current" => ("A", |s, _| s.max_charge_current_a),
-        "max_discharge_current" => ("A", |s, _| s.max_discharge_current_a),
-        "pack_temperature" => ("°C", |s, _| s.pack_temperature_degc),
-        "brake_pedal" => ("%", |_, p| p.brake_pct),
-        "accel_pedal" => ("%", |_, p| p.accel_pct),
+    use Reading as R;
+    let (unit, get) = match name {
+        "wheel_speed_front" => ("rad/s", R::WheelSpeedFront),
+        "wheel_speed_rear" => ("rad/s", R::WheelSpeedRear),
+        "long_accel" => ("m/s²", R::LongAccel),
+        "motor_speed" => ("rpm", R::MotorSpeed),
+        "armature_current" => ("A", R::ArmatureCurrent),
+        "dc_link_voltage" => ("V", R::DcLinkVoltage),
+        "back_emf" => ("V", R::BackEmf),
+        "hall_sector" => ("", R::HallSector),
+        "soc" => ("", R::Soc),
+        "pack_voltage" => ("V", R::PackVoltage),
+        "pack_current" => ("A", R::PackCurrent),
+        "max_charge_current" => ("A", R::MaxChargeCurrent),
+        "max_discharge_current" => ("A", R::MaxDischargeCurrent),
+        "pack_temperature" => ("°C", R::PackTemperature),
+        "brake_pedal" => ("%", R::BrakePedal),
+        "accel_pedal" => ("%", R::AccelPedal),
         _ => return None,
     };
     units::parse(unit).map(|u| (u, get))
@@ -167,5 +237,5 @@ pub fn plant_value(name: &str, s: &plant::Sensors, pedals: &plant::driver::Pedal
     if name == "vehicle_speed" {
         return Some(speed_mps);
     }
-    native(name).map(|(u, get)| get(s, pedals) * u.scale + u.offset)
+    native(name).map(|(u, get)| get.read(s, pedals) * u.scale + u.offset)
 }
