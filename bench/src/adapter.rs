@@ -18,6 +18,7 @@
 use crate::plan::Mode;
 use dbc::e2e::Profile;
 use dbc::messages;
+use dbc::model::Mux;
 use dbc::spec::Layout;
 use firmware_link::frame::{Frame, Id, id_key};
 use firmware_link::publish::Publisher;
@@ -379,6 +380,8 @@ enum Source {
     Fixed(f64),
     /// A state of the bench's, written as the raw value the map gives it: `[when false, when true]`.
     State(StateOf, [i64; 2]),
+    /// A raw value (a signal's start value on the rest of the bus).
+    Raw(i64),
 }
 
 /// The bench's states a map can put on the bus.
@@ -399,6 +402,8 @@ fn tx_table(map: &crate::busmap::BusMap) -> Result<Vec<TxMessage>, String> {
     let mut messages = Vec::new();
     let mut names: Vec<&str> = map.send.iter().map(|r| r.message.as_str()).collect();
     names.dedup();
+    // The rest of the bus goes out too, on its cycles (the check leaves the contract's out).
+    names.extend(map.restbus.iter().map(String::as_str).filter(|n| !map.send.iter().any(|r| r.message == *n)));
     for name in names {
         let Some(m) = map.dbc.message_by_name(name) else { continue };
         let (Some(id), true) = (m.can_id(), m.size <= 8) else {
@@ -438,28 +443,34 @@ fn tx_table(map: &crate::busmap::BusMap) -> Result<Vec<TxMessage>, String> {
                     (Source::Plant(get), k, c)
                 }
             };
-            let l = sig.layout;
-            let (min, max) = crate::busmap::carried_range(sig);
-            let Some(shift) = l.word_shift() else {
-                return Err(format!("{}.{}: leaves the frame", r.message, r.signal));
+            rows.push(tx_row(name, sig, source, k, c)?);
+        }
+        let profile = map.protection.get(name).copied().unwrap_or(Profile::None);
+        // What no rule fills carries its start value (GenSigStartValue; a raw 0 is what an empty
+        // frame has already), but for the profile's fields and a multiplexed signal its switch's
+        // start value does not select.
+        let fields = profile.occupied_bits();
+        let start = |s: &dbc::model::Signal| {
+            let l = s.layout;
+            let lo = l.raw_min().max(i128::from(i64::MIN)) as i64;
+            let hi = l.raw_max().min(i128::from(i64::MAX)) as i64;
+            s.start_raw.filter(|v| v.is_finite()).map_or(0, |v| dbc::codec::round(v.clamp(lo as f64, hi as f64)))
+        };
+        let switch = m.signals.iter().find(|s| matches!(s.mux, Mux::Switch | Mux::SwitchWhen(_))).map(start);
+        for sig in &m.signals {
+            let mapped = map.send.iter().any(|r| r.message == name && r.signal == sig.name);
+            let field = sig.layout.occupied_bits().is_none_or(|b| b & fields != 0);
+            let selected = match sig.mux {
+                Mux::When(v) | Mux::SwitchWhen(v) => i64::try_from(v).ok() == switch,
+                Mux::Plain | Mux::Switch => true,
             };
-            rows.push(TxSignal {
-                mask: if l.len >= 64 { u64::MAX } else { (1u64 << l.len) - 1 },
-                shift,
-                word: usize::from(l.byte_order == dbc::spec::ByteOrder::BigEndian),
-                layout: l,
-                min,
-                max,
-                raw_min: l.raw_min().max(i128::from(i64::MIN)) as i64,
-                raw_max: l.raw_max().min(i128::from(i64::MAX)) as i64,
-                k,
-                c,
-                source,
-            });
+            let raw = start(sig);
+            if !mapped && !field && selected && raw != 0 {
+                rows.push(tx_row(name, sig, Source::Raw(raw), 1.0, 0.0)?);
+            }
         }
         let cycle = map.cycle_ms.get(name).copied().unwrap_or(0);
         let cyclic = matches!(m.send_type, dbc::spec::SendType::Cyclic) || map.cycle_set.iter().any(|n| n == name);
-        let profile = map.protection.get(name).copied().unwrap_or(Profile::None);
         messages.push(TxMessage {
             id,
             dlc: m.size,
@@ -470,6 +481,28 @@ fn tx_table(map: &crate::busmap::BusMap) -> Result<Vec<TxMessage>, String> {
     }
     messages.sort_by_key(|m| m.id);
     Ok(messages)
+}
+
+/// The row that writes `source` into `sig` of message `name`.
+fn tx_row(name: &str, sig: &dbc::model::Signal, source: Source, k: f64, c: f64) -> Result<TxSignal, String> {
+    let l = sig.layout;
+    let (min, max) = crate::busmap::carried_range(sig);
+    let Some(shift) = l.word_shift() else {
+        return Err(format!("{name}.{}: leaves the frame", sig.name));
+    };
+    Ok(TxSignal {
+        mask: if l.len >= 64 { u64::MAX } else { (1u64 << l.len) - 1 },
+        shift,
+        word: usize::from(l.byte_order == dbc::spec::ByteOrder::BigEndian),
+        layout: l,
+        min,
+        max,
+        raw_min: l.raw_min().max(i128::from(i64::MIN)) as i64,
+        raw_max: l.raw_max().min(i128::from(i64::MAX)) as i64,
+        k,
+        c,
+        source,
+    })
 }
 
 /// `(k, c)` of physical = reading × k + c for a reading in a unit of `scale` and `offset` (plant
@@ -569,6 +602,7 @@ impl PlantAdapter {
             for row in &m.rows {
                 let raw = match row.source {
                     Source::State(which, raws) => Some(raws[usize::from(states[which as usize])]),
+                    Source::Raw(v) => Some(v),
                     Source::Plant(get) => row.encode(get.read(s, pedals), &mut self.encode_saturated),
                     Source::Time => row.encode(time_s, &mut self.encode_saturated),
                     Source::Speed => row.encode(speed_mps, &mut self.encode_saturated),

@@ -104,7 +104,8 @@ fn a_foreign_vehicles_map_checks_clean_with_its_conversions() {
     assert_eq!(report.problems[0].severity, Severity::Warning);
     let map = report.map.unwrap();
     assert_eq!(map.simulated, ["ESC", "VCU", "BMS", "INV"]);
-    assert_eq!((map.send.len(), map.receive.len(), map.protection.len()), (17, 7, 8));
+    assert_eq!((map.send.len(), map.receive.len(), map.protection.len()), (17, 7, 9));
+    assert_eq!(map.restbus, ["VCU_Status", "ESC_Diag"]);
     assert_eq!(report.unmapped_received, ["RBC_Diag.DiagMux", "RBC_Diag.BoardTemp", "RBC_Diag.SwVersion"]);
 
     let rule = |sig: &str| map.send.iter().chain(&map.receive).find(|r| r.signal == sig).unwrap();
@@ -433,4 +434,38 @@ fn the_adapter_takes_a_foreign_controllers_commands_as_its_map_says() {
     assert!(a.safe_state());
     assert_eq!(act.mode, MotorMode::Off);
     assert_eq!(a.link_counters().wrong_crc, 3);
+}
+
+#[test]
+fn the_rest_of_the_bus_goes_out_on_its_cycles_with_its_start_values() {
+    // VCU_Status and ESC_Diag carry nothing the map fills: over 100 ms VCU_Status goes out on its
+    // 50 ms cycle with its start values and a counter that counts, ESC_Diag once with the group
+    // its switch's start value (2) selects; BMS_Limits' unmapped CoolantTemp carries its start
+    // value (raw 65: 25 °C).
+    let map = check(&vehicle_map()).map.unwrap();
+    let mut a = PlantAdapter::with_map(&map, bench::plan::Mode::Realtime).unwrap();
+    let mut frames = Vec::new();
+    for ms in 0..100 {
+        a.outbound(ms * 1000, &Sensors::default(), &Pedals::default(), 0.0, RunState::Running, &mut frames);
+    }
+    let decoder = Decoder::new(map.dbc.clone());
+    let of = |name: &str| -> Vec<&firmware_link::frame::Frame> {
+        frames.iter().filter(|f| decoder.message(f.id()).is_some_and(|m| m.name == name)).collect()
+    };
+    let value = |f: &firmware_link::frame::Frame, sig: &str| {
+        decoder.decode(f.id(), f.data()).unwrap().signals.iter().find(|s| s.name == sig).map(|s| s.value)
+    };
+    let status = of("VCU_Status");
+    assert_eq!(status.len(), 2);
+    for (i, f) in status.iter().enumerate() {
+        assert_eq!(value(f, "VcuState"), Some(3.0));
+        assert_eq!(value(f, "VcuReady"), Some(1.0));
+        assert_eq!(value(f, "AmbientTemp"), Some(25.0));
+        assert_eq!(map.protection["VCU_Status"].check(f.data()), dbc::e2e::E2eCheck::Ok { counter: i as u8 });
+    }
+    let diag = of("ESC_Diag");
+    assert_eq!(diag.len(), 1);
+    assert_eq!(diag[0].data(), [2, 2222u16.to_le_bytes()[0], 2222u16.to_le_bytes()[1]]);
+    let limits = of("BMS_Limits");
+    assert_eq!(value(limits[0], "CoolantTemp"), Some(25.0));
 }

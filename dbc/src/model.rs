@@ -68,6 +68,9 @@ pub struct Signal {
     /// Names of the bits of a bit-field signal, bit 0 first (the `BitNames` signal attribute, a
     /// comma-separated list); empty for other signals.
     pub bit_names: Vec<String>,
+    /// `GenSigStartValue` (or that attribute's default), a raw value as CANdb++ defines it: what
+    /// the sender puts in the signal before it has a value of its own. A restbus sends it.
+    pub start_raw: Option<f64>,
     /// Part of a multiplexed group (not supported by the generated codec).
     pub multiplexed: bool,
     /// Its role in multiplexing: plain, the switch, or present when the switch has a value.
@@ -428,6 +431,10 @@ impl Database {
                         }
                         _ => Vec::new(),
                     },
+                    start_raw: dbc
+                        .signal_attribute(m.id, &s.name, "GenSigStartValue")
+                        .and_then(attribute_number)
+                        .or_else(|| dbc.attribute_default("GenSigStartValue").and_then(attribute_number)),
                     multiplexed: !matches!(s.multiplexer_indicator, can_dbc::MultiplexIndicator::Plain),
                     mux: match s.multiplexer_indicator {
                         can_dbc::MultiplexIndicator::Plain => Mux::Plain,

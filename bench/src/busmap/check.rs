@@ -374,14 +374,18 @@ fn resolve(raw: RawMap, db: Database, c: &mut Check<'_>, file: &str, opts: &Chec
         for s in m.signals.iter().filter(|s| s.receivers.contains(&raw.controller)) {
             let is_field = s.layout.occupied_bits().is_some_and(|b| b & fields == b && b != 0);
             if !is_field && !send.iter().any(|r| r.message == m.name && r.signal == s.name) {
+                let (what, start) = match s.start_raw {
+                    Some(v) => ("its start value, raw", v),
+                    None => ("raw", 0.0),
+                };
                 c.warn(
                     "",
                     format!(
-                        "{}.{} is read by {} and nothing maps it: it would go out as raw 0 ({} {})",
+                        "{}.{} is read by {} and nothing maps it: it would go out as {what} {start} ({} {})",
                         m.name,
                         s.name,
                         raw.controller,
-                        s.layout.to_physical(0),
+                        s.layout.factor * start + s.layout.offset,
                         s.unit
                     ),
                 );
@@ -455,6 +459,7 @@ fn resolve(raw: RawMap, db: Database, c: &mut Check<'_>, file: &str, opts: &Chec
         simulated: simulated.clone(),
         send,
         receive,
+        restbus: restbus.clone(),
         protection,
         cycle_ms,
         cycle_set: raw

@@ -169,6 +169,9 @@ pub struct BusMap {
     pub send: Vec<Rule>,
     /// Commands the bench takes.
     pub receive: Vec<Rule>,
+    /// The rest of the bus: the simulated nodes' messages that no rule fills (the board
+    /// contract's aside), sent on their cycles with their signals' start values.
+    pub restbus: Vec<String>,
     /// Each protected message's profile, by message name.
     pub protection: BTreeMap<String, Profile>,
     /// Each message's cycle time, ms, where the map or the DBC gives one.

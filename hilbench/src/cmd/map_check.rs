@@ -80,7 +80,11 @@ pub fn main(args: &Args) -> anyhow::Result<ExitCode> {
         }
     }
     if !report.restbus.is_empty() {
-        writeln!(out, "the rest of the bus (no signal mapped): {}", report.restbus.join(" "))?;
+        writeln!(
+            out,
+            "the rest of the bus (no signal mapped; sent on their cycles with their start values): {}",
+            report.restbus.join(" ")
+        )?;
     }
     if !report.unmapped_received.is_empty() {
         writeln!(out, "the controller's signals no rule takes (decoded only): {}", report.unmapped_received.join(" "))?;
