@@ -58,9 +58,9 @@ pub struct ControllerReport {
     pub faults: FaultBits,
     /// Fuzzy ratio.
     pub fuzzy_ratio: f64,
-    /// Regen current command, A (from EcuFast).
+    /// Regen current command, A (regen.dbc: EcuFast.RegenCurrentCmd; a map's `regen_current_request`).
     pub regen_current_cmd_a: f64,
-    /// Whether an EcuStatus has been received at all (the heartbeat).
+    /// Whether the heartbeat (regen.dbc: EcuStatus; a map's message with `controller_state`) has been received at all.
     pub heard: bool,
     state_raw: u8,
     fault_raw: u8,
@@ -205,8 +205,9 @@ struct RxMessage {
 
 /// One signal the adapter reads, resolved from the map: plant value = raw × `scale` + `add`.
 /// Where the map's conversion is exactly ×1 + 0 (regen.dbc throughout) these are the DBC's factor
-/// and offset, so the value is the generated getter's bit for bit; otherwise the conversion
-/// (physical × k + c) is folded in, within an ulp of converting in two steps.
+/// and offset, so the value is the generated getter's bit for bit; otherwise the map's conversion
+/// (physical × k + c, [`crate::busmap::Rule::to_plant`] as one multiply-add) is folded in: the
+/// same conversion, not bit-identical to `to_plant`'s steps.
 #[derive(Clone, Copy, Debug)]
 struct RxSignal {
     mask: u64,
@@ -253,6 +254,16 @@ enum Target {
     BusState,
     FuzzyRatio,
     MessageSetMajor,
+}
+
+impl Target {
+    /// It sets a command the plant obeys (not status for the evidence).
+    fn is_command(self) -> bool {
+        matches!(
+            self,
+            Target::Mode(_) | Target::BoostDuty | Target::DriveTorque | Target::FrictionFront | Target::FrictionRear
+        )
+    }
 }
 
 /// The controller's last commands, in the plant's units.
@@ -360,7 +371,7 @@ fn rx_table(map: &crate::busmap::BusMap) -> Result<RxTable, String> {
     }
     messages.sort_by_key(|m| m.id);
     if !messages.iter().any(|m| m.fast)
-        && let Some(m) = messages.iter_mut().find(|m| !m.heartbeat)
+        && let Some(m) = messages.iter_mut().find(|m| m.rows.iter().any(|r| r.target.is_command()))
     {
         m.fast = true;
     }
@@ -490,6 +501,12 @@ fn tx_row(name: &str, sig: &dbc::model::Signal, source: Source, k: f64, c: f64) 
     let Some(shift) = l.word_shift() else {
         return Err(format!("{name}.{}: leaves the frame", sig.name));
     };
+    if min.partial_cmp(&max).is_none_or(|o| o == std::cmp::Ordering::Greater) {
+        return Err(format!(
+            "{name}.{}: its DBC range [{}|{}] lies outside what its bits carry",
+            sig.name, sig.min, sig.max
+        ));
+    }
     Ok(TxSignal {
         mask: if l.len >= 64 { u64::MAX } else { (1u64 << l.len) - 1 },
         shift,
@@ -535,6 +552,8 @@ impl PlantAdapter {
                 supervised.len()
             ));
         }
+        // A checked map takes only from the controller's messages, so `rx` has at most
+        // MAX_SUPERVISED (12) entries; a BusMap built by hand may not.
         if rx.len() > 32 {
             return Err(format!("the map takes from {} messages: at most 32", rx.len()));
         }
@@ -542,17 +561,7 @@ impl PlantAdapter {
         let mut command_mask = 0;
         for (i, m) in rx.iter_mut().enumerate() {
             m.slot = supervisor.slot_id(m.id);
-            let commands = m.rows.iter().any(|r| {
-                matches!(
-                    r.target,
-                    Target::Mode(_)
-                        | Target::BoostDuty
-                        | Target::DriveTorque
-                        | Target::FrictionFront
-                        | Target::FrictionRear
-                )
-            });
-            if commands {
+            if m.rows.iter().any(|r| r.target.is_command()) {
                 command_mask |= 1 << i;
             }
         }
@@ -565,8 +574,9 @@ impl PlantAdapter {
             heard_mask: 0,
             command_mask,
             report: ControllerReport::default(),
-            // The plant starts in its safe state: it obeys no command before EcuFast, EcuBrake
-            // and the heartbeat are all valid, and step 0's PlantStatus says so.
+            // The plant starts in its safe state: it obeys no command before every message it
+            // takes from is valid (regen.dbc: EcuFast, EcuBrake and the heartbeat EcuStatus), and
+            // step 0's PlantStatus says so.
             safe: true,
             safe_since_us: None,
             encode_saturated: 0,
@@ -626,7 +636,7 @@ impl PlantAdapter {
         f
     }
 
-    /// Takes one ECU → PLANT frame (after receive-side faults).
+    /// Takes one frame from the controller (after receive-side faults).
     pub fn inbound(&mut self, now_us: u64, f: &Frame) {
         if !self.supervisor.on_link_frame(now_us, f).usable() {
             return;
@@ -654,19 +664,21 @@ impl PlantAdapter {
                 Target::FrictionFront => c.friction_torque_front_nm = row.plant(raw),
                 Target::FrictionRear => c.friction_torque_rear_nm = row.plant(raw),
                 Target::RegenCurrent => r.regen_current_cmd_a = row.plant(raw),
+                // The evidence keeps a byte: a wider raw value past it is taken as 255 (a state
+                // no table has: Fault).
                 Target::State => {
-                    r.state_raw = raw as u8;
-                    r.state = ControllerState::from_raw(raw).unwrap_or(ControllerState::Fault);
+                    r.state_raw = u8::try_from(raw).unwrap_or(u8::MAX);
+                    r.state = ControllerState::from_raw(i64::from(r.state_raw)).unwrap_or(ControllerState::Fault);
                 }
                 Target::Faults => {
-                    r.fault_raw = raw as u8;
-                    r.faults = FaultBits(raw as u8);
+                    r.fault_raw = u8::try_from(raw).unwrap_or(u8::MAX);
+                    r.faults = FaultBits(r.fault_raw);
                 }
-                Target::Strategy => r.strategy_raw = raw as u8,
-                Target::BusState => r.can_bus_raw = raw as u8,
+                Target::Strategy => r.strategy_raw = u8::try_from(raw).unwrap_or(u8::MAX),
+                Target::BusState => r.can_bus_raw = u8::try_from(raw).unwrap_or(u8::MAX),
                 Target::FuzzyRatio => r.fuzzy_ratio = row.plant(raw),
                 Target::MessageSetMajor => {
-                    self.peer_major = raw as u8;
+                    self.peer_major = u8::try_from(raw).unwrap_or(u8::MAX);
                     self.version_ok = raw == i64::from(messages::MESSAGE_SET_VERSION.0);
                 }
             }
@@ -733,12 +745,12 @@ impl PlantAdapter {
         &self.report
     }
 
-    /// Receive counters of ECU → PLANT frames.
+    /// Receive counters of the controller's frames.
     pub fn link_counters(&self) -> ErrorCounters {
         self.supervisor.totals()
     }
 
-    /// When the newest EcuFast arrived, µs.
+    /// When the newest command arrived, µs (regen.dbc: EcuFast; a map's message with `motor_mode` or `boost_duty`).
     pub fn last_command_us(&self) -> Option<u64> {
         self.last_fast_us
     }

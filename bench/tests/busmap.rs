@@ -379,7 +379,7 @@ fn a_mapped_message_that_is_not_cyclic_needs_the_maps_cycle_and_then_goes_out_on
 #[test]
 fn the_adapter_takes_a_foreign_controllers_commands_as_its_map_says() {
     // RBC's request (its own raw values for the inverter's modes), its brake pressures in bar
-    // (through [brake]'s N·m per bar) and its status, each protected as the map says (Profile 1,
+    // (Motorola, through [brake]'s N·m per bar) and its status, each protected as the map says (Profile 1,
     // Profile 5, a counter alone) and laid out as vehicle.dbc says: the plant obeys them in its
     // own units. Then three brake frames with a broken CRC: the plant brakes on its own.
     use firmware_link::frame::Frame;
@@ -468,4 +468,44 @@ fn the_rest_of_the_bus_goes_out_on_its_cycles_with_its_start_values() {
     assert_eq!(diag[0].data(), [2, 2222u16.to_le_bytes()[0], 2222u16.to_le_bytes()[1]]);
     let limits = of("BMS_Limits");
     assert_eq!(value(limits[0], "CoolantTemp"), Some(25.0));
+}
+
+#[test]
+fn a_command_message_that_cannot_time_out_is_an_error_and_an_unsent_restbus_message_a_warning() {
+    // RBC_Status as an event message: a silent controller would keep it valid for ever. ESC_Diag
+    // without a cycle: the bench cannot send it, and says so.
+    let dbc_text = std::fs::read_to_string(fixtures().join("vehicle.dbc")).unwrap();
+    let edited = dbc_text.replacen("BA_ \"GenMsgCycleTime\" BO_ 1300 100;", "", 1).replacen(
+        "BA_ \"GenMsgSendType\" BO_ 1952 8;",
+        "BA_ \"GenMsgSendType\" BO_ 1952 8;\nBA_ \"GenMsgSendType\" BO_ 529 8;",
+        1,
+    );
+    assert_ne!(edited, dbc_text);
+    let dir = std::env::temp_dir().join(format!("busmap-cycles-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("vehicle.dbc"), edited).unwrap();
+    let r = busmap::check_text(&vehicle_map(), "m.toml", &dir, &CheckOptions::default()).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let p = r.problems.iter().find(|p| p.field == "receive.RBC_Status").unwrap();
+    assert_eq!(p.severity, Severity::Error);
+    assert!(p.message.contains("RBC_Status is not a cyclic message"), "{}", p.message);
+    let p = r.problems.iter().find(|p| p.message.contains("ESC_Diag (the rest of the bus)")).unwrap();
+    assert_eq!(p.severity, Severity::Warning);
+    assert!(p.message.contains("it is not sent"), "{}", p.message);
+    // With the map's own cycle, RBC_Status is supervised on it.
+    let text = format!("{}\n[message.RBC_Status]\ncycle_ms = 100\n", vehicle_map());
+    let dir = std::env::temp_dir().join(format!("busmap-cycles2-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("vehicle.dbc"),
+        dbc_text.replacen(
+            "BA_ \"GenMsgSendType\" BO_ 1952 8;",
+            "BA_ \"GenMsgSendType\" BO_ 1952 8;\nBA_ \"GenMsgSendType\" BO_ 529 8;",
+            1,
+        ),
+    )
+    .unwrap();
+    let r = busmap::check_text(&text, "m.toml", &dir, &CheckOptions::default()).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    assert!(!r.problems.iter().any(|p| p.field == "receive.RBC_Status"), "{:?}", r.problems);
 }

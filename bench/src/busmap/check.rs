@@ -341,11 +341,22 @@ fn resolve(raw: RawMap, db: Database, c: &mut Check<'_>, file: &str, opts: &Chec
         }
     }
     for name in &received {
+        let overridden = raw.message.get(*name).is_some_and(|o| o.cycle_ms.is_some());
+        let cyclic = db.message_by_name(name).is_some_and(|m| m.send_type == dbc::spec::SendType::Cyclic);
         if !cycle_ms.contains_key(*name) {
             c.error(
                 &format!("receive.{name}"),
                 format!(
                     "{name} has no cycle time to supervise: set GenMsgCycleTime in the DBC or message.{name}.cycle_ms"
+                ),
+            );
+        } else if !cyclic && !overridden {
+            // The plant obeys only while every message it takes from is valid: one that is never
+            // timed out would keep stale commands valid for ever.
+            c.error(
+                &format!("receive.{name}"),
+                format!(
+                    "{name} is not a cyclic message: the bench could not time it out; set message.{name}.cycle_ms to supervise it on a cycle"
                 ),
             );
         }
@@ -358,6 +369,22 @@ fn resolve(raw: RawMap, db: Database, c: &mut Check<'_>, file: &str, opts: &Chec
         .filter(|m| simulated.contains(&m.sender) && !sent.contains(&m.name.as_str()))
         .map(|m| m.name.clone())
         .collect();
+    let goes_out = |m: &dbc::model::Message| {
+        let cyclic = m.send_type == dbc::spec::SendType::Cyclic
+            || raw.message.get(&m.name).is_some_and(|o| o.cycle_ms.is_some_and(|t| t > 0));
+        cyclic && cycle_ms.get(&m.name).is_some_and(|&t| t > 0)
+    };
+    for m in db.messages.iter().filter(|m| restbus.contains(&m.name) && !is_contract(&raw, &m.name)) {
+        if !goes_out(m) {
+            c.warn(
+                "",
+                format!(
+                    "{} (the rest of the bus) has no cycle the bench keeps: it is not sent; set message.{}.cycle_ms to send it",
+                    m.name, m.name
+                ),
+            );
+        }
+    }
     let mut unmapped_received = Vec::new();
     for m in db.messages.iter().filter(|m| m.sender == raw.controller) {
         let fields = protection.get(&m.name).map_or(0, Profile::occupied_bits);
@@ -369,10 +396,16 @@ fn resolve(raw: RawMap, db: Database, c: &mut Check<'_>, file: &str, opts: &Chec
         }
     }
     // Signals the controller reads from simulated messages that no rule fills.
-    for m in db.messages.iter().filter(|m| simulated.contains(&m.sender) && !is_contract(&raw, &m.name)) {
+    for m in db
+        .messages
+        .iter()
+        .filter(|m| simulated.contains(&m.sender) && !is_contract(&raw, &m.name))
+        .filter(|m| !restbus.contains(&m.name) || goes_out(m))
+    {
         let fields = protection.get(&m.name).map_or(0, Profile::occupied_bits);
         for s in m.signals.iter().filter(|s| s.receivers.contains(&raw.controller)) {
-            let is_field = s.layout.occupied_bits().is_some_and(|b| b & fields == b && b != 0);
+            // As the adapter skips them: any bit in the profile's fields.
+            let is_field = s.layout.occupied_bits().is_none_or(|b| b & fields != 0);
             if !is_field && !send.iter().any(|r| r.message == m.name && r.signal == s.name) {
                 let (what, start) = match s.start_raw {
                     Some(v) => ("its start value, raw", v),
