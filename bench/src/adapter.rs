@@ -123,11 +123,12 @@ pub struct PlantAdapter {
     /// and its slot in the supervisor (every one must be valid for the plant to
     /// obey: regen.dbc's EcuFast, EcuBrake and the heartbeat EcuStatus).
     rx: Vec<RxMessage>,
-    /// The last valid commands, and which of the command messages have been heard (bit `i`:
-    /// `rx[i]`); the plant obeys only once every one of `command_mask` has.
+    /// The last valid commands. Every message of `rx` valid means each has been heard: a message
+    /// turns valid on a usable frame only, and every usable frame is decoded here.
     commands: Commands,
-    heard_mask: u32,
-    command_mask: u32,
+    /// Some message of `rx` carries a command (a checked map's always does: the friction
+    /// torques are required).
+    commanded: bool,
     report: ControllerReport,
     safe: bool,
     safe_since_us: Option<u64>,
@@ -276,6 +277,16 @@ struct Commands {
     friction_torque_rear_nm: f64,
 }
 
+/// The map's DBC message `name` with its id (`None` if the DBC has no such message), or `Err`
+/// if it is not a classical CAN frame.
+fn classical<'m>(map: &'m crate::busmap::BusMap, name: &str) -> Result<Option<(&'m dbc::model::Message, Id)>, String> {
+    let Some(m) = map.dbc.message_by_name(name) else { return Ok(None) };
+    match (m.can_id(), m.size <= 8) {
+        (Some(id), true) => Ok(Some((m, id))),
+        _ => Err(format!("{name}: not a classical CAN frame")),
+    }
+}
+
 /// What the adapter reads from the controller, resolved from a map.
 #[derive(Debug)]
 struct RxTable {
@@ -308,10 +319,7 @@ fn rx_table(map: &crate::busmap::BusMap) -> Result<RxTable, String> {
     let mut names: Vec<&str> = map.receive.iter().map(|r| r.message.as_str()).collect();
     names.dedup();
     for name in names {
-        let Some(m) = map.dbc.message_by_name(name) else { continue };
-        let (Some(id), true) = (m.can_id(), m.size <= 8) else {
-            return Err(format!("{name}: not a classical CAN frame"));
-        };
+        let Some((m, id)) = classical(map, name)? else { continue };
         let mut rows = Vec::new();
         for r in map.receive.iter().filter(|r| r.message == name) {
             let Some(sig) = m.signal(&r.signal) else { continue };
@@ -416,10 +424,7 @@ fn tx_table(map: &crate::busmap::BusMap) -> Result<Vec<TxMessage>, String> {
     // The rest of the bus goes out too, on its cycles (the check leaves the contract's out).
     names.extend(map.restbus.iter().map(String::as_str).filter(|n| !map.send.iter().any(|r| r.message == *n)));
     for name in names {
-        let Some(m) = map.dbc.message_by_name(name) else { continue };
-        let (Some(id), true) = (m.can_id(), m.size <= 8) else {
-            return Err(format!("{name}: not a classical CAN frame"));
-        };
+        let Some((m, id)) = classical(map, name)? else { continue };
         let mut rows = Vec::new();
         for r in map.send.iter().filter(|r| r.message == name) {
             let Some(sig) = m.signal(&r.signal) else { continue };
@@ -462,9 +467,7 @@ fn tx_table(map: &crate::busmap::BusMap) -> Result<Vec<TxMessage>, String> {
         // start value does not select.
         let fields = profile.occupied_bits();
         let start = |s: &dbc::model::Signal| {
-            let l = s.layout;
-            let lo = l.raw_min().max(i128::from(i64::MIN)) as i64;
-            let hi = l.raw_max().min(i128::from(i64::MAX)) as i64;
+            let (lo, hi) = raw_bounds(&s.layout);
             s.start_raw.filter(|v| v.is_finite()).map_or(0, |v| dbc::codec::round(v.clamp(lo as f64, hi as f64)))
         };
         let switch = m.signals.iter().find(|s| matches!(s.mux, Mux::Switch | Mux::SwitchWhen(_))).map(start);
@@ -494,6 +497,11 @@ fn tx_table(map: &crate::busmap::BusMap) -> Result<Vec<TxMessage>, String> {
     Ok(messages)
 }
 
+/// The raw values a layout's bits hold, as i64 (a 64-bit unsigned signal is capped).
+fn raw_bounds(l: &Layout) -> (i64, i64) {
+    (l.raw_min().max(i128::from(i64::MIN)) as i64, l.raw_max().min(i128::from(i64::MAX)) as i64)
+}
+
 /// The row that writes `source` into `sig` of message `name`.
 fn tx_row(name: &str, sig: &dbc::model::Signal, source: Source, k: f64, c: f64) -> Result<TxSignal, String> {
     let l = sig.layout;
@@ -514,8 +522,8 @@ fn tx_row(name: &str, sig: &dbc::model::Signal, source: Source, k: f64, c: f64) 
         layout: l,
         min,
         max,
-        raw_min: l.raw_min().max(i128::from(i64::MIN)) as i64,
-        raw_max: l.raw_max().min(i128::from(i64::MAX)) as i64,
+        raw_min: raw_bounds(&l).0,
+        raw_max: raw_bounds(&l).1,
         k,
         c,
         source,
@@ -552,27 +560,18 @@ impl PlantAdapter {
                 supervised.len()
             ));
         }
-        // A checked map takes only from the controller's messages, so `rx` has at most
-        // MAX_SUPERVISED (12) entries; a BusMap built by hand may not.
-        if rx.len() > 32 {
-            return Err(format!("the map takes from {} messages: at most 32", rx.len()));
-        }
         let supervisor = Supervisor::with(&supervised, SupervisorConfig::default());
-        let mut command_mask = 0;
-        for (i, m) in rx.iter_mut().enumerate() {
+        for m in &mut rx {
             m.slot = supervisor.slot_id(m.id);
-            if m.rows.iter().any(|r| r.target.is_command()) {
-                command_mask |= 1 << i;
-            }
         }
+        let commanded = rx.iter().any(|m| m.rows.iter().any(|r| r.target.is_command()));
         Ok(Self {
             tx,
             tick_counter: 0,
             supervisor,
             rx,
             commands: Commands::default(),
-            heard_mask: 0,
-            command_mask,
+            commanded,
             report: ControllerReport::default(),
             // The plant starts in its safe state: it obeys no command before every message it
             // takes from is valid (regen.dbc: EcuFast, EcuBrake and the heartbeat EcuStatus), and
@@ -642,8 +641,7 @@ impl PlantAdapter {
             return;
         }
         let key = id_key(f.id());
-        let Some(i) = self.rx.iter().position(|m| m.key == key) else { return };
-        let m = &self.rx[i];
+        let Some(m) = self.rx.iter().find(|m| m.key == key) else { return };
         // The frame as two 64-bit words, as the way out builds them (its length is the DBC's:
         // the supervisor refuses any other).
         let buf = f.padded();
@@ -689,7 +687,6 @@ impl PlantAdapter {
         if m.fast {
             self.last_fast_us = Some(now_us);
         }
-        self.heard_mask |= 1 << i;
     }
 
     /// The actuation for the next plant step: the controller's last valid commands, or the safe
@@ -699,9 +696,9 @@ impl PlantAdapter {
         // Every message the map takes from must be valid, the heartbeat included: once heard, a
         // frozen (repeated counter) or lost heartbeat means the controller cannot vouch for its
         // commands (message set 2.0: a controller sends them all on its first step, so there is
-        // no start-up exemption); and every command message must have been heard.
+        // no start-up exemption).
         let valid = self.rx.iter().all(|m| self.supervisor.validity_at(m.slot) == Validity::Valid);
-        if valid && self.command_mask != 0 && self.heard_mask & self.command_mask == self.command_mask {
+        if valid && self.commanded {
             self.safe = false;
             self.controlled = true;
             let c = self.commands;

@@ -65,6 +65,18 @@ pub struct ScenarioError {
     pub problems: Vec<Problem>,
 }
 
+/// Every misspelt key as a problem of its own, with its line and its path (after `prefix`).
+fn unknown_problems(unknown: Vec<spans::UnknownKey>, lines: &Lines<'_>, prefix: &str) -> Vec<Problem> {
+    unknown
+        .into_iter()
+        .map(|u| Problem {
+            line: Some(lines.line_of_offset(u.offset)),
+            message: named_unknown(&u.message, &u.path),
+            field: format!("{prefix}{}", u.path),
+        })
+        .collect()
+}
+
 /// Serde's "unknown field `typo`, expected …" with the key's whole path after its name, so that
 /// the rendered line reads `s.toml:7: unknown field `typo` (event[0].surface.typo), expected …`.
 fn named_unknown(message: &str, path: &str) -> String {
@@ -161,14 +173,7 @@ impl Scenario {
         let lines = Lines::new(text);
         let (raw, unknown) = spans::deserialize_reporting_unknown::<RawScenario>(text, MAX_UNKNOWN_KEYS);
         // Every misspelt key is a problem of its own, with the line of the key and its path.
-        let mut problems: Vec<Problem> = unknown
-            .into_iter()
-            .map(|u| Problem {
-                line: Some(lines.line_of_offset(u.offset)),
-                message: named_unknown(&u.message, &u.path),
-                field: u.path,
-            })
-            .collect();
+        let mut problems = unknown_problems(unknown, &lines, "");
         match raw {
             Ok(raw) => check::validate(raw, &lines, file, dir, problems),
             Err(e) => {
@@ -188,14 +193,7 @@ impl Scenario {
     pub fn parse_injection(text: &str, file: &str) -> Result<Vec<Injected>, ScenarioError> {
         let lines = Lines::new(text);
         let (raw, unknown) = spans::deserialize_reporting_unknown::<RawInjection>(text, MAX_UNKNOWN_KEYS);
-        let problems: Vec<Problem> = unknown
-            .into_iter()
-            .map(|u| Problem {
-                line: Some(lines.line_of_offset(u.offset)),
-                message: named_unknown(&u.message, &u.path),
-                field: u.path,
-            })
-            .collect();
+        let problems = unknown_problems(unknown, &lines, "");
         match raw {
             Ok(raw) => check::injection(raw, &lines, file, problems),
             Err(e) => Err(ScenarioError {
@@ -214,14 +212,7 @@ impl Scenario {
     pub fn parse_trigger(text: &str, file: &str) -> Result<Trigger, ScenarioError> {
         let lines = Lines::new(text);
         let (raw, unknown) = spans::deserialize_reporting_unknown::<TriggerSpec>(text, MAX_UNKNOWN_KEYS);
-        let problems: Vec<Problem> = unknown
-            .into_iter()
-            .map(|u| Problem {
-                line: Some(lines.line_of_offset(u.offset)),
-                message: named_unknown(&u.message, &u.path),
-                field: format!("when.{}", u.path),
-            })
-            .collect();
+        let problems = unknown_problems(unknown, &lines, "when.");
         match raw {
             Ok(raw) => check::trigger(&raw, &lines, file, problems),
             Err(e) => Err(ScenarioError::whole(file, e.message().trim().to_string())),
